@@ -1,0 +1,2 @@
+# svnav-bench: developer benchmarks; one source file per subcommand.
+svnav_add_app(svnav-bench SOURCES main.cpp stereo.cpp render.cpp pipeline.cpp map.cpp)

@@ -1,0 +1,1 @@
+svnav_add_app(svnav-calibrate SOURCES main.cpp)

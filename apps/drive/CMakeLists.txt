@@ -1,0 +1,1 @@
+svnav_add_app(svnav-drive SOURCES main.cpp)

@@ -1,0 +1,1 @@
+svnav_add_app(svnav-reconstruct SOURCES main.cpp)

@@ -1,0 +1,1 @@
+# camera module: sources are added here as the module is implemented.

@@ -1,0 +1,1 @@
+# link module: sources are added here as the module is implemented.

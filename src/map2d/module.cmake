@@ -1,0 +1,1 @@
+# map2d module: sources are added here as the module is implemented.

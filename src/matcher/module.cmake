@@ -1,0 +1,1 @@
+# matcher module: sources are added here as the module is implemented.

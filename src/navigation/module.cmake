@@ -1,0 +1,1 @@
+# navigation module: sources are added here as the module is implemented.

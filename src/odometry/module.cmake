@@ -1,0 +1,1 @@
+# odometry module: sources are added here as the module is implemented.

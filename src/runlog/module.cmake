@@ -1,0 +1,1 @@
+# runlog module: sources are added here as the module is implemented.

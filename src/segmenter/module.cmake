@@ -1,0 +1,1 @@
+# segmenter module: sources are added here as the module is implemented.

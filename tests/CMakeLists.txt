@@ -1,0 +1,49 @@
+# Test suite. Catch2 2.13 test cases are registered one by one with catch_discover_tests, so
+# `ctest -N` lists them and labels select subsets:
+#   unit      fast library tests             sim       simulator and closed-loop runs
+#   firmware  firmware ELFs on simavr        package   install + find_package consumers
+#   apps      command-line tools             slow      anything above a few seconds
+# e.g. `ctest -L unit`, `ctest -LE slow`.
+find_package(Catch2 2.13 REQUIRED)
+include(Catch)
+
+add_library(svnav_catch_main STATIC catch_main.cpp)
+target_link_libraries(svnav_catch_main PUBLIC Catch2::Catch2)
+svnav_target_defaults(svnav_catch_main)
+
+# Real test images Debian's opencv-doc ships (chessboard pairs, Aloe with ground truth).
+find_path(SVNAV_OPENCV_DATA_DIR NAMES aloeL.jpg left01.jpg
+          PATHS /usr/share/doc/opencv-doc/examples/data /usr/share/opencv4/samples/data
+          NO_DEFAULT_PATH)
+if(NOT SVNAV_OPENCV_DATA_DIR)
+  message(WARNING "opencv-doc sample data not found: tests that use it will fail. "
+                  "Run scripts/install-deps.sh.")
+  set(SVNAV_OPENCV_DATA_DIR "/usr/share/doc/opencv-doc/examples/data")
+endif()
+
+# svnav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...])
+# One executable per module. Test cases tagged [slow] get the extra label "slow".
+function(svnav_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  set(exe test_${name})
+  add_executable(${exe} ${T_SOURCES})
+  target_link_libraries(${exe} PRIVATE svnav_catch_main svnav::svnav ${T_LIBS})
+  target_compile_definitions(${exe} PRIVATE
+    SVNAV_OPENCV_DATA_DIR="${SVNAV_OPENCV_DATA_DIR}"
+    SVNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SVNAV_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  svnav_target_defaults(${exe})
+  catch_discover_tests(${exe} TEST_SPEC "~[slow]" TEST_PREFIX "${name}/"
+                       PROPERTIES LABELS "${T_LABELS}" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  catch_discover_tests(${exe} TEST_SPEC "[slow]" TEST_PREFIX "${name}/"
+                       PROPERTIES LABELS "${T_LABELS};slow" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endfunction()
+
+file(GLOB _svnav_test_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
+     ${CMAKE_CURRENT_SOURCE_DIR}/*)
+list(SORT _svnav_test_dirs)
+foreach(dir ${_svnav_test_dirs})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
