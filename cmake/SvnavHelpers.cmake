@@ -15,5 +15,11 @@ function(svnav_target_defaults target)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
                                              -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      # GCC 12's -Wmaybe-uninitialized reports false positives in libstdc++ (std::function in
+      # <regex>) once ASan instrumentation changes inlining; GCC documents the warning as
+      # unreliable under sanitizers.
+      target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+    endif()
   endif()
 endfunction()
