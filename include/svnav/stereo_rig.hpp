@@ -9,6 +9,8 @@
 
 #include <Eigen/Geometry>
 
+#include <string>
+
 #include "svnav/geometry.hpp"
 
 namespace svnav {
@@ -47,6 +49,25 @@ struct StereoRig {
   /// rectify is false. Throws Error for a non-positive size, focal length or baseline.
   static StereoRig ideal(cv::Size image_size, double focal_px, double baseline_m,
                          cv::Point2d c_px = {-1.0, -1.0});
+
+  /// Throws Error naming the first field that is missing or has the wrong shape.
+  void validate() const;
 };
+
+/// Current version of the rig file format written by save_stereo_rig.
+inline constexpr int kStereoRigFormatVersion = 1;
+
+/// Writes the rig as OpenCV FileStorage YAML (format_version, image size, every matrix,
+/// baseline_m, rectify, T_robot_cam). Throws Error when the file cannot be written.
+void save_stereo_rig(const StereoRig& rig, const std::string& path);
+
+/// Reads a rig written by save_stereo_rig. Throws Error naming the file and the field when a
+/// field is missing or malformed, or the format version is newer than this library's.
+StereoRig load_stereo_rig(const std::string& path);
+
+/// The same YAML as save_stereo_rig, as a string (for embedding in run logs).
+std::string stereo_rig_to_yaml(const StereoRig& rig);
+/// Parses YAML produced by stereo_rig_to_yaml; `origin` names the source in error messages.
+StereoRig stereo_rig_from_yaml(const std::string& yaml, const std::string& origin = "rig");
 
 }  // namespace svnav

@@ -43,3 +43,82 @@ TEST_CASE("ideal rig rejects bad arguments", "[stereo_rig][badarg]") {
   CHECK_THROWS_AS(StereoRig::ideal({640, 480}, -1.0, 0.063), Error);
   CHECK_THROWS_WITH(StereoRig::ideal({640, 480}, 550.0, 0.0), Catch::Contains("baseline_m"));
 }
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+namespace {
+
+std::string temp_path(const std::string& name) {
+  return std::string(SVNAV_BINARY_DIR) + "/tests/core/" + name;
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+}  // namespace
+
+TEST_CASE("rig YAML round trip keeps every field", "[stereo_rig]") {
+  StereoRig rig = StereoRig::ideal({640, 480}, 548.25, 0.0631, {321.0, 238.5});
+  rig.D1.at<double>(0) = -0.12;
+  rig.rectify = true;
+  rig.T_robot_cam = camera_mount(0.31, 0.1, 0.05);
+  const std::string path = temp_path("rig_roundtrip.yaml");
+  save_stereo_rig(rig, path);
+  const StereoRig back = load_stereo_rig(path);
+  CHECK(back.image_size == rig.image_size);
+  CHECK(cv::norm(back.K1, rig.K1) == 0.0);
+  CHECK(cv::norm(back.D1, rig.D1) == 0.0);
+  CHECK(cv::norm(back.Q, rig.Q) == 0.0);
+  CHECK(cv::norm(back.P2, rig.P2) == 0.0);
+  CHECK(back.baseline_m == rig.baseline_m);
+  CHECK(back.rectify);
+  CHECK(back.T_robot_cam.isApprox(rig.T_robot_cam, 1e-15));
+
+  const StereoRig mem = stereo_rig_from_yaml(stereo_rig_to_yaml(rig));
+  CHECK(cv::norm(mem.F, rig.F) == 0.0);
+}
+
+TEST_CASE("loading a rig with a missing or malformed field names the field",
+          "[stereo_rig][badarg]") {
+  const StereoRig rig = StereoRig::ideal({640, 480}, 550.0, 0.063);
+  const std::string yaml = stereo_rig_to_yaml(rig);
+
+  // Drop the Q matrix block entirely.
+  std::string no_q = yaml;
+  const auto q = no_q.find("Q: !!opencv-matrix");
+  REQUIRE(q != std::string::npos);
+  const auto next = no_q.find("baseline_m", q);
+  no_q.erase(q, next - q);
+  CHECK_THROWS_WITH(stereo_rig_from_yaml(no_q, "x.yaml"), "x.yaml: field 'Q' is missing");
+
+  std::string bad_baseline = yaml;
+  const auto b = bad_baseline.find("baseline_m:");
+  bad_baseline.replace(b, bad_baseline.find('\n', b) - b, "baseline_m: -1.0");
+  CHECK_THROWS_WITH(stereo_rig_from_yaml(bad_baseline, "x.yaml"),
+                    "x.yaml: field 'baseline_m' must be > 0");
+
+  std::string newer = yaml;
+  const auto v = newer.find("format_version:");
+  newer.replace(v, newer.find('\n', v) - v, "format_version: 99");
+  CHECK_THROWS_WITH(stereo_rig_from_yaml(newer, "x.yaml"),
+                    Catch::Contains("format_version") && Catch::Contains("newer"));
+
+  const std::string path = temp_path("rig_bad_shape.yaml");
+  std::string bad_shape = yaml;
+  const auto k = bad_shape.find("K1: !!opencv-matrix");
+  const auto rows = bad_shape.find("rows: 3", k);
+  bad_shape.replace(rows, 7, "rows: 2");
+  const auto data = bad_shape.find("data: [", k);
+  const auto end = bad_shape.find(']', data);
+  bad_shape.replace(data, end - data + 1, "data: [ 1., 0., 0., 0., 1., 0. ]");
+  write_text(path, bad_shape);
+  CHECK_THROWS_WITH(load_stereo_rig(path), path + ": field 'K1' must be a 3x3 matrix");
+
+  CHECK_THROWS_WITH(load_stereo_rig(temp_path("does_not_exist.yaml")),
+                    Catch::Contains("cannot open rig file"));
+  write_text(temp_path("garbage.yaml"), "this: [is not: a rig");
+  CHECK_THROWS_AS(load_stereo_rig(temp_path("garbage.yaml")), Error);
+}
