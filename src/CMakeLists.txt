@@ -25,6 +25,13 @@ foreach(module ${SVNAV_CORE_MODULES})
   include(${CMAKE_CURRENT_SOURCE_DIR}/${module}/module.cmake)
 endforeach()
 
+# Firmware logic (PID, state machines, scheduling) compiled for the host: firmware/common/host.cmake
+# defines SVNAV_FWLOGIC_SOURCES / SVNAV_FWLOGIC_INCLUDE_DIR for host tests and the simulator's
+# rover model, which runs the same code as the boards.
+if(EXISTS ${PROJECT_SOURCE_DIR}/firmware/common/host.cmake)
+  include(${PROJECT_SOURCE_DIR}/firmware/common/host.cmake)
+endif()
+
 foreach(component sim reconstruction avrsim)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
