@@ -1,1 +1,2 @@
-# segmenter module: sources are added here as the module is implemented.
+# segmenter module (include/svnav/segmenter.hpp): depth band -> near-obstacle blobs
+target_sources(svnav PRIVATE ${CMAKE_CURRENT_LIST_DIR}/segmenter.cpp)

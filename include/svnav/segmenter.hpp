@@ -1,0 +1,144 @@
+// Segmenter: near-obstacle blobs from a disparity map (paper section 3.3).
+//
+// Pipeline per frame: pixels whose disparity lies in the disparity band of a depth band (default
+// 0.20-0.40 m, converted with the rig's focal length and baseline) -> optionally drop pixels
+// whose 3D point lies on the floor (or above a height limit) -> square dilation of the mask to
+// fill matching holes -> connected components -> blobs with at least `min_area_px` in-band
+// pixels, each with its bounding box, centre, area, median depth, position on the robot and the
+// half of the left image its centre is in. See docs/navigation.md.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "svnav/stereo_rig.hpp"
+
+namespace svnav {
+
+/// Which half of the left image a blob belongs to.
+enum class ImageSide : uint8_t {
+  Left,   ///< centre left of the split (robot should turn right, paper 3.3)
+  Right,  ///< centre at or right of the split (robot should turn left)
+};
+
+/// How a blob is assigned to an ImageSide.
+enum class SideRule : uint8_t {
+  /// The paper's rule: the blob centre's column against the split column (image middle by
+  /// default).
+  ImageHalf,
+  /// The blob's lateral position on the robot: left of the robot's x axis (y_robot > 0) is Left.
+  /// Differs from ImageHalf when the left camera is mounted off the robot's centreline.
+  RobotCentreline,
+};
+
+/// Parameters of the Segmenter. Defaults follow the paper (20-40 cm band, 3x3 dilation).
+struct SegmenterParams {
+  double min_depth_m = 0.20;  ///< near edge of the obstacle band (depth along the optical axis), m
+  double max_depth_m = 0.40;  ///< far edge of the obstacle band, m; > min_depth_m
+  int dilation_size_px = 3;   ///< side of the square dilation kernel, odd 1..15 (1 = no dilation)
+  int connectivity = 8;       ///< pixel connectivity of the components, 4 or 8
+  /// Minimum number of in-band pixels (counted before dilation) of a blob; smaller components
+  /// are matching noise. >= 1. At 0.40 m a 2 cm x 2 cm face covers about 27x27 px at f = 550.
+  int min_area_px = 400;
+  /// Drop pixels whose 3D point (through rig.T_robot_cam) is within floor_margin_m of the floor
+  /// plane z_robot = 0, or below it. No effect while the floor is not visible inside the band
+  /// (level camera); needed when the camera is tilted down (the floor then fills the band).
+  bool reject_floor = true;
+  double floor_margin_m = 0.03;  ///< height above the floor below which a point is floor, m; >= 0
+  /// Drop pixels whose 3D point is higher than this above the floor (overhangs the robot passes
+  /// under), m; 0 disables. Must exceed the camera height when enabled.
+  double max_height_m = 0.0;
+  SideRule side_rule = SideRule::ImageHalf;  ///< how blobs are assigned to a side
+  /// Column (px) that splits the left image into halves for SideRule::ImageHalf; a blob centre
+  /// with x < split is Left. Negative: image_width / 2.
+  double split_column_px = -1.0;
+
+  /// Throws svnav::Error naming the first field that breaks its rule.
+  void validate() const;
+};
+
+/// One near obstacle in the left image of the rectified pair.
+struct Blob {
+  int label = 0;                ///< its value in Segmenter::labels() (>= 1)
+  cv::Rect bbox_px;             ///< bounding box of the (dilated) component, left image pixels
+  cv::Point2d centre_px;        ///< centroid of its in-band pixels, left image pixels
+  int area_px = 0;              ///< in-band pixels (before dilation); >= min_area_px
+  int filled_area_px = 0;       ///< pixels of the dilated component (>= area_px)
+  double median_depth_m = 0.0;  ///< median depth of its in-band pixels, m
+  double min_depth_m = 0.0;     ///< depth of its nearest in-band pixel, m
+  /// Centroid ray at the median depth, in the robot frame (x forward, y left, z up), m.
+  Eigen::Vector3d position_robot_m = Eigen::Vector3d::Zero();
+  ImageSide side = ImageSide::Left;  ///< half it belongs to (SegmenterParams::side_rule)
+};
+
+/// Turns disparity maps into near-obstacle blobs. Stateful: keeps its buffers between frames,
+/// so after warm-up the Segmenter allocates nothing per frame (OpenCV's connected components
+/// still allocate their label-equivalence table internally per call). Not thread-safe; use one
+/// Segmenter per thread.
+class Segmenter {
+ public:
+  /// Precomputes the disparity band and, with floor/height rejection, a per-pixel minimum
+  /// disparity for rig.image_size. Throws svnav::Error for invalid params, a rig without a
+  /// usable P1 or baseline, or a camera not above floor_margin_m (or not below max_height_m).
+  explicit Segmenter(const StereoRig& rig, const SegmenterParams& params = {});
+
+  /// Segments a CV_16S disparity map (1/16 px, kInvalidDisparity16 for no match) of the rig's
+  /// image size. Returns the blobs, largest area first; the reference stays valid until the
+  /// next call. Throws svnav::Error for a map of another type or size.
+  const std::vector<Blob>& segment(const cv::Mat& disparity_px16);
+
+  /// Blobs of the last segment() call.
+  const std::vector<Blob>& blobs() const { return blobs_; }
+  /// CV_8U mask of the last frame: 255 where the disparity is in the band and the pixel was not
+  /// rejected as floor/overhead, before dilation.
+  const cv::Mat& band_mask() const { return band_mask_; }
+  /// CV_32S component labels of the last frame (of the dilated mask; 0 = background).
+  /// Components smaller than min_area_px keep their label but produce no Blob.
+  const cv::Mat& labels() const { return labels_; }
+  /// Components of the last frame rejected for having fewer than min_area_px in-band pixels.
+  int rejected_components() const { return rejected_components_; }
+
+  /// Smallest disparity in the band (depth max_depth_m), 1/16 px, rounded inwards.
+  int band_min_disparity_px16() const { return band_min_px16_; }
+  /// Largest disparity in the band (depth min_depth_m), 1/16 px, rounded inwards.
+  int band_max_disparity_px16() const { return band_max_px16_; }
+  /// Column splitting the left image into halves (SideRule::ImageHalf), px.
+  double split_column_px() const { return split_column_px_; }
+  const SegmenterParams& params() const { return params_; }
+
+ private:
+  struct ComponentStats {
+    int area = 0;     ///< pixels of the (dilated) component
+    int support = 0;  ///< in-band pixels among them
+    int x0 = std::numeric_limits<int>::max(), x1 = -1, y0 = -1, y1 = -1;  ///< inclusive bbox
+    int64_t sum_u = 0, sum_v = 0;  ///< sums of the in-band pixel coordinates
+  };
+  void gather_components(const cv::Mat& components_of, int n);
+  void measure_blob(const cv::Mat& disparity_px16, int label, const ComponentStats& c);
+
+  SegmenterParams params_;
+  cv::Size image_size_;
+  double focal_px_ = 0.0;
+  cv::Point2d principal_point_px_;
+  double baseline_m_ = 0.0;
+  Eigen::Isometry3d T_robot_cam_ = Eigen::Isometry3d::Identity();
+  double split_column_px_ = 0.0;
+  int band_min_px16_ = 0;
+  int band_max_px16_ = 0;
+  cv::Mat min_disparity_px16_;  ///< CV_16S per-pixel lower bound (floor/height rejection)
+  cv::Mat dilation_kernel_;
+  cv::Mat band_mask_;                       ///< CV_8U
+  cv::Mat dilated_mask_;                    ///< CV_8U
+  cv::Mat labels_;                          ///< CV_32S
+  std::vector<ComponentStats> components_;  ///< per label of the last frame
+  std::vector<int16_t> blob_disparities_;   ///< scratch for the median
+  std::vector<Blob> blobs_;
+  int rejected_components_ = 0;
+};
+
+}  // namespace svnav
