@@ -1,0 +1,206 @@
+// NavigationPolicy: the paper's obstacle-avoidance decisions (section 3.3) with ultrasound,
+// cliff and firmware e-stop priority, debouncing and committed turns.
+//
+// Vision rule (per frame, NavigationPolicy::vision_rule): no blob -> FORWARD; blobs only in the
+// left half -> TURN_RIGHT; only in the right half -> TURN_LEFT; in both halves -> TURN_90.
+// Safety first: link down, a firmware e-stop, a cliff, or a sonar below the stop distance while
+// driving forward -> STOP; after `stop_hold_ms` the policy decides again from vision and sonar
+// and never commands FORWARD while a sonar still sees something nearer than
+// `avoid_distance_mm`. Turns are committed manoeuvres towards a target heading, so a noisy frame
+// in the middle of a turn cannot reverse it. Headings are counter-clockwise-positive angles in
+// one fixed frame (e.g. the world theta of Odometry, geometry.hpp); a host maps the Action and
+// the target heading to the robot protocol's DRIVE message. See docs/navigation.md.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "svnav/segmenter.hpp"
+
+namespace svnav {
+
+/// What the robot should do. Kept independent of the robot protocol; the host maps it.
+enum class Action : uint8_t {
+  Forward,      ///< drive forward holding Decision::target_heading_rad
+  TurnLeft,     ///< turn in place counter-clockwise to target_heading_rad (a turn step)
+  TurnRight,    ///< turn in place clockwise to target_heading_rad (a turn step)
+  Turn90Left,   ///< turn in place 90 degrees counter-clockwise to target_heading_rad
+  Turn90Right,  ///< turn in place 90 degrees clockwise to target_heading_rad
+  Stop,         ///< motors off
+};
+
+/// Why the policy chose its action (the trigger of the current manoeuvre).
+enum class Reason : uint8_t {
+  Startup,              ///< first frames: stopped until the path is confirmed clear or blocked
+  PathClear,            ///< no blob in the band (and no sonar obstacle): forward
+  BlobLeft,             ///< blobs only in the left half: turn right
+  BlobRight,            ///< blobs only in the right half: turn left
+  BlobsBothSides,       ///< blobs in both halves: turn 90 degrees
+  KeepDirection,        ///< obstacle still in view after a turn step: keep turning the same way
+  ObstacleUnconfirmed,  ///< obstacle seen for fewer than `confirm_frames` frames: keep forward
+  ClearUnconfirmed,     ///< path clear for fewer than `clear_frames` frames: wait stopped
+  SonarAvoid,           ///< vision clear, a sonar below avoid_distance_mm: turn away from it
+  SonarStop,            ///< a sonar below stop_distance_mm while driving forward: stop
+  Cliff,                ///< a cliff sensor fired: stop, then turn 90 degrees away from it
+  EStop,                ///< the firmware reported an e-stop: stop
+  LinkDown,             ///< no link to the robot (sensor data stale): stop
+};
+
+/// A sensor a decision refers to.
+enum class Sensor : uint8_t {
+  None,
+  SonarLeft,
+  SonarCentre,
+  SonarRight,
+  CliffLeft,
+  CliffRight,
+  CliffBoth,
+  EStop,
+  Link,
+};
+
+/// Index of each sonar in SensorSnapshot::sonar_mm.
+enum SonarIndex : int { kSonarLeft = 0, kSonarCentre = 1, kSonarRight = 2 };
+
+/// Sonar value meaning "no echo" (nothing in range, or a glancing surface).
+inline constexpr int kSonarNoEcho = -1;
+
+/// The robot's sensors at decision time, filled by the host from the firmware's STATUS/EVENT.
+struct SensorSnapshot {
+  int64_t stamp_ns = 0;  ///< time of this snapshot (host steady clock or simulated), ns
+  /// Ranges of the left (+30 deg), centre and right (-30 deg) sonars, mm; kSonarNoEcho = none.
+  std::array<int, 3> sonar_mm{kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  bool cliff_left = false;   ///< left IR cliff sensor sees no floor
+  bool cliff_right = false;  ///< right IR cliff sensor sees no floor
+  bool estop_active =
+      false;                 ///< firmware STATUS e-stop flag (the policy reacts to its rising edge)
+  bool estop_event = false;  ///< an e-stop EVENT arrived since the previous snapshot
+  bool link_up = true;       ///< the host hears the motion board (STATUS not timed out)
+  double heading_rad = 0.0;  ///< robot heading, counter-clockwise-positive, rad (any fixed frame)
+};
+
+/// Parameters of the NavigationPolicy.
+struct NavigationParams {
+  int stop_distance_mm = 200;  ///< sonar range below which forward motion stops, mm; > 0
+  /// Sonar range below which the path ahead counts as blocked (no FORWARD; turn away), mm;
+  /// >= stop_distance_mm.
+  int avoid_distance_mm = 300;
+  int sonar_max_range_mm = 4000;  ///< range assumed for "no echo" when comparing sides, mm
+  /// Consecutive frames an obstacle (blob or sonar below avoid distance) must persist before
+  /// forward driving is interrupted by a turn; 1 = react to every frame (the paper's policy).
+  int confirm_frames = 2;
+  /// Consecutive clear frames needed before driving forward again after a turn or stop; >= 1.
+  int clear_frames = 3;
+  int stop_hold_ms = 300;       ///< how long a safety stop is held before deciding again, ms; >= 0
+  double turn_step_deg = 20.0;  ///< size of a TurnLeft/TurnRight step, deg; in (0, 90)
+  double heading_tolerance_deg = 5.0;  ///< a turn is complete within this of its target, deg
+  int turn_timeout_ms = 4000;          ///< a turn not complete after this is abandoned, ms; > 0
+  /// After a turn step, keep turning the same way while blobs remain in view, even if their
+  /// centre crosses to the other half (stops left-right oscillation on wide obstacles).
+  bool keep_turn_direction = true;
+  /// Side sonars must differ by more than this to pick the TURN_90 direction by sonar, mm.
+  int side_margin_mm = 100;
+
+  /// Throws svnav::Error naming the first field that breaks its rule.
+  void validate() const;
+};
+
+/// The paper's per-frame vision rule, without sensors or state.
+struct VisionVerdict {
+  Action action = Action::Forward;  ///< Forward, TurnLeft, TurnRight or Turn90Left (both sides)
+  int left_blobs = 0;               ///< blobs whose centre is in the left half
+  int right_blobs = 0;              ///< blobs whose centre is in the right half
+  int left_area_px = 0;             ///< summed area of the left blobs, px
+  int right_area_px = 0;            ///< summed area of the right blobs, px
+  double nearest_depth_m = 0.0;     ///< smallest median depth over all blobs; 0 when none
+  int nearest_blob = -1;            ///< index of that blob in the input vector; -1 when none
+};
+
+/// One decision with its evidence.
+struct Decision {
+  int64_t stamp_ns = 0;             ///< SensorSnapshot::stamp_ns it was taken at
+  Action action = Action::Stop;     ///< what to do
+  Reason reason = Reason::Startup;  ///< why (the trigger of the current manoeuvre)
+  /// true when the action continues a manoeuvre started earlier (committed turn, stop hold,
+  /// forward run, or a debounced frame that did not change the action).
+  bool continuing = false;
+  /// Heading to hold (Forward) or reach (turns); the current heading for Stop. Same frame and
+  /// sign as SensorSnapshot::heading_rad, wrapped to (-pi, pi].
+  double target_heading_rad = 0.0;
+  /// Signed size of the current turn manoeuvre, counter-clockwise positive, rad; 0 otherwise.
+  double turn_angle_rad = 0.0;
+  VisionVerdict vision;          ///< what the blobs alone said this frame
+  Sensor sensor = Sensor::None;  ///< the sensor behind a sensor reason
+  int sensor_value_mm = 0;       ///< its sonar range (sonar reasons), mm; 0 otherwise
+};
+
+/// "FORWARD", "TURN_LEFT", "TURN_RIGHT", "TURN_90_LEFT", "TURN_90_RIGHT", "STOP".
+const char* to_string(Action action);
+/// Short snake_case name of a reason, e.g. "blob_left", "sonar_stop".
+const char* to_string(Reason reason);
+/// Short snake_case name of a sensor, e.g. "sonar_centre".
+const char* to_string(Sensor sensor);
+/// One line for logs and status displays, e.g.
+/// "TURN_RIGHT blob_left (left 2 blobs 5400 px, right 0 blobs 0 px, nearest 0.31 m) target 1.22
+/// rad".
+std::string describe(const Decision& decision);
+
+/// The decision policy. Stateful (debounce counters, committed turns, stop holds); call decide()
+/// once per segmented frame with the latest sensor snapshot. Not thread-safe.
+class NavigationPolicy {
+ public:
+  /// Throws svnav::Error for invalid params.
+  explicit NavigationPolicy(const NavigationParams& params = {});
+
+  /// Decides what to do now from the frame's blobs (Segmenter output) and the sensors.
+  /// Snapshot stamps must not decrease (assert).
+  Decision decide(const std::vector<Blob>& blobs, const SensorSnapshot& sensors);
+
+  /// The paper's vision rule on one frame's blobs: no state, no sensors. For Turn90 it returns
+  /// Turn90Left; the direction is the policy's choice (see docs/navigation.md).
+  static VisionVerdict vision_rule(const std::vector<Blob>& blobs);
+
+  /// Back to the startup state (stopped, counters cleared).
+  void reset();
+
+  const NavigationParams& params() const { return params_; }
+
+ private:
+  enum class Mode : uint8_t { Stopped, Forward, Turning };
+
+  Decision choose(const VisionVerdict& vision, const SensorSnapshot& s, bool after_turn);
+  Decision start_turn(Action action, Reason reason, Sensor sensor, int value_mm,
+                      const SensorSnapshot& s);
+  Decision start_step(Action wanted, Reason reason, Sensor sensor, int value_mm,
+                      const SensorSnapshot& s, bool after_turn);
+  Decision start_turn90(Reason reason, Sensor sensor, int value_mm, const VisionVerdict& vision,
+                        const SensorSnapshot& s);
+  Decision stop(Reason reason, Sensor sensor, int value_mm, int64_t hold_ns,
+                const SensorSnapshot& s);
+  Decision make(Action action, Reason reason, bool continuing, const SensorSnapshot& s) const;
+  bool turn90_left(const VisionVerdict& vision, const SensorSnapshot& s) const;
+  int free_range_mm(int sonar_mm) const;
+
+  NavigationParams params_;
+  Mode mode_ = Mode::Stopped;
+  Reason reason_ = Reason::Startup;  ///< trigger of the current manoeuvre
+  Sensor sensor_ = Sensor::None;
+  int sensor_value_mm_ = 0;
+  Action turn_action_ = Action::Stop;
+  double target_heading_rad_ = 0.0;
+  double turn_angle_rad_ = 0.0;
+  int64_t mode_since_ns_ = 0;
+  int64_t hold_ns_ = 0;  ///< how long the current stop lasts at least
+  int64_t last_stamp_ns_ = 0;
+  bool started_ = false;
+  int obstacle_frames_ = 0;
+  int clear_frames_ = 0;
+  bool prev_estop_ = false;
+  bool prev_cliff_left_ = false;
+  bool prev_cliff_right_ = false;
+  bool last_turn_left_ = true;
+};
+
+}  // namespace svnav

@@ -1,0 +1,388 @@
+#include "svnav/navigation.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "svnav/error.hpp"
+#include "svnav/geometry.hpp"
+
+namespace svnav {
+namespace {
+
+std::string int_rule(const char* field, const char* rule, int got) {
+  return std::string("NavigationParams.") + field + " must be " + rule + ", got " +
+         std::to_string(got);
+}
+
+bool is_step(Action a) {
+  return a == Action::TurnLeft || a == Action::TurnRight;
+}
+
+bool turns_left(Action a) {
+  return a == Action::TurnLeft || a == Action::Turn90Left;
+}
+
+// Nearest sonar with an echo; index -1 when none has one.
+struct NearestSonar {
+  int index = -1;
+  int range_mm = std::numeric_limits<int>::max();
+};
+
+NearestSonar nearest_sonar(const SensorSnapshot& s) {
+  NearestSonar n;
+  for (int i = 0; i < 3; ++i) {
+    const int r = s.sonar_mm[i];
+    if (r != kSonarNoEcho && r >= 0 && r < n.range_mm) n = {i, r};
+  }
+  return n;
+}
+
+Sensor sonar_sensor(int index) {
+  constexpr Sensor kSensors[] = {Sensor::SonarLeft, Sensor::SonarCentre, Sensor::SonarRight};
+  return index >= 0 && index < 3 ? kSensors[index] : Sensor::None;
+}
+
+Sensor cliff_sensor(const SensorSnapshot& s) {
+  if (s.cliff_left && s.cliff_right) return Sensor::CliffBoth;
+  return s.cliff_left ? Sensor::CliffLeft : Sensor::CliffRight;
+}
+
+}  // namespace
+
+void NavigationParams::validate() const {
+  require(stop_distance_mm > 0, int_rule("stop_distance_mm", "> 0", stop_distance_mm));
+  require(avoid_distance_mm >= stop_distance_mm,
+          int_rule("avoid_distance_mm", ">= stop_distance_mm", avoid_distance_mm));
+  require(sonar_max_range_mm > avoid_distance_mm,
+          int_rule("sonar_max_range_mm", "> avoid_distance_mm", sonar_max_range_mm));
+  require(confirm_frames >= 1, int_rule("confirm_frames", ">= 1", confirm_frames));
+  require(clear_frames >= 1, int_rule("clear_frames", ">= 1", clear_frames));
+  require(stop_hold_ms >= 0, int_rule("stop_hold_ms", ">= 0", stop_hold_ms));
+  require(
+      std::isfinite(turn_step_deg) && turn_step_deg > 0.0 && turn_step_deg < 90.0,
+      "NavigationParams.turn_step_deg must be in (0, 90), got " + std::to_string(turn_step_deg));
+  require(std::isfinite(heading_tolerance_deg) && heading_tolerance_deg > 0.0 &&
+              heading_tolerance_deg < turn_step_deg,
+          "NavigationParams.heading_tolerance_deg must be in (0, turn_step_deg), got " +
+              std::to_string(heading_tolerance_deg));
+  require(turn_timeout_ms > 0, int_rule("turn_timeout_ms", "> 0", turn_timeout_ms));
+  require(side_margin_mm >= 0, int_rule("side_margin_mm", ">= 0", side_margin_mm));
+}
+
+const char* to_string(Action action) {
+  switch (action) {
+    case Action::Forward:
+      return "FORWARD";
+    case Action::TurnLeft:
+      return "TURN_LEFT";
+    case Action::TurnRight:
+      return "TURN_RIGHT";
+    case Action::Turn90Left:
+      return "TURN_90_LEFT";
+    case Action::Turn90Right:
+      return "TURN_90_RIGHT";
+    case Action::Stop:
+      return "STOP";
+  }
+  return "?";
+}
+
+const char* to_string(Reason reason) {
+  switch (reason) {
+    case Reason::Startup:
+      return "startup";
+    case Reason::PathClear:
+      return "path_clear";
+    case Reason::BlobLeft:
+      return "blob_left";
+    case Reason::BlobRight:
+      return "blob_right";
+    case Reason::BlobsBothSides:
+      return "blobs_both_sides";
+    case Reason::KeepDirection:
+      return "keep_direction";
+    case Reason::ObstacleUnconfirmed:
+      return "obstacle_unconfirmed";
+    case Reason::ClearUnconfirmed:
+      return "clear_unconfirmed";
+    case Reason::SonarAvoid:
+      return "sonar_avoid";
+    case Reason::SonarStop:
+      return "sonar_stop";
+    case Reason::Cliff:
+      return "cliff";
+    case Reason::EStop:
+      return "estop";
+    case Reason::LinkDown:
+      return "link_down";
+  }
+  return "?";
+}
+
+const char* to_string(Sensor sensor) {
+  switch (sensor) {
+    case Sensor::None:
+      return "none";
+    case Sensor::SonarLeft:
+      return "sonar_left";
+    case Sensor::SonarCentre:
+      return "sonar_centre";
+    case Sensor::SonarRight:
+      return "sonar_right";
+    case Sensor::CliffLeft:
+      return "cliff_left";
+    case Sensor::CliffRight:
+      return "cliff_right";
+    case Sensor::CliffBoth:
+      return "cliff_both";
+    case Sensor::EStop:
+      return "estop";
+    case Sensor::Link:
+      return "link";
+  }
+  return "?";
+}
+
+std::string describe(const Decision& d) {
+  char buf[256];
+  const VisionVerdict& v = d.vision;
+  int n = std::snprintf(
+      buf, sizeof buf, "%s %s%s (left %d blobs %d px, right %d blobs %d px, nearest %.2f m)",
+      to_string(d.action), to_string(d.reason), d.continuing ? " cont" : "", v.left_blobs,
+      v.left_area_px, v.right_blobs, v.right_area_px, v.nearest_depth_m);
+  if (d.sensor != Sensor::None && n > 0 && n < static_cast<int>(sizeof buf)) {
+    n += std::snprintf(buf + n, sizeof buf - n, " %s", to_string(d.sensor));
+    if (d.sensor_value_mm != 0 && n < static_cast<int>(sizeof buf)) {
+      n += std::snprintf(buf + n, sizeof buf - n, " %d mm", d.sensor_value_mm);
+    }
+  }
+  if (n > 0 && n < static_cast<int>(sizeof buf)) {
+    std::snprintf(buf + n, sizeof buf - n, " target %.3f rad", d.target_heading_rad);
+  }
+  return buf;
+}
+
+NavigationPolicy::NavigationPolicy(const NavigationParams& params) : params_(params) {
+  params_.validate();
+}
+
+void NavigationPolicy::reset() {
+  *this = NavigationPolicy(params_);
+}
+
+VisionVerdict NavigationPolicy::vision_rule(const std::vector<Blob>& blobs) {
+  VisionVerdict v;
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < blobs.size(); ++i) {
+    const Blob& b = blobs[i];
+    if (b.side == ImageSide::Left) {
+      ++v.left_blobs;
+      v.left_area_px += b.area_px;
+    } else {
+      ++v.right_blobs;
+      v.right_area_px += b.area_px;
+    }
+    if (b.median_depth_m < nearest) {
+      nearest = b.median_depth_m;
+      v.nearest_blob = static_cast<int>(i);
+    }
+  }
+  v.nearest_depth_m = v.nearest_blob >= 0 ? nearest : 0.0;
+  if (v.left_blobs > 0 && v.right_blobs > 0) {
+    v.action = Action::Turn90Left;
+  } else if (v.left_blobs > 0) {
+    v.action = Action::TurnRight;
+  } else if (v.right_blobs > 0) {
+    v.action = Action::TurnLeft;
+  }
+  return v;
+}
+
+Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSnapshot& s) {
+  assert(!started_ || s.stamp_ns >= last_stamp_ns_);
+  const bool first = !started_;
+  if (first) {
+    started_ = true;
+    mode_since_ns_ = s.stamp_ns;
+  }
+  last_stamp_ns_ = s.stamp_ns;
+
+  const VisionVerdict vision = vision_rule(blobs);
+  const NearestSonar sonar = nearest_sonar(s);
+  const bool sonar_blocked = sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm;
+  if (vision.action != Action::Forward || sonar_blocked) {
+    ++obstacle_frames_;
+    clear_frames_ = 0;
+  } else {
+    ++clear_frames_;
+    obstacle_frames_ = 0;
+  }
+  // Edges: the firmware latches its e-stop flag until the host sends a new command, so only
+  // its rising edge (or an EVENT) starts a stop; a level flag would keep the robot stopped.
+  const bool estop_edge = s.estop_event || (s.estop_active && !prev_estop_);
+  const bool cliff_edge =
+      (s.cliff_left && !prev_cliff_left_) || (s.cliff_right && !prev_cliff_right_);
+  const bool cliff = s.cliff_left || s.cliff_right;
+  prev_estop_ = s.estop_active;
+  prev_cliff_left_ = s.cliff_left;
+  prev_cliff_right_ = s.cliff_right;
+  const int64_t hold_ns = static_cast<int64_t>(params_.stop_hold_ms) * 1000000;
+
+  Decision d;
+  if (!s.link_up) {
+    d = stop(Reason::LinkDown, Sensor::Link, 0, hold_ns, s);
+  } else if (estop_edge) {
+    d = stop(Reason::EStop, Sensor::EStop, 0, hold_ns, s);
+  } else if (cliff_edge || (cliff && mode_ == Mode::Forward)) {
+    d = stop(Reason::Cliff, cliff_sensor(s), 0, hold_ns, s);
+  } else if (mode_ == Mode::Forward && sonar.index >= 0 &&
+             sonar.range_mm < params_.stop_distance_mm) {
+    d = stop(Reason::SonarStop, sonar_sensor(sonar.index), sonar.range_mm, hold_ns, s);
+  } else if (mode_ == Mode::Stopped) {
+    d = s.stamp_ns - mode_since_ns_ < hold_ns_ ? make(Action::Stop, reason_, true, s)
+                                               : choose(vision, s, false);
+  } else if (mode_ == Mode::Turning) {
+    const double error = std::abs(wrap_angle(target_heading_rad_ - s.heading_rad));
+    const bool reached = error <= deg_to_rad(params_.heading_tolerance_deg);
+    const bool timed_out =
+        s.stamp_ns - mode_since_ns_ >= static_cast<int64_t>(params_.turn_timeout_ms) * 1000000;
+    d = reached || timed_out ? choose(vision, s, true) : make(turn_action_, reason_, true, s);
+  } else if (obstacle_frames_ >= params_.confirm_frames) {  // Mode::Forward
+    d = choose(vision, s, false);
+  } else {
+    d = make(Action::Forward, obstacle_frames_ > 0 ? Reason::ObstacleUnconfirmed : reason_, true,
+             s);
+  }
+  d.vision = vision;
+  if (first) d.continuing = false;
+  return d;
+}
+
+Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnapshot& s,
+                                  bool after_turn) {
+  if (s.cliff_left || s.cliff_right) {
+    const Sensor sensor = cliff_sensor(s);
+    if (sensor == Sensor::CliffBoth) return start_turn90(Reason::Cliff, sensor, 0, vision, s);
+    return start_turn(s.cliff_left ? Action::Turn90Right : Action::Turn90Left, Reason::Cliff,
+                      sensor, 0, s);
+  }
+  if (vision.action == Action::Turn90Left) {
+    return start_turn90(Reason::BlobsBothSides, Sensor::None, 0, vision, s);
+  }
+  if (vision.action != Action::Forward) {
+    return start_step(vision.action,
+                      vision.action == Action::TurnRight ? Reason::BlobLeft : Reason::BlobRight,
+                      Sensor::None, 0, s, after_turn);
+  }
+  const NearestSonar sonar = nearest_sonar(s);
+  if (sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm) {
+    const Sensor sensor = sonar_sensor(sonar.index);
+    if (sonar.index == kSonarCentre) {
+      return start_turn90(Reason::SonarAvoid, sensor, sonar.range_mm, vision, s);
+    }
+    return start_step(sonar.index == kSonarLeft ? Action::TurnRight : Action::TurnLeft,
+                      Reason::SonarAvoid, sensor, sonar.range_mm, s, after_turn);
+  }
+  if (clear_frames_ >= params_.clear_frames) {
+    mode_ = Mode::Forward;
+    reason_ = Reason::PathClear;
+    sensor_ = Sensor::None;
+    sensor_value_mm_ = 0;
+    target_heading_rad_ = wrap_angle(s.heading_rad);
+    turn_angle_rad_ = 0.0;
+    mode_since_ns_ = s.stamp_ns;
+    return make(Action::Forward, Reason::PathClear, false, s);
+  }
+  // Clear, but not for long enough: wait in place (no hold) and look again next frame.
+  const Reason reason = mode_ == Mode::Stopped && reason_ == Reason::Startup
+                            ? Reason::Startup
+                            : Reason::ClearUnconfirmed;
+  const bool continuing = mode_ == Mode::Stopped && reason_ == reason;
+  Decision d = stop(reason, Sensor::None, 0, 0, s);
+  d.continuing = continuing;
+  return d;
+}
+
+Decision NavigationPolicy::start_step(Action wanted, Reason reason, Sensor sensor, int value_mm,
+                                      const SensorSnapshot& s, bool after_turn) {
+  // Hysteresis: a wide obstacle whose centre wanders across the split must not make the robot
+  // alternate left/right steps; once turning, keep the direction until the view is clear.
+  if (after_turn && params_.keep_turn_direction && is_step(turn_action_) &&
+      wanted != turn_action_) {
+    wanted = turn_action_;
+    reason = Reason::KeepDirection;
+  }
+  return start_turn(wanted, reason, sensor, value_mm, s);
+}
+
+Decision NavigationPolicy::start_turn90(Reason reason, Sensor sensor, int value_mm,
+                                        const VisionVerdict& vision, const SensorSnapshot& s) {
+  return start_turn(turn90_left(vision, s) ? Action::Turn90Left : Action::Turn90Right, reason,
+                    sensor, value_mm, s);
+}
+
+Decision NavigationPolicy::start_turn(Action action, Reason reason, Sensor sensor, int value_mm,
+                                      const SensorSnapshot& s) {
+  const double size_rad = is_step(action) ? deg_to_rad(params_.turn_step_deg) : deg_to_rad(90.0);
+  const bool left = turns_left(action);
+  mode_ = Mode::Turning;
+  reason_ = reason;
+  sensor_ = sensor;
+  sensor_value_mm_ = value_mm;
+  turn_action_ = action;
+  turn_angle_rad_ = left ? size_rad : -size_rad;
+  target_heading_rad_ = wrap_angle(s.heading_rad + turn_angle_rad_);
+  mode_since_ns_ = s.stamp_ns;
+  last_turn_left_ = left;
+  return make(action, reason, false, s);
+}
+
+Decision NavigationPolicy::stop(Reason reason, Sensor sensor, int value_mm, int64_t hold_ns,
+                                const SensorSnapshot& s) {
+  const bool continuing = mode_ == Mode::Stopped && reason_ == reason;
+  mode_ = Mode::Stopped;
+  reason_ = reason;
+  sensor_ = sensor;
+  sensor_value_mm_ = value_mm;
+  turn_action_ = Action::Stop;
+  turn_angle_rad_ = 0.0;
+  mode_since_ns_ = s.stamp_ns;
+  hold_ns_ = hold_ns;
+  return make(Action::Stop, reason, continuing, s);
+}
+
+Decision NavigationPolicy::make(Action action, Reason reason, bool continuing,
+                                const SensorSnapshot& s) const {
+  Decision d;
+  d.stamp_ns = s.stamp_ns;
+  d.action = action;
+  d.reason = reason;
+  d.continuing = continuing;
+  d.target_heading_rad = action == Action::Stop ? wrap_angle(s.heading_rad) : target_heading_rad_;
+  d.turn_angle_rad = mode_ == Mode::Turning ? turn_angle_rad_ : 0.0;
+  d.sensor = sensor_;
+  d.sensor_value_mm = sensor_value_mm_;
+  return d;
+}
+
+int NavigationPolicy::free_range_mm(int sonar_mm) const {
+  if (sonar_mm == kSonarNoEcho || sonar_mm < 0) return params_.sonar_max_range_mm;
+  return std::min(sonar_mm, params_.sonar_max_range_mm);
+}
+
+bool NavigationPolicy::turn90_left(const VisionVerdict& vision, const SensorSnapshot& s) const {
+  // 1) the side sonar with clearly more free range; 2) the image half with less blob area;
+  // 3) the previous turn direction (keeps exploring one way, avoids ping-pong in corners).
+  const int left = free_range_mm(s.sonar_mm[kSonarLeft]);
+  const int right = free_range_mm(s.sonar_mm[kSonarRight]);
+  if (std::abs(left - right) > params_.side_margin_mm) return left > right;
+  if (vision.left_area_px != vision.right_area_px) {
+    return vision.left_area_px < vision.right_area_px;
+  }
+  return last_turn_left_;
+}
+
+}  // namespace svnav

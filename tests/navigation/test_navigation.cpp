@@ -1,0 +1,498 @@
+#include <catch2/catch.hpp>
+
+#include <string>
+#include <vector>
+
+#include "svnav/error.hpp"
+#include "svnav/geometry.hpp"
+#include "svnav/navigation.hpp"
+
+using namespace svnav;
+
+namespace {
+
+constexpr int64_t kFrameNs = 50'000'000;  // 20 Hz
+
+Blob blob(ImageSide side, int area_px = 2000, double depth_m = 0.30) {
+  Blob b;
+  b.side = side;
+  b.area_px = area_px;
+  b.filled_area_px = area_px;
+  b.median_depth_m = depth_m;
+  b.centre_px = {side == ImageSide::Left ? 160.0 : 480.0, 240.0};
+  return b;
+}
+
+const std::vector<Blob> kNone;
+const std::vector<Blob> kLeft{blob(ImageSide::Left)};
+const std::vector<Blob> kRight{blob(ImageSide::Right)};
+const std::vector<Blob> kBoth{blob(ImageSide::Left, 3000), blob(ImageSide::Right, 1000)};
+
+// Drives a policy frame by frame with a simulated clock and heading.
+struct Driver {
+  NavigationPolicy policy;
+  SensorSnapshot s;
+  explicit Driver(const NavigationParams& p = {}) : policy(p) {}
+  Decision step(const std::vector<Blob>& blobs) {
+    s.stamp_ns += kFrameNs;
+    const Decision d = policy.decide(blobs, s);
+    s.estop_event = false;
+    return d;
+  }
+  // Runs clear frames until the policy drives forward; returns the number of frames it took.
+  int start_forward() {
+    for (int i = 1; i <= 20; ++i) {
+      if (step(kNone).action == Action::Forward) return i;
+    }
+    return -1;
+  }
+};
+
+double deg(double d) {
+  return deg_to_rad(d);
+}
+
+}  // namespace
+
+TEST_CASE("navigation: the paper's vision rule", "[navigation]") {
+  VisionVerdict v = NavigationPolicy::vision_rule(kNone);
+  CHECK(v.action == Action::Forward);
+  CHECK(v.nearest_blob == -1);
+  CHECK(NavigationPolicy::vision_rule(kLeft).action == Action::TurnRight);
+  CHECK(NavigationPolicy::vision_rule(kRight).action == Action::TurnLeft);
+  const std::vector<Blob> three{blob(ImageSide::Left, 500, 0.35), blob(ImageSide::Right, 800, 0.25),
+                                blob(ImageSide::Left, 700, 0.31)};
+  v = NavigationPolicy::vision_rule(three);
+  CHECK(v.action == Action::Turn90Left);
+  CHECK(v.left_blobs == 2);
+  CHECK(v.right_blobs == 1);
+  CHECK(v.left_area_px == 1200);
+  CHECK(v.right_area_px == 800);
+  CHECK(v.nearest_blob == 1);
+  CHECK(v.nearest_depth_m == Approx(0.25));
+  const std::vector<Blob> two_left{blob(ImageSide::Left), blob(ImageSide::Left)};
+  CHECK(NavigationPolicy::vision_rule(two_left).action == Action::TurnRight);
+}
+
+TEST_CASE("navigation: starts stopped, drives forward once the path is confirmed clear",
+          "[navigation]") {
+  NavigationParams p;
+  p.clear_frames = 3;
+  Driver drv(p);
+  drv.s.heading_rad = 0.7;
+  Decision d = drv.step(kNone);
+  CHECK(d.action == Action::Stop);
+  CHECK(d.reason == Reason::Startup);
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Stop);
+  CHECK(d.continuing);
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.reason == Reason::PathClear);
+  CHECK_FALSE(d.continuing);
+  CHECK(d.target_heading_rad == Approx(0.7));
+  // Forward holds the heading latched when it started, not the current one.
+  drv.s.heading_rad = 0.75;
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.continuing);
+  CHECK(d.target_heading_rad == Approx(0.7));
+  CHECK(d.turn_angle_rad == 0.0);
+}
+
+TEST_CASE("navigation: blob left -> turn right, blob right -> turn left", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  for (const bool left : {true, false}) {
+    Driver drv(p);
+    drv.s.heading_rad = 1.0;
+    REQUIRE(drv.start_forward() > 0);
+    const Decision d = drv.step(left ? kLeft : kRight);
+    CHECK(d.action == (left ? Action::TurnRight : Action::TurnLeft));
+    CHECK(d.reason == (left ? Reason::BlobLeft : Reason::BlobRight));
+    CHECK(d.turn_angle_rad == Approx(left ? -deg(20) : deg(20)));
+    CHECK(d.target_heading_rad == Approx(1.0 + d.turn_angle_rad));
+    CHECK(d.vision.action == (left ? Action::TurnRight : Action::TurnLeft));
+    CHECK(d.sensor == Sensor::None);
+  }
+}
+
+TEST_CASE("navigation: one noisy frame does not interrupt forward driving", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 2;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  Decision d = drv.step(kLeft);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.reason == Reason::ObstacleUnconfirmed);
+  CHECK(d.vision.action == Action::TurnRight);  // the raw verdict is still reported
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.reason == Reason::PathClear);
+  d = drv.step(kLeft);
+  CHECK(d.action == Action::Forward);
+  d = drv.step(kLeft);  // second consecutive frame: confirmed
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.reason == Reason::BlobLeft);
+}
+
+TEST_CASE("navigation: a turn is committed until its target heading is reached", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 2;
+  Driver drv(p);
+  drv.s.heading_rad = 0.0;
+  REQUIRE(drv.start_forward() > 0);
+  Decision d = drv.step(kLeft);
+  REQUIRE(d.action == Action::TurnRight);
+  const double target = d.target_heading_rad;
+  CHECK(target == Approx(-deg(20)));
+  // Mid-turn the blob jumps to the right half (noise): the turn does not reverse.
+  drv.s.heading_rad = -deg(8);
+  d = drv.step(kRight);
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.continuing);
+  CHECK(d.target_heading_rad == Approx(target));
+  drv.s.heading_rad = -deg(12);
+  CHECK(drv.step(kNone).action == Action::TurnRight);
+  // Within the 5 degree tolerance: done; clear for 2 frames already -> forward at this heading.
+  drv.s.heading_rad = -deg(16);
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.reason == Reason::PathClear);
+  CHECK(d.target_heading_rad == Approx(-deg(16)));
+}
+
+TEST_CASE("navigation: after a turn, an unconfirmed clear view waits stopped", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 3;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  REQUIRE(drv.step(kRight).action == Action::TurnLeft);
+  drv.s.heading_rad = deg(20);  // reached while the blob is still in view
+  drv.step(kRight);             // -> another step (still blocked)
+  drv.s.heading_rad = deg(40);
+  Decision d = drv.step(kNone);  // reached; clear for only 1 frame
+  CHECK(d.action == Action::Stop);
+  CHECK(d.reason == Reason::ClearUnconfirmed);
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Stop);
+  CHECK(d.continuing);
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.target_heading_rad == Approx(deg(40)));
+}
+
+TEST_CASE("navigation: keeps the turn direction while the obstacle stays in view", "[navigation]") {
+  for (const bool keep : {true, false}) {
+    NavigationParams p;
+    p.confirm_frames = 1;
+    p.keep_turn_direction = keep;
+    Driver drv(p);
+    REQUIRE(drv.start_forward() > 0);
+    REQUIRE(drv.step(kLeft).action == Action::TurnRight);
+    drv.s.heading_rad = -deg(20);
+    // Step done; a wide obstacle's centre has crossed to the right half.
+    const Decision d = drv.step(kRight);
+    CAPTURE(keep);
+    if (keep) {
+      CHECK(d.action == Action::TurnRight);
+      CHECK(d.reason == Reason::KeepDirection);
+      CHECK(d.target_heading_rad == Approx(-deg(40)));
+    } else {
+      CHECK(d.action == Action::TurnLeft);
+      CHECK(d.reason == Reason::BlobRight);
+      CHECK(d.target_heading_rad == Approx(0.0).margin(1e-12));
+    }
+  }
+}
+
+TEST_CASE("navigation: blobs in both halves -> TURN_90 towards the freer side", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  auto turn90 = [&](int left_mm, int right_mm, const std::vector<Blob>& blobs) {
+    Driver drv(p);
+    drv.s.sonar_mm = {left_mm, kSonarNoEcho, right_mm};
+    drv.s.heading_rad = 3.0;
+    REQUIRE(drv.start_forward() > 0);
+    return drv.step(blobs);
+  };
+  // 1) side sonars: more free range on the left.
+  Decision d = turn90(2500, 600, kBoth);
+  CHECK(d.action == Action::Turn90Left);
+  CHECK(d.reason == Reason::BlobsBothSides);
+  CHECK(d.turn_angle_rad == Approx(kPi / 2));
+  CHECK(d.target_heading_rad == Approx(wrap_angle(3.0 + kPi / 2)));  // wrapped past +pi
+  CHECK(d.target_heading_rad < 0.0);
+  d = turn90(600, kSonarNoEcho, kBoth);  // no echo = free up to the maximum range
+  CHECK(d.action == Action::Turn90Right);
+  CHECK(d.turn_angle_rad == Approx(-kPi / 2));
+  // 2) sonars within side_margin_mm: the half with less blob area (kBoth: left 3000, right 1000).
+  CHECK(turn90(1000, 1050, kBoth).action == Action::Turn90Right);
+  const std::vector<Blob> more_right{blob(ImageSide::Left, 500), blob(ImageSide::Right, 900)};
+  CHECK(turn90(kSonarNoEcho, kSonarNoEcho, more_right).action == Action::Turn90Left);
+}
+
+TEST_CASE("navigation: TURN_90 tie goes the way of the previous turn", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 1;
+  const std::vector<Blob> even{blob(ImageSide::Left, 1000), blob(ImageSide::Right, 1000)};
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  REQUIRE(drv.step(kLeft).action == Action::TurnRight);  // previous turn: right
+  drv.s.heading_rad = -deg(20);
+  REQUIRE(drv.step(kNone).action == Action::Forward);
+  CHECK(drv.step(even).action == Action::Turn90Right);
+}
+
+TEST_CASE("navigation: sonar below the stop distance stops before anything else", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.stop_hold_ms = 300;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  drv.s.sonar_mm = {kSonarNoEcho, 150, 900};
+  Decision d = drv.step(kLeft);  // vision says turn right; the sonar wins
+  CHECK(d.action == Action::Stop);
+  CHECK(d.reason == Reason::SonarStop);
+  CHECK(d.sensor == Sensor::SonarCentre);
+  CHECK(d.sensor_value_mm == 150);
+  CHECK(d.vision.action == Action::TurnRight);
+  // Held for 300 ms = 6 frames at 20 Hz (5 more after the first).
+  for (int i = 0; i < 5; ++i) {
+    d = drv.step(kNone);
+    CHECK(d.action == Action::Stop);
+    CHECK(d.reason == Reason::SonarStop);
+    CHECK(d.continuing);
+  }
+  // Then decide: vision clear but the centre sonar still sees it -> no forward: turn 90
+  // towards the freer side (left: no echo).
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Turn90Left);
+  CHECK(d.reason == Reason::SonarAvoid);
+  CHECK(d.sensor == Sensor::SonarCentre);
+  CHECK(d.sensor_value_mm == 150);
+  // Turning in place next to the obstacle is allowed: no new stop while the sonar still sees it.
+  drv.s.heading_rad = deg(30);
+  CHECK(drv.step(kNone).action == Action::Turn90Left);
+}
+
+TEST_CASE("navigation: after a stop, vision decides when the sonar is clear", "[navigation]") {
+  NavigationParams p;
+  p.stop_hold_ms = 100;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  drv.s.sonar_mm = {kSonarNoEcho, 180, kSonarNoEcho};
+  REQUIRE(drv.step(kNone).action == Action::Stop);
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};  // a person walked away
+  CHECK(drv.step(kRight).action == Action::Stop);               // still holding (100 ms)
+  const Decision d = drv.step(kRight);
+  CHECK(d.action == Action::TurnLeft);
+  CHECK(d.reason == Reason::BlobRight);
+}
+
+TEST_CASE("navigation: side sonar below the avoid distance steers away", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 2;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  drv.s.sonar_mm = {250, 1500, 2000};  // left sonar between stop (200) and avoid (300)
+  Decision d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);  // not confirmed yet
+  CHECK(d.reason == Reason::ObstacleUnconfirmed);
+  d = drv.step(kNone);
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.reason == Reason::SonarAvoid);
+  CHECK(d.sensor == Sensor::SonarLeft);
+  CHECK(d.sensor_value_mm == 250);
+  // Never forward while a sonar is below the avoid distance, even with a clear view.
+  drv.s.heading_rad = -deg(20);
+  d = drv.step(kNone);
+  CHECK(d.action == Action::TurnRight);
+  drv.s.sonar_mm = {kSonarNoEcho, 1500, 2000};
+  drv.s.heading_rad = -deg(40);
+  for (int i = 0; i < 5 && d.action != Action::Forward; ++i) d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+}
+
+TEST_CASE("navigation: no-echo sonars do not block", "[navigation]") {
+  Driver drv;
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  REQUIRE(drv.start_forward() > 0);
+  for (int i = 0; i < 10; ++i) CHECK(drv.step(kNone).action == Action::Forward);
+}
+
+TEST_CASE("navigation: cliff stops from any state, then turns 90 away from it", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.stop_hold_ms = 100;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  REQUIRE(drv.step(kLeft).action == Action::TurnRight);  // turning when the cliff appears
+  drv.s.cliff_left = true;
+  Decision d = drv.step(kNone);
+  CHECK(d.action == Action::Stop);
+  CHECK(d.reason == Reason::Cliff);
+  CHECK(d.sensor == Sensor::CliffLeft);
+  CHECK(drv.step(kNone).action == Action::Stop);  // hold
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Turn90Right);  // away from the left cliff
+  CHECK(d.reason == Reason::Cliff);
+  // Still over the edge while turning: the turn goes on (only a new cliff edge stops).
+  drv.s.heading_rad = -deg(45);
+  CHECK(drv.step(kNone).action == Action::Turn90Right);
+  // Done turning but the flag is still set: never forward; turn again.
+  drv.s.heading_rad = -deg(90);
+  CHECK(drv.step(kNone).action == Action::Turn90Right);
+
+  Driver right(p);
+  REQUIRE(right.start_forward() > 0);
+  right.s.cliff_right = true;
+  d = right.step(kNone);
+  CHECK(d.action == Action::Stop);
+  CHECK(d.sensor == Sensor::CliffRight);
+  right.step(kNone);
+  CHECK(right.step(kNone).action == Action::Turn90Left);
+
+  Driver both(p);
+  both.s.sonar_mm = {400, kSonarNoEcho, 3000};
+  REQUIRE(both.start_forward() > 0);
+  both.s.cliff_left = both.s.cliff_right = true;
+  CHECK(both.step(kNone).sensor == Sensor::CliffBoth);
+  both.step(kNone);
+  CHECK(both.step(kNone).action == Action::Turn90Right);  // right sonar is freer
+}
+
+TEST_CASE("navigation: firmware e-stop event stops; its latched flag does not block forever",
+          "[navigation]") {
+  NavigationParams p;
+  p.stop_hold_ms = 100;
+  p.clear_frames = 1;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  drv.s.estop_event = true;
+  drv.s.estop_active = true;
+  Decision d = drv.step(kNone);
+  CHECK(d.action == Action::Stop);
+  CHECK(d.reason == Reason::EStop);
+  CHECK(d.sensor == Sensor::EStop);
+  CHECK(drv.step(kNone).action == Action::Stop);
+  // Flag still latched by the firmware (it clears on the next command), sensors clear:
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+  // A rising edge of the flag alone also stops.
+  drv.s.estop_active = false;
+  drv.step(kNone);
+  drv.s.estop_active = true;
+  CHECK(drv.step(kNone).reason == Reason::EStop);
+}
+
+TEST_CASE("navigation: link down stops and holds after the link returns", "[navigation]") {
+  NavigationParams p;
+  p.stop_hold_ms = 100;
+  p.clear_frames = 1;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  drv.s.link_up = false;
+  for (int i = 0; i < 5; ++i) {
+    const Decision d = drv.step(kNone);
+    CHECK(d.action == Action::Stop);
+    CHECK(d.reason == Reason::LinkDown);
+    CHECK(d.sensor == Sensor::Link);
+  }
+  drv.s.link_up = true;
+  CHECK(drv.step(kNone).action == Action::Stop);  // held 100 ms after the last link-down frame
+  CHECK(drv.step(kNone).action == Action::Forward);
+}
+
+TEST_CASE("navigation: a turn that never completes times out", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 1;
+  p.turn_timeout_ms = 1000;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  REQUIRE(drv.step(kLeft).action == Action::TurnRight);
+  int frames = 0;
+  Decision d;
+  do {
+    d = drv.step(kNone);  // heading stuck at 0 (wheels blocked)
+    ++frames;
+  } while (d.action == Action::TurnRight && frames < 100);
+  CHECK(frames == 20);  // 1000 ms at 20 Hz
+  CHECK(d.action == Action::Forward);
+}
+
+TEST_CASE("navigation: turn completion across the +-pi wrap", "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 1;
+  Driver drv(p);
+  drv.s.heading_rad = kPi - deg(5);
+  REQUIRE(drv.start_forward() > 0);
+  const Decision d = drv.step(kRight);  // turn left by 20 deg -> past +pi
+  REQUIRE(d.action == Action::TurnLeft);
+  CHECK(d.target_heading_rad == Approx(-kPi + deg(15)));
+  drv.s.heading_rad = kPi;
+  CHECK(drv.step(kNone).action == Action::TurnLeft);
+  drv.s.heading_rad = -kPi + deg(12);
+  CHECK(drv.step(kNone).action == Action::Forward);
+}
+
+TEST_CASE("navigation: describe() names the action, reason, evidence and sensor", "[navigation]") {
+  Decision d;
+  d.action = Action::Stop;
+  d.reason = Reason::SonarStop;
+  d.sensor = Sensor::SonarCentre;
+  d.sensor_value_mm = 150;
+  d.vision = NavigationPolicy::vision_rule(kBoth);
+  const std::string text = describe(d);
+  CHECK_THAT(text, Catch::StartsWith("STOP sonar_stop"));
+  CHECK_THAT(text, Catch::Contains("left 1 blobs 3000 px"));
+  CHECK_THAT(text, Catch::Contains("right 1 blobs 1000 px"));
+  CHECK_THAT(text, Catch::Contains("sonar_centre 150 mm"));
+  CHECK(std::string(to_string(Action::Turn90Right)) == "TURN_90_RIGHT");
+  CHECK(std::string(to_string(Reason::BlobsBothSides)) == "blobs_both_sides");
+  CHECK(std::string(to_string(Sensor::CliffBoth)) == "cliff_both");
+}
+
+TEST_CASE("navigation: reset returns to the startup state", "[navigation]") {
+  NavigationParams p;
+  p.clear_frames = 2;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() == 2);
+  drv.policy.reset();
+  const Decision d = drv.step(kNone);
+  CHECK(d.action == Action::Stop);
+  CHECK(d.reason == Reason::Startup);
+  CHECK(drv.step(kNone).action == Action::Forward);
+}
+
+TEST_CASE("navigation rejects bad parameters", "[navigation][badarg]") {
+  auto fails_with = [](void (*edit)(NavigationParams&), const char* text) {
+    NavigationParams p;
+    edit(p);
+    CHECK_THROWS_WITH(p.validate(), Catch::Contains(text));
+    CHECK_THROWS_AS(NavigationPolicy(p), Error);
+  };
+  fails_with([](NavigationParams& p) { p.stop_distance_mm = 0; },
+             "NavigationParams.stop_distance_mm must be > 0, got 0");
+  fails_with([](NavigationParams& p) { p.avoid_distance_mm = 150; },
+             "NavigationParams.avoid_distance_mm");
+  fails_with([](NavigationParams& p) { p.sonar_max_range_mm = 300; },
+             "NavigationParams.sonar_max_range_mm");
+  fails_with([](NavigationParams& p) { p.confirm_frames = 0; }, "NavigationParams.confirm_frames");
+  fails_with([](NavigationParams& p) { p.clear_frames = 0; }, "NavigationParams.clear_frames");
+  fails_with([](NavigationParams& p) { p.stop_hold_ms = -1; }, "NavigationParams.stop_hold_ms");
+  fails_with([](NavigationParams& p) { p.turn_step_deg = 90.0; }, "NavigationParams.turn_step_deg");
+  fails_with([](NavigationParams& p) { p.heading_tolerance_deg = 25.0; },
+             "NavigationParams.heading_tolerance_deg");
+  fails_with([](NavigationParams& p) { p.heading_tolerance_deg = 0.0; },
+             "NavigationParams.heading_tolerance_deg");
+  fails_with([](NavigationParams& p) { p.turn_timeout_ms = 0; },
+             "NavigationParams.turn_timeout_ms");
+  fails_with([](NavigationParams& p) { p.side_margin_mm = -1; }, "NavigationParams.side_margin_mm");
+  CHECK_NOTHROW(NavigationParams{}.validate());
+}
