@@ -1,1 +1,2 @@
-# odometry module: sources are added here as the module is implemented.
+# odometry module (include/svnav/odometry.hpp): encoder odometry fused with the compass (EKF)
+target_sources(svnav PRIVATE ${CMAKE_CURRENT_LIST_DIR}/odometry.cpp)
