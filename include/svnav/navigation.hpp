@@ -107,15 +107,23 @@ struct NavigationParams {
   void validate() const;
 };
 
+/// What the paper's vision rule says about one frame's blobs.
+enum class VisionAction : uint8_t {
+  Forward,    ///< no blob
+  TurnRight,  ///< blobs only in the left half
+  TurnLeft,   ///< blobs only in the right half
+  Turn90,     ///< blobs in both halves (the policy picks the direction)
+};
+
 /// The paper's per-frame vision rule, without sensors or state.
 struct VisionVerdict {
-  Action action = Action::Forward;  ///< Forward, TurnLeft, TurnRight or Turn90Left (both sides)
-  int left_blobs = 0;               ///< blobs whose centre is in the left half
-  int right_blobs = 0;              ///< blobs whose centre is in the right half
-  int left_area_px = 0;             ///< summed area of the left blobs, px
-  int right_area_px = 0;            ///< summed area of the right blobs, px
-  double nearest_depth_m = 0.0;     ///< smallest median depth over all blobs; 0 when none
-  int nearest_blob = -1;            ///< index of that blob in the input vector; -1 when none
+  VisionAction action = VisionAction::Forward;  ///< the rule's verdict
+  int left_blobs = 0;                           ///< blobs whose centre is in the left half
+  int right_blobs = 0;                          ///< blobs whose centre is in the right half
+  int left_area_px = 0;                         ///< summed area of the left blobs, px
+  int right_area_px = 0;                        ///< summed area of the right blobs, px
+  double nearest_depth_m = 0.0;  ///< smallest median depth over all blobs; 0 when none
+  int nearest_blob = -1;         ///< index of that blob in the input vector; -1 when none
 };
 
 /// One decision with its evidence.
@@ -138,13 +146,14 @@ struct Decision {
 
 /// "FORWARD", "TURN_LEFT", "TURN_RIGHT", "TURN_90_LEFT", "TURN_90_RIGHT", "STOP".
 const char* to_string(Action action);
+/// "FORWARD", "TURN_LEFT", "TURN_RIGHT", "TURN_90".
+const char* to_string(VisionAction action);
 /// Short snake_case name of a reason, e.g. "blob_left", "sonar_stop".
 const char* to_string(Reason reason);
 /// Short snake_case name of a sensor, e.g. "sonar_centre".
 const char* to_string(Sensor sensor);
-/// One line for logs and status displays, e.g.
-/// "TURN_RIGHT blob_left (left 2 blobs 5400 px, right 0 blobs 0 px, nearest 0.31 m) target 1.22
-/// rad".
+/// One line for logs and status displays, e.g. "TURN_RIGHT blob_left (vision TURN_RIGHT:
+/// left 2 blobs 5400 px, right 0 blobs 0 px, nearest 0.31 m) target 1.220 rad".
 std::string describe(const Decision& decision);
 
 /// The decision policy. Stateful (debounce counters, committed turns, stop holds); call decide()
@@ -158,8 +167,8 @@ class NavigationPolicy {
   /// Snapshot stamps must not decrease (assert).
   Decision decide(const std::vector<Blob>& blobs, const SensorSnapshot& sensors);
 
-  /// The paper's vision rule on one frame's blobs: no state, no sensors. For Turn90 it returns
-  /// Turn90Left; the direction is the policy's choice (see docs/navigation.md).
+  /// The paper's vision rule on one frame's blobs: no state, no sensors. This is the per-frame
+  /// decision to score against ground truth; decide() adds priorities, debouncing and commitment.
   static VisionVerdict vision_rule(const std::vector<Blob>& blobs);
 
   /// Back to the startup state (stopped, counters cleared).

@@ -139,6 +139,7 @@ class Segmenter {
   std::vector<int16_t> blob_disparities_;   ///< scratch for the median
   std::vector<Blob> blobs_;
   int rejected_components_ = 0;
+  bool labels_dirty_ = true;  ///< labels_ may hold non-zero labels from an earlier frame
 };
 
 }  // namespace svnav

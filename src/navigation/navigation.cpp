@@ -90,6 +90,20 @@ const char* to_string(Action action) {
   return "?";
 }
 
+const char* to_string(VisionAction action) {
+  switch (action) {
+    case VisionAction::Forward:
+      return "FORWARD";
+    case VisionAction::TurnLeft:
+      return "TURN_LEFT";
+    case VisionAction::TurnRight:
+      return "TURN_RIGHT";
+    case VisionAction::Turn90:
+      return "TURN_90";
+  }
+  return "?";
+}
+
 const char* to_string(Reason reason) {
   switch (reason) {
     case Reason::Startup:
@@ -147,22 +161,21 @@ const char* to_string(Sensor sensor) {
 }
 
 std::string describe(const Decision& d) {
-  char buf[256];
   const VisionVerdict& v = d.vision;
-  int n = std::snprintf(
-      buf, sizeof buf, "%s %s%s (left %d blobs %d px, right %d blobs %d px, nearest %.2f m)",
-      to_string(d.action), to_string(d.reason), d.continuing ? " cont" : "", v.left_blobs,
-      v.left_area_px, v.right_blobs, v.right_area_px, v.nearest_depth_m);
-  if (d.sensor != Sensor::None && n > 0 && n < static_cast<int>(sizeof buf)) {
-    n += std::snprintf(buf + n, sizeof buf - n, " %s", to_string(d.sensor));
-    if (d.sensor_value_mm != 0 && n < static_cast<int>(sizeof buf)) {
-      n += std::snprintf(buf + n, sizeof buf - n, " %d mm", d.sensor_value_mm);
-    }
+  std::string out = std::string(to_string(d.action)) + " " + to_string(d.reason);
+  if (d.continuing) out += " cont";
+  char buf[160];
+  std::snprintf(buf, sizeof buf,
+                " (vision %s: left %d blobs %d px, right %d blobs %d px, nearest %.2f m)",
+                to_string(v.action), v.left_blobs, v.left_area_px, v.right_blobs, v.right_area_px,
+                v.nearest_depth_m);
+  out += buf;
+  if (d.sensor != Sensor::None) {
+    out += std::string(" ") + to_string(d.sensor);
+    if (d.sensor_value_mm != 0) out += " " + std::to_string(d.sensor_value_mm) + " mm";
   }
-  if (n > 0 && n < static_cast<int>(sizeof buf)) {
-    std::snprintf(buf + n, sizeof buf - n, " target %.3f rad", d.target_heading_rad);
-  }
-  return buf;
+  std::snprintf(buf, sizeof buf, " target %.3f rad", d.target_heading_rad);
+  return out + buf;
 }
 
 NavigationPolicy::NavigationPolicy(const NavigationParams& params) : params_(params) {
@@ -192,11 +205,11 @@ VisionVerdict NavigationPolicy::vision_rule(const std::vector<Blob>& blobs) {
   }
   v.nearest_depth_m = v.nearest_blob >= 0 ? nearest : 0.0;
   if (v.left_blobs > 0 && v.right_blobs > 0) {
-    v.action = Action::Turn90Left;
+    v.action = VisionAction::Turn90;
   } else if (v.left_blobs > 0) {
-    v.action = Action::TurnRight;
+    v.action = VisionAction::TurnRight;
   } else if (v.right_blobs > 0) {
-    v.action = Action::TurnLeft;
+    v.action = VisionAction::TurnLeft;
   }
   return v;
 }
@@ -213,7 +226,7 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   const VisionVerdict vision = vision_rule(blobs);
   const NearestSonar sonar = nearest_sonar(s);
   const bool sonar_blocked = sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm;
-  if (vision.action != Action::Forward || sonar_blocked) {
+  if (vision.action != VisionAction::Forward || sonar_blocked) {
     ++obstacle_frames_;
     clear_frames_ = 0;
   } else {
@@ -269,13 +282,14 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     return start_turn(s.cliff_left ? Action::Turn90Right : Action::Turn90Left, Reason::Cliff,
                       sensor, 0, s);
   }
-  if (vision.action == Action::Turn90Left) {
+  if (vision.action == VisionAction::Turn90) {
     return start_turn90(Reason::BlobsBothSides, Sensor::None, 0, vision, s);
   }
-  if (vision.action != Action::Forward) {
-    return start_step(vision.action,
-                      vision.action == Action::TurnRight ? Reason::BlobLeft : Reason::BlobRight,
-                      Sensor::None, 0, s, after_turn);
+  if (vision.action == VisionAction::TurnRight) {
+    return start_step(Action::TurnRight, Reason::BlobLeft, Sensor::None, 0, s, after_turn);
+  }
+  if (vision.action == VisionAction::TurnLeft) {
+    return start_step(Action::TurnLeft, Reason::BlobRight, Sensor::None, 0, s, after_turn);
   }
   const NearestSonar sonar = nearest_sonar(s);
   if (sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm) {

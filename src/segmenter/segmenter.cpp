@@ -158,6 +158,15 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
                     band_mask_.ptr<uint8_t>(v), width);
     }
   }
+  blobs_.clear();
+  rejected_components_ = 0;
+  if (cv::countNonZero(band_mask_) == 0) {  // the usual frame while driving: nothing near
+    labels_.create(image_size_, CV_32S);
+    if (labels_dirty_) labels_.setTo(cv::Scalar(0));
+    labels_dirty_ = false;
+    return blobs_;
+  }
+  labels_dirty_ = true;
   const cv::Mat* components_of = &band_mask_;
   if (!dilation_kernel_.empty()) {
     cv::dilate(band_mask_, dilated_mask_, dilation_kernel_, {-1, -1}, 1, cv::BORDER_CONSTANT,
@@ -169,8 +178,6 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
   // the statistics the blobs need are gathered below in one pass over the foreground instead.
   const int n = cv::connectedComponents(*components_of, labels_, params_.connectivity, CV_32S);
   gather_components(*components_of, n);
-  blobs_.clear();
-  rejected_components_ = 0;
   for (int label = 1; label < n; ++label) {
     const ComponentStats& c = components_[label];
     if (c.support < params_.min_area_px) {

@@ -56,14 +56,14 @@ double deg(double d) {
 
 TEST_CASE("navigation: the paper's vision rule", "[navigation]") {
   VisionVerdict v = NavigationPolicy::vision_rule(kNone);
-  CHECK(v.action == Action::Forward);
+  CHECK(v.action == VisionAction::Forward);
   CHECK(v.nearest_blob == -1);
-  CHECK(NavigationPolicy::vision_rule(kLeft).action == Action::TurnRight);
-  CHECK(NavigationPolicy::vision_rule(kRight).action == Action::TurnLeft);
+  CHECK(NavigationPolicy::vision_rule(kLeft).action == VisionAction::TurnRight);
+  CHECK(NavigationPolicy::vision_rule(kRight).action == VisionAction::TurnLeft);
   const std::vector<Blob> three{blob(ImageSide::Left, 500, 0.35), blob(ImageSide::Right, 800, 0.25),
                                 blob(ImageSide::Left, 700, 0.31)};
   v = NavigationPolicy::vision_rule(three);
-  CHECK(v.action == Action::Turn90Left);
+  CHECK(v.action == VisionAction::Turn90);
   CHECK(v.left_blobs == 2);
   CHECK(v.right_blobs == 1);
   CHECK(v.left_area_px == 1200);
@@ -71,7 +71,7 @@ TEST_CASE("navigation: the paper's vision rule", "[navigation]") {
   CHECK(v.nearest_blob == 1);
   CHECK(v.nearest_depth_m == Approx(0.25));
   const std::vector<Blob> two_left{blob(ImageSide::Left), blob(ImageSide::Left)};
-  CHECK(NavigationPolicy::vision_rule(two_left).action == Action::TurnRight);
+  CHECK(NavigationPolicy::vision_rule(two_left).action == VisionAction::TurnRight);
 }
 
 TEST_CASE("navigation: starts stopped, drives forward once the path is confirmed clear",
@@ -112,7 +112,7 @@ TEST_CASE("navigation: blob left -> turn right, blob right -> turn left", "[navi
     CHECK(d.reason == (left ? Reason::BlobLeft : Reason::BlobRight));
     CHECK(d.turn_angle_rad == Approx(left ? -deg(20) : deg(20)));
     CHECK(d.target_heading_rad == Approx(1.0 + d.turn_angle_rad));
-    CHECK(d.vision.action == (left ? Action::TurnRight : Action::TurnLeft));
+    CHECK(d.vision.action == (left ? VisionAction::TurnRight : VisionAction::TurnLeft));
     CHECK(d.sensor == Sensor::None);
   }
 }
@@ -125,7 +125,7 @@ TEST_CASE("navigation: one noisy frame does not interrupt forward driving", "[na
   Decision d = drv.step(kLeft);
   CHECK(d.action == Action::Forward);
   CHECK(d.reason == Reason::ObstacleUnconfirmed);
-  CHECK(d.vision.action == Action::TurnRight);  // the raw verdict is still reported
+  CHECK(d.vision.action == VisionAction::TurnRight);  // the raw verdict is still reported
   d = drv.step(kNone);
   CHECK(d.action == Action::Forward);
   CHECK(d.reason == Reason::PathClear);
@@ -259,7 +259,7 @@ TEST_CASE("navigation: sonar below the stop distance stops before anything else"
   CHECK(d.reason == Reason::SonarStop);
   CHECK(d.sensor == Sensor::SonarCentre);
   CHECK(d.sensor_value_mm == 150);
-  CHECK(d.vision.action == Action::TurnRight);
+  CHECK(d.vision.action == VisionAction::TurnRight);
   // Held for 300 ms = 6 frames at 20 Hz (5 more after the first).
   for (int i = 0; i < 5; ++i) {
     d = drv.step(kNone);
@@ -450,12 +450,13 @@ TEST_CASE("navigation: describe() names the action, reason, evidence and sensor"
   d.vision = NavigationPolicy::vision_rule(kBoth);
   const std::string text = describe(d);
   CHECK_THAT(text, Catch::StartsWith("STOP sonar_stop"));
-  CHECK_THAT(text, Catch::Contains("left 1 blobs 3000 px"));
+  CHECK_THAT(text, Catch::Contains("vision TURN_90: left 1 blobs 3000 px"));
   CHECK_THAT(text, Catch::Contains("right 1 blobs 1000 px"));
   CHECK_THAT(text, Catch::Contains("sonar_centre 150 mm"));
   CHECK(std::string(to_string(Action::Turn90Right)) == "TURN_90_RIGHT");
   CHECK(std::string(to_string(Reason::BlobsBothSides)) == "blobs_both_sides");
   CHECK(std::string(to_string(Sensor::CliffBoth)) == "cliff_both");
+  CHECK(std::string(to_string(VisionAction::Turn90)) == "TURN_90");
 }
 
 TEST_CASE("navigation: reset returns to the startup state", "[navigation]") {

@@ -236,6 +236,10 @@ TEST_CASE("segmenter: invalid pixels are ignored and small holes are filled", "[
   p.min_area_px = 1;
   Segmenter raw(level_rig(), p);
   CHECK(raw.segment(d).size() > 10);
+  // An empty frame after a busy one leaves no stale labels behind.
+  CHECK(raw.segment(empty_map()).empty());
+  CHECK(raw.rejected_components() == 0);
+  CHECK(cv::countNonZero(raw.labels()) == 0);
 }
 
 TEST_CASE("segmenter: negative and zero disparities are not obstacles", "[segmenter]") {
