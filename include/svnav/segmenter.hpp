@@ -117,9 +117,15 @@ class Segmenter {
     int support = 0;  ///< in-band pixels among them
     int x0 = std::numeric_limits<int>::max(), x1 = -1, y0 = -1, y1 = -1;  ///< inclusive bbox
     int64_t sum_u = 0, sum_v = 0;  ///< sums of the in-band pixel coordinates
+    int offset = -1;               ///< start of its disparities in blob_disparities_; -1: too small
+    int fill = -1;                 ///< next free slot while collecting
   };
-  void gather_components(const cv::Mat& components_of, int n);
-  void measure_blob(const cv::Mat& disparity_px16, int label, const ComponentStats& c);
+  struct Run {  ///< foreground pixels [u0, u1) of row v, all in component `label`
+    int v, u0, u1, label;
+  };
+  void gather_runs(const cv::Mat& components_of, int n);
+  void collect_disparities(const cv::Mat& disparity_px16);
+  void add_blob(int label);
 
   SegmenterParams params_;
   cv::Size image_size_;
@@ -136,7 +142,8 @@ class Segmenter {
   cv::Mat dilated_mask_;                    ///< CV_8U
   cv::Mat labels_;                          ///< CV_32S
   std::vector<ComponentStats> components_;  ///< per label of the last frame
-  std::vector<int16_t> blob_disparities_;   ///< scratch for the median
+  std::vector<Run> runs_;                   ///< foreground runs with in-band pixels
+  std::vector<int16_t> blob_disparities_;   ///< in-band disparities of the blobs, by component
   std::vector<Blob> blobs_;
   int rejected_components_ = 0;
   bool labels_dirty_ = true;  ///< labels_ may hold non-zero labels from an earlier frame

@@ -177,14 +177,14 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
   // an empty mask (fixed per-call overhead, measured with 1 thread), connectedComponents ~0.3 ms;
   // the statistics the blobs need are gathered below in one pass over the foreground instead.
   const int n = cv::connectedComponents(*components_of, labels_, params_.connectivity, CV_32S);
-  gather_components(*components_of, n);
+  gather_runs(*components_of, n);
+  collect_disparities(disparity_px16);
   for (int label = 1; label < n; ++label) {
-    const ComponentStats& c = components_[label];
-    if (c.support < params_.min_area_px) {
+    if (components_[label].offset < 0) {
       ++rejected_components_;
-      continue;
+    } else {
+      add_blob(label);
     }
-    measure_blob(disparity_px16, label, c);
   }
   std::sort(blobs_.begin(), blobs_.end(), [](const Blob& a, const Blob& b) {
     return a.area_px != b.area_px ? a.area_px > b.area_px : a.label < b.label;
@@ -192,8 +192,9 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
   return blobs_;
 }
 
-void Segmenter::gather_components(const cv::Mat& components_of, int n) {
+void Segmenter::gather_runs(const cv::Mat& components_of, int n) {
   components_.assign(static_cast<std::size_t>(n), ComponentStats{});
+  runs_.clear();
   const int width = image_size_.width, height = image_size_.height;
   for (int v = 0; v < height; ++v) {
     const uint8_t* fg = components_of.ptr<uint8_t>(v);
@@ -223,7 +224,8 @@ void Segmenter::gather_components(const cv::Mat& components_of, int n) {
         support += in;
         sum_u += in * u;
       }
-      ComponentStats& c = components_[lab[start]];
+      const int label = lab[start];
+      ComponentStats& c = components_[label];
       c.area += u - start;
       c.x0 = std::min(c.x0, start);
       c.x1 = std::max(c.x1, u - 1);
@@ -232,39 +234,51 @@ void Segmenter::gather_components(const cv::Mat& components_of, int n) {
       c.support += support;
       c.sum_u += sum_u;
       c.sum_v += static_cast<int64_t>(support) * v;
+      if (support > 0) runs_.push_back({v, start, u, label});
+    }
+  }
+  // Components with enough in-band pixels get a slice of the disparity buffer.
+  int total = 0;
+  for (ComponentStats& c : components_) {
+    if (c.support >= params_.min_area_px) {
+      c.offset = total;
+      c.fill = total;
+      total += c.support;
+    }
+  }
+  if (blob_disparities_.size() < static_cast<std::size_t>(total)) {
+    blob_disparities_.resize(static_cast<std::size_t>(total));
+  }
+}
+
+void Segmenter::collect_disparities(const cv::Mat& disparity_px16) {
+  int16_t* out = blob_disparities_.data();
+  for (const Run& run : runs_) {
+    ComponentStats& c = components_[run.label];
+    if (c.offset < 0) continue;
+    const uint8_t* in_band = band_mask_.ptr<uint8_t>(run.v);
+    const int16_t* d = disparity_px16.ptr<int16_t>(run.v);
+    for (int u = run.u0; u < run.u1; ++u) {
+      if (in_band[u]) out[c.fill++] = d[u];
     }
   }
 }
 
-void Segmenter::measure_blob(const cv::Mat& disparity_px16, int label, const ComponentStats& c) {
-  const cv::Rect bbox(c.x0, c.y0, c.x1 - c.x0 + 1, c.y1 - c.y0 + 1);
-  // Branch-free gather of the blob's in-band disparities (the buffer only grows, to the largest
-  // bounding box seen).
-  if (blob_disparities_.size() < static_cast<std::size_t>(bbox.area())) {
-    blob_disparities_.resize(static_cast<std::size_t>(bbox.area()));
-  }
-  int16_t* out = blob_disparities_.data();
-  int area = 0;
-  for (int v = bbox.y; v < bbox.y + bbox.height; ++v) {
-    const int* lab = labels_.ptr<int>(v);
-    const uint8_t* in_band = band_mask_.ptr<uint8_t>(v);
-    const int16_t* d = disparity_px16.ptr<int16_t>(v);
-    for (int u = bbox.x; u < bbox.x + bbox.width; ++u) {
-      out[area] = d[u];
-      area += (lab[u] == label) & (in_band[u] != 0);
-    }
-  }
-  assert(area == c.support);
+void Segmenter::add_blob(int label) {
+  const ComponentStats& c = components_[label];
+  assert(c.fill - c.offset == c.support);
+  const int area = c.support;
   Blob blob;
   blob.label = label;
-  blob.bbox_px = bbox;
+  blob.bbox_px = {c.x0, c.y0, c.x1 - c.x0 + 1, c.y1 - c.y0 + 1};
   blob.centre_px = {static_cast<double>(c.sum_u) / area, static_cast<double>(c.sum_v) / area};
   blob.area_px = area;
   blob.filled_area_px = c.area;
-  int16_t* mid = out + area / 2;
-  std::nth_element(out, mid, out + area);
+  int16_t* first = blob_disparities_.data() + c.offset;
+  int16_t* mid = first + area / 2;
+  std::nth_element(first, mid, first + area);
   const double median_px = static_cast<double>(*mid) / kDisparityScale;
-  const double max_px = static_cast<double>(*std::max_element(mid, out + area)) / kDisparityScale;
+  const double max_px = static_cast<double>(*std::max_element(mid, first + area)) / kDisparityScale;
   blob.median_depth_m = depth_from_disparity(focal_px_, baseline_m_, median_px);
   blob.min_depth_m = depth_from_disparity(focal_px_, baseline_m_, max_px);
   const double z = blob.median_depth_m;

@@ -97,12 +97,19 @@ int main(int argc, char** argv) {
     synthetic_blobs = b.size();
   });
 
+  // Nothing in the band (the usual frame while driving): background beyond 0.40 m only.
+  cv::Mat far(480, 640, CV_16S, cv::Scalar(16 * 20));
+  const Timing empty = time_it(runs, [&](int i) {
+    sensors.stamp_ns = static_cast<int64_t>(3 * runs + i) * 33000000;
+    policy.decide(segmenter.segment(far), sensors);
+  });
+
   std::printf(
       "{\"bench\":\"segment_decide\",\"runs\":%d,\"aloe_median_ms\":%.3f,\"aloe_p95_ms\":%.3f,"
       "\"aloe_band_pixels\":%d,\"aloe_blobs\":%zu,\"aloe_rejected_components\":%d,"
       "\"decide_median_ms\":%.4f,\"synthetic_median_ms\":%.3f,\"synthetic_p95_ms\":%.3f,"
-      "\"synthetic_blobs\":%zu}\n",
+      "\"synthetic_blobs\":%zu,\"empty_median_ms\":%.3f}\n",
       runs, aloe.median_ms, aloe.p95_ms, band_pixels, blobs, rejected, decide_only.median_ms,
-      synth.median_ms, synth.p95_ms, synthetic_blobs);
+      synth.median_ms, synth.p95_ms, synthetic_blobs, empty.median_ms);
   return 0;
 }
