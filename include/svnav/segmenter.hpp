@@ -117,8 +117,7 @@ class Segmenter {
     int support = 0;  ///< in-band pixels among them
     int x0 = std::numeric_limits<int>::max(), x1 = -1, y0 = -1, y1 = -1;  ///< inclusive bbox
     int64_t sum_u = 0, sum_v = 0;  ///< sums of the in-band pixel coordinates
-    int offset = -1;               ///< start of its disparities in blob_disparities_; -1: too small
-    int fill = -1;                 ///< next free slot while collecting
+    int slot = -1;                 ///< its histogram in histograms_; -1: too small for a blob
   };
   struct Run {  ///< foreground pixels [u0, u1) of row v, all in component `label`
     int v, u0, u1, label;
@@ -143,7 +142,7 @@ class Segmenter {
   cv::Mat labels_;                          ///< CV_32S
   std::vector<ComponentStats> components_;  ///< per label of the last frame
   std::vector<Run> runs_;                   ///< foreground runs with in-band pixels
-  std::vector<int16_t> blob_disparities_;   ///< in-band disparities of the blobs, by component
+  std::vector<int> histograms_;             ///< per blob: counts of each band disparity (1/16 px)
   std::vector<Blob> blobs_;
   int rejected_components_ = 0;
   bool labels_dirty_ = true;  ///< labels_ may hold non-zero labels from an earlier frame

@@ -64,8 +64,9 @@ void SegmenterParams::validate() const {
 
 Segmenter::Segmenter(const StereoRig& rig, const SegmenterParams& params) : params_(params) {
   params_.validate();
-  require(rig.image_size.width > 0 && rig.image_size.height > 0,
-          "Segmenter: StereoRig.image_size must be positive");
+  require(rig.image_size.width > 0 && rig.image_size.height > 0 && rig.image_size.width <= 32768 &&
+              rig.image_size.height <= 32768,
+          "Segmenter: StereoRig.image_size must be in 1..32768 px per side");
   require(rig.P1.rows == 3 && rig.P1.cols == 4 && rig.P1.type() == CV_64F,
           "Segmenter: StereoRig.P1 must be a 3x4 CV_64F matrix");
   require(rig.baseline_m > 0.0, "Segmenter: StereoRig.baseline_m must be > 0");
@@ -180,7 +181,7 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
   gather_runs(*components_of, n);
   collect_disparities(disparity_px16);
   for (int label = 1; label < n; ++label) {
-    if (components_[label].offset < 0) {
+    if (components_[label].slot < 0) {
       ++rejected_components_;
     } else {
       add_blob(label);
@@ -215,14 +216,17 @@ void Segmenter::gather_runs(const cv::Mat& components_of, int n) {
         ++u;
         continue;
       }
-      // A run of foreground pixels in one row is connected, so it is one component.
+      // A run of foreground pixels in one row is connected, so it is one component. memchr
+      // finds its end with SIMD; the in-band count and sum below vectorise.
       const int start = u;
+      const void* zero = std::memchr(fg + start, 0, static_cast<std::size_t>(width - start));
+      u = zero ? static_cast<int>(static_cast<const uint8_t*>(zero) - fg) : width;
       int support = 0;
-      int64_t sum_u = 0;
-      for (; u < width && fg[u]; ++u) {
-        const int in = in_band[u] != 0;
+      int sum_u = 0;  // < width^2 / 2 fits: width <= 32768 (constructor)
+      for (int k = start; k < u; ++k) {
+        const int in = in_band[k] & 1;
         support += in;
-        sum_u += in * u;
+        sum_u += in * k;
       }
       const int label = lab[start];
       ComponentStats& c = components_[label];
@@ -237,36 +241,34 @@ void Segmenter::gather_runs(const cv::Mat& components_of, int n) {
       if (support > 0) runs_.push_back({v, start, u, label});
     }
   }
-  // Components with enough in-band pixels get a slice of the disparity buffer.
-  int total = 0;
+  // Components with enough in-band pixels get a disparity histogram (band values only, exact
+  // to 1/16 px): the median then costs one pass over the histogram, not a selection over the
+  // pixels.
+  int slots = 0;
   for (ComponentStats& c : components_) {
-    if (c.support >= params_.min_area_px) {
-      c.offset = total;
-      c.fill = total;
-      total += c.support;
-    }
+    if (c.support >= params_.min_area_px) c.slot = slots++;
   }
-  if (blob_disparities_.size() < static_cast<std::size_t>(total)) {
-    blob_disparities_.resize(static_cast<std::size_t>(total));
-  }
+  const std::size_t bins = static_cast<std::size_t>(band_max_px16_ - band_min_px16_ + 1);
+  if (histograms_.size() < bins * slots) histograms_.resize(bins * slots);
+  std::fill(histograms_.begin(), histograms_.begin() + bins * slots, 0);
 }
 
 void Segmenter::collect_disparities(const cv::Mat& disparity_px16) {
-  int16_t* out = blob_disparities_.data();
+  const std::size_t bins = static_cast<std::size_t>(band_max_px16_ - band_min_px16_ + 1);
   for (const Run& run : runs_) {
-    ComponentStats& c = components_[run.label];
-    if (c.offset < 0) continue;
+    const int slot = components_[run.label].slot;
+    if (slot < 0) continue;
+    int* hist = histograms_.data() + bins * slot - band_min_px16_;
     const uint8_t* in_band = band_mask_.ptr<uint8_t>(run.v);
     const int16_t* d = disparity_px16.ptr<int16_t>(run.v);
     for (int u = run.u0; u < run.u1; ++u) {
-      if (in_band[u]) out[c.fill++] = d[u];
+      if (in_band[u]) ++hist[d[u]];
     }
   }
 }
 
 void Segmenter::add_blob(int label) {
   const ComponentStats& c = components_[label];
-  assert(c.fill - c.offset == c.support);
   const int area = c.support;
   Blob blob;
   blob.label = label;
@@ -274,11 +276,17 @@ void Segmenter::add_blob(int label) {
   blob.centre_px = {static_cast<double>(c.sum_u) / area, static_cast<double>(c.sum_v) / area};
   blob.area_px = area;
   blob.filled_area_px = c.area;
-  int16_t* first = blob_disparities_.data() + c.offset;
-  int16_t* mid = first + area / 2;
-  std::nth_element(first, mid, first + area);
-  const double median_px = static_cast<double>(*mid) / kDisparityScale;
-  const double max_px = static_cast<double>(*std::max_element(mid, first + area)) / kDisparityScale;
+  // Median: the element of rank area / 2 in ascending disparity (the upper middle for an even
+  // count); maximum: the highest non-empty bin.
+  const int bins = band_max_px16_ - band_min_px16_ + 1;
+  const int* hist = histograms_.data() + static_cast<std::size_t>(bins) * c.slot;
+  int median_bin = 0, seen = 0;
+  while (seen + hist[median_bin] <= area / 2) seen += hist[median_bin++];
+  int max_bin = bins - 1;
+  while (hist[max_bin] == 0) --max_bin;
+  assert(median_bin <= max_bin);
+  const double median_px = static_cast<double>(band_min_px16_ + median_bin) / kDisparityScale;
+  const double max_px = static_cast<double>(band_min_px16_ + max_bin) / kDisparityScale;
   blob.median_depth_m = depth_from_disparity(focal_px_, baseline_m_, median_px);
   blob.min_depth_m = depth_from_disparity(focal_px_, baseline_m_, max_px);
   const double z = blob.median_depth_m;

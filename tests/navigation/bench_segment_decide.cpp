@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -22,22 +23,33 @@ using namespace svnav;
 namespace {
 
 struct Timing {
-  double median_ms;
-  double p95_ms;
+  double median_ms;      // wall clock
+  double p95_ms;         // wall clock
+  double cpu_median_ms;  // this thread's CPU time: robust against other load on the machine
 };
+
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 template <typename F>
 Timing time_it(int runs, F&& f) {
-  std::vector<double> ms;
-  ms.reserve(runs);
+  std::vector<double> wall, cpu;
+  wall.reserve(runs);
+  cpu.reserve(runs);
   for (int i = 0; i < runs; ++i) {
+    const double c0 = thread_cpu_ms();
     const auto t0 = std::chrono::steady_clock::now();
     f(i);
     const auto t1 = std::chrono::steady_clock::now();
-    ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    cpu.push_back(thread_cpu_ms() - c0);
+    wall.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
   }
-  std::sort(ms.begin(), ms.end());
-  return {ms[ms.size() / 2], ms[ms.size() * 95 / 100]};
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  return {wall[wall.size() / 2], wall[wall.size() * 95 / 100], cpu[cpu.size() / 2]};
 }
 
 }  // namespace
@@ -62,7 +74,12 @@ int main(int argc, char** argv) {
   // A rig whose 0.20-0.40 m band covers the Aloe's nearest leaves: disparity 40..80 px.
   const double baseline = 0.063, focal = 80.0 * 0.20 / baseline;
   StereoRig rig = StereoRig::ideal({640, 480}, focal, baseline);
-  Segmenter segmenter(rig);
+  // The Aloe is a plant on a table, not a floor scene: no floor rejection (with this short focal
+  // length the default mount would see the floor in the band). The per-pixel bound costs the
+  // same as the scalar band.
+  SegmenterParams params;
+  params.reject_floor = false;
+  Segmenter segmenter(rig, params);
   NavigationPolicy policy;
   SensorSnapshot sensors;
   std::size_t blobs = 0;
@@ -106,10 +123,12 @@ int main(int argc, char** argv) {
 
   std::printf(
       "{\"bench\":\"segment_decide\",\"runs\":%d,\"aloe_median_ms\":%.3f,\"aloe_p95_ms\":%.3f,"
+      "\"aloe_cpu_median_ms\":%.3f,"
       "\"aloe_band_pixels\":%d,\"aloe_blobs\":%zu,\"aloe_rejected_components\":%d,"
       "\"decide_median_ms\":%.4f,\"synthetic_median_ms\":%.3f,\"synthetic_p95_ms\":%.3f,"
-      "\"synthetic_blobs\":%zu,\"empty_median_ms\":%.3f}\n",
-      runs, aloe.median_ms, aloe.p95_ms, band_pixels, blobs, rejected, decide_only.median_ms,
-      synth.median_ms, synth.p95_ms, synthetic_blobs, empty.median_ms);
+      "\"synthetic_cpu_median_ms\":%.3f,\"synthetic_blobs\":%zu,\"empty_median_ms\":%.3f}\n",
+      runs, aloe.median_ms, aloe.p95_ms, aloe.cpu_median_ms, band_pixels, blobs, rejected,
+      decide_only.median_ms, synth.median_ms, synth.p95_ms, synth.cpu_median_ms, synthetic_blobs,
+      empty.median_ms);
   return 0;
 }
