@@ -76,10 +76,10 @@ struct Blob {
   ImageSide side = ImageSide::Left;  ///< half it belongs to (SegmenterParams::side_rule)
 };
 
-/// Turns disparity maps into near-obstacle blobs. Stateful: keeps its buffers between frames,
-/// so after warm-up the Segmenter allocates nothing per frame (OpenCV's connected components
-/// still allocate their label-equivalence table internally per call). Not thread-safe; use one
-/// Segmenter per thread.
+/// Turns disparity maps into near-obstacle blobs. Stateful: keeps its masks, labels, run list
+/// and histograms between frames; after warm-up none of them is reallocated (OpenCV's dilate and
+/// connected components still allocate small internal tables per call). Not thread-safe; use
+/// one Segmenter per thread.
 class Segmenter {
  public:
   /// Precomputes the disparity band and, with floor/height rejection, a per-pixel minimum

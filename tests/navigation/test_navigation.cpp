@@ -365,7 +365,7 @@ TEST_CASE("navigation: cliff stops from any state, then turns 90 away from it", 
   CHECK(both.step(kNone).action == Action::Turn90Right);  // right sonar is freer
 }
 
-TEST_CASE("navigation: firmware e-stop event stops; its latched flag does not block forever",
+TEST_CASE("navigation: firmware e-stop event stops and its latched flag does not block forever",
           "[navigation]") {
   NavigationParams p;
   p.stop_hold_ms = 100;
