@@ -38,7 +38,7 @@ enum class Reason : uint8_t {
   BlobLeft,             ///< blobs only in the left half: turn right
   BlobRight,            ///< blobs only in the right half: turn left
   BlobsBothSides,       ///< blobs in both halves: turn 90 degrees
-  KeepDirection,        ///< obstacle still in view after a turn step: keep turning the same way
+  KeepDirection,        ///< blobs still in view after a turn step: keep turning the same way
   ObstacleUnconfirmed,  ///< obstacle seen for fewer than `confirm_frames` frames: keep forward
   ClearUnconfirmed,     ///< path clear for fewer than `clear_frames` frames: wait stopped
   SonarAvoid,           ///< vision clear, a sonar below avoid_distance_mm: turn away from it

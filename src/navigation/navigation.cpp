@@ -297,8 +297,10 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     if (sonar.index == kSonarCentre) {
       return start_turn90(Reason::SonarAvoid, sensor, sonar.range_mm, vision, s);
     }
+    // No direction hysteresis here: a side sonar measures where the obstacle is, it does not
+    // flicker across the image split like a blob centroid.
     return start_step(sonar.index == kSonarLeft ? Action::TurnRight : Action::TurnLeft,
-                      Reason::SonarAvoid, sensor, sonar.range_mm, s, after_turn);
+                      Reason::SonarAvoid, sensor, sonar.range_mm, s, false);
   }
   if (clear_frames_ >= params_.clear_frames) {
     mode_ = Mode::Forward;

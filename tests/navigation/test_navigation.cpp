@@ -317,6 +317,21 @@ TEST_CASE("navigation: side sonar below the avoid distance steers away", "[navig
   CHECK(d.action == Action::Forward);
 }
 
+TEST_CASE("navigation: sonar avoidance turns away even right after a turn the other way",
+          "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  REQUIRE(drv.step(kRight).action == Action::TurnLeft);
+  drv.s.heading_rad = deg(20);
+  drv.s.sonar_mm = {260, kSonarNoEcho, kSonarNoEcho};  // now something close on the left
+  const Decision d = drv.step(kNone);
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.reason == Reason::SonarAvoid);
+  CHECK(d.sensor == Sensor::SonarLeft);
+}
+
 TEST_CASE("navigation: no-echo sonars do not block", "[navigation]") {
   Driver drv;
   drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
