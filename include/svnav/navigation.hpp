@@ -50,15 +50,15 @@ enum class Reason : uint8_t {
 
 /// A sensor a decision refers to.
 enum class Sensor : uint8_t {
-  None,
-  SonarLeft,
-  SonarCentre,
-  SonarRight,
-  CliffLeft,
-  CliffRight,
-  CliffBoth,
-  EStop,
-  Link,
+  None,         ///< the decision comes from vision alone
+  SonarLeft,    ///< left (+30 deg) sonar
+  SonarCentre,  ///< centre sonar
+  SonarRight,   ///< right (-30 deg) sonar
+  CliffLeft,    ///< left IR cliff sensor
+  CliffRight,   ///< right IR cliff sensor
+  CliffBoth,    ///< both cliff sensors
+  EStop,        ///< firmware e-stop flag or event
+  Link,         ///< the serial link to the motion board
 };
 
 /// Index of each sonar in SensorSnapshot::sonar_mm.
@@ -74,8 +74,8 @@ struct SensorSnapshot {
   std::array<int, 3> sonar_mm{kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
   bool cliff_left = false;   ///< left IR cliff sensor sees no floor
   bool cliff_right = false;  ///< right IR cliff sensor sees no floor
-  bool estop_active =
-      false;                 ///< firmware STATUS e-stop flag (the policy reacts to its rising edge)
+  /// Firmware STATUS e-stop flag (the policy reacts to its rising edge).
+  bool estop_active = false;
   bool estop_event = false;  ///< an e-stop EVENT arrived since the previous snapshot
   bool link_up = true;       ///< the host hears the motion board (STATUS not timed out)
   double heading_rad = 0.0;  ///< robot heading, counter-clockwise-positive, rad (any fixed frame)
