@@ -1,5 +1,14 @@
-# Firmware tests. The size check runs avr-size on each ELF and fails when flash or RAM use leaves
-# less headroom than the firmware budget (RAM: at least 25 % free for the stack).
+# Firmware tests.
+#  - fwlogic (label unit): the portable board logic (firmware/common/fwlogic) compiled for the
+#    host, the same sources the AVR build uses.
+#  - firmware (label firmware): the real ELFs on simulated ATmega328Ps (src/avrsim, libsimavr).
+#  - size checks (labels firmware;unit): avr-size on each ELF fails when flash or RAM use leaves
+#    less headroom than the firmware budget (RAM: at least 25 % free for the stack).
+if(SVNAV_FWLOGIC_SOURCES)
+  svnav_add_test(fwlogic SOURCES test_fwlogic.cpp ${SVNAV_FWLOGIC_SOURCES} LABELS unit)
+  target_include_directories(test_fwlogic PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR})
+endif()
+
 if(NOT SVNAV_BUILD_FIRMWARE)
   return()
 endif()
@@ -11,3 +20,10 @@ foreach(board ${SVNAV_FIRMWARE_BOARDS})
   set_tests_properties("firmware/${board} fits the ATmega328P with RAM headroom"
     PROPERTIES LABELS "firmware;unit")
 endforeach()
+
+if(TARGET svnav_avrsim)
+  svnav_add_test(firmware SOURCES test_firmware_sim.cpp LIBS svnav_avrsim LABELS firmware)
+  target_include_directories(test_firmware PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR})
+  target_compile_definitions(test_firmware PRIVATE SVNAV_FIRMWARE_DIR="${SVNAV_FIRMWARE_DIR}")
+  add_dependencies(test_firmware svnav_firmware)
+endif()

@@ -1,6 +1,10 @@
-# link module tests (label unit): protocol.h, the frame decoder, streams, and a short
-# fixed-seed fuzz run of the frame decoder.
-svnav_add_test(link SOURCES test_protocol.cpp test_frame_stream.cpp test_streams.cpp LABELS unit)
+# link module tests (label unit): protocol.h, the frame decoder, streams, RobotLink against the
+# real board logic, and a short fixed-seed fuzz run of the frame decoder.
+svnav_add_test(link
+  SOURCES test_protocol.cpp test_frame_stream.cpp test_streams.cpp test_robot_link.cpp
+          ${SVNAV_FWLOGIC_SOURCES}
+  LABELS unit)
+target_include_directories(test_link PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR})
 
 # libFuzzer target, built with clang++ when it is installed (libclang-rt-14-dev provides the
 # fuzzer runtime); the suite runs it for a fixed seed and a fixed number of inputs. Without
