@@ -29,5 +29,11 @@ function(svnav_avr_firmware board)
     COMMENT "Flash/RAM use of ${board} (${SVNAV_AVR_MCU}):")
 endfunction()
 
-svnav_avr_firmware(encoder_board SOURCES encoder_board/main.cpp)
-svnav_avr_firmware(motion_board SOURCES motion_board/main.cpp)
+# Portable board logic (the same list the host build compiles) plus the AVR glue.
+include(${CMAKE_CURRENT_SOURCE_DIR}/common/host.cmake)
+set(SVNAV_AVR_HAL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/common/avr_hal/hal.cpp)
+
+svnav_avr_firmware(encoder_board
+  SOURCES encoder_board/main.cpp ${SVNAV_AVR_HAL_SOURCES} ${SVNAV_FWLOGIC_SOURCES})
+svnav_avr_firmware(motion_board
+  SOURCES motion_board/main.cpp ${SVNAV_AVR_HAL_SOURCES} ${SVNAV_FWLOGIC_SOURCES})

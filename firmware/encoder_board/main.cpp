@@ -1,12 +1,70 @@
-// Encoder board (board A) placeholder: proves the avr-gcc toolchain wiring. It blinks the
-// on-board LED (PB5, Arduino pin 13) at 1 Hz. The real firmware replaces this file.
+// Encoder board (board A): counts the two quadrature wheel encoders on INT0/INT1 and reports
+// cumulative ticks in ODOMETRY frames every 20 ms (fwlogic/encoder_reporter.hpp). Thin glue: all
+// protocol and scheduling logic is in firmware/common/fwlogic, shared with the host.
+//
+// Counting: every rising edge of channel A interrupts (INT0 left, INT1 right) and adds +1 or -1
+// by the level of channel B. The handler is ~40 cycles, so pulses are never lost below ~100 kHz
+// per wheel; the rover's top speed is ~300 Hz (tests/firmware checks 5x and 50x that).
+#include <avr/interrupt.h>
 #include <avr/io.h>
-#include <util/delay.h>
+#include <util/atomic.h>
+
+#include "avr_hal/hal.hpp"
+#include "fwlogic/encoder_reporter.hpp"
+#include "fwlogic/pins.hpp"
+
+namespace fw = svnav::fw;
+namespace pins = svnav::fw::encoder_pins;
+
+static_assert(pins::kLeftA.port == 'D' && pins::kLeftA.bit == PD2, "left A must be INT0 (PD2)");
+static_assert(pins::kRightA.port == 'D' && pins::kRightA.bit == PD3, "right A must be INT1 (PD3)");
+static_assert(pins::kLeftB.port == 'D' && pins::kLeftB.bit == PD4, "left B wiring");
+static_assert(pins::kRightB.port == 'D' && pins::kRightB.bit == PD5, "right B wiring");
+static_assert(pins::kLed.port == 'B' && pins::kLed.bit == PB5, "LED wiring");
+
+namespace {
+
+volatile int32_t g_left = 0;
+volatile int32_t g_right = 0;
+fw::EncoderReporter g_reporter;
+
+}  // namespace
+
+ISR(INT0_vect) {
+  g_left = g_left + fw::quadrature_step(PIND & _BV(PD4));
+}
+ISR(INT1_vect) {
+  g_right = g_right + fw::quadrature_step(PIND & _BV(PD5));
+}
 
 int main() {
-  DDRB |= _BV(DDB5);
+  // Encoder inputs with pull-ups (open-collector optical sensors).
+  DDRD &= static_cast<uint8_t>(~(_BV(PD2) | _BV(PD3) | _BV(PD4) | _BV(PD5)));
+  PORTD |= _BV(PD2) | _BV(PD3) | _BV(PD4) | _BV(PD5);
+  DDRB |= _BV(PB5);
+  EICRA = _BV(ISC01) | _BV(ISC00) | _BV(ISC11) | _BV(ISC10);  // rising edges
+  EIFR = _BV(INTF0) | _BV(INTF1);
+  EIMSK = _BV(INT0) | _BV(INT1);
+
+  fw::hal::clock_init();
+  fw::hal::uart_init(&g_reporter.link().tx());
+  sei();
+  g_reporter.begin(fw::hal::millis(), fw::hal::reset_flags());
+  fw::hal::uart_kick();
+  fw::hal::watchdog_start();
+
   for (;;) {
-    PORTB ^= _BV(PORTB5);
-    _delay_ms(500);
+    fw::hal::watchdog_feed();
+    const uint32_t now = fw::hal::millis();
+    uint8_t b;
+    while (fw::hal::uart_read(b)) g_reporter.receive(b, now);
+    int32_t left, right;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+      left = g_left;
+      right = g_right;
+    }
+    if (g_reporter.update(now, left, right)) PORTB ^= _BV(PB5);
+    fw::hal::uart_kick();
+    fw::hal::idle();
   }
 }
