@@ -2,9 +2,11 @@
 // every scenario of the firmware specification, each asserting measured values.
 #include <catch2/catch.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <thread>
 
 #include "avrsim.hpp"
 #include "fwlogic_test_util.hpp"
@@ -447,12 +449,15 @@ TEST_CASE("RobotLink talks to both simulated boards through pseudo-terminals", "
   params.reopen_period_ns = 200 * kMs;
   RobotLink link({serial_port_spec(link_path), serial_port_spec(pty_enc->path())}, params);
   std::int64_t t = 0;
+  // Lockstep in simulated time. The kernel hands pty bytes over asynchronously (microseconds of
+  // real time), so every simulated millisecond also gets a little real time.
   const auto step_until = [&](auto done, std::int64_t limit) {
     while (t < limit && !done()) {
       t += kMs;
       enc.run_until(t);
       mot.run_until(t);
       link.poll(t);
+      std::this_thread::sleep_for(std::chrono::microseconds(20));
     }
     return done();
   };
