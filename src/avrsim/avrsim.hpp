@@ -42,7 +42,9 @@ struct Pin {
   int bit = 0;
 };
 
-/// One simulated ATmega328P running one firmware ELF.
+/// One simulated ATmega328P running one firmware ELF. The ELFs carry no simavr .mmcu section:
+/// the harness sets the part (atmega328p) and the clock itself. simavr's own console output is
+/// silenced; failures surface as svnav::Error.
 class Mcu {
  public:
   /// Loads `elf_path` into a fresh ATmega328P clocked at `frequency_hz` and resets it (time 0).
