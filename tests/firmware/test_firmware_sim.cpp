@@ -384,7 +384,7 @@ TEST_CASE("90 degree turn by the compass, closed loop on the simulated board", "
   CHECK(b.board.compass().reads > 100);
 }
 
-TEST_CASE("missing compass or sonar sets fault flags; heading turns are refused", "[firmware]") {
+TEST_CASE("missing compass or sonar sets fault flags and heading turns are refused", "[firmware]") {
   MotionBench b("motion_board");
   b.board.set_compass_present(false);
   b.board.set_sonar_present(2, false);

@@ -398,7 +398,7 @@ TEST_CASE("FrameLink: answers HELLO_REQUEST of any version and drops frames that
 
 // ---- encoder reporter ----------------------------------------------------------------------
 
-TEST_CASE("EncoderReporter: ODOMETRY every 20 ms with the given counters; quadrature rule",
+TEST_CASE("EncoderReporter: ODOMETRY every 20 ms with the given counters, quadrature rule",
           "[fwlogic]") {
   fw::EncoderReporter r;
   r.begin(1000, 0);
