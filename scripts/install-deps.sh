@@ -17,6 +17,8 @@ core=(
   libflann-dev
   libcli11-dev         # CLI11 2.1 for the apps
   nlohmann-json3-dev   # JSON reports, manifests
+  zlib1g-dev           # CRC-32 of run log records
+  libpng-dev           # fast lossless images in run logs
   libhwy-dev           # Google Highway: portable SIMD with runtime dispatch for the matcher
 )
 full=(
