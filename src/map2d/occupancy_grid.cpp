@@ -231,7 +231,9 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
         // The echo more likely came from near the axis: the hit falls off quadratically with
         // the bearing off the axis, to hit_edge_weight at the beam's edge.
         const double along = dx * ax + dy * ay, across = dy * ax - dx * ay;
-        const double t = across / (along * tan_half);
+        // |t| <= 1 inside the sector; the guard covers a cell centre at the apex itself.
+        const double t =
+            along > 1e-12 ? std::clamp(across / (along * tan_half), -1.0, 1.0) : 0.0;
         delta = static_cast<int32_t>(std::lround(hit_range * (1.0 - edge_falloff * t * t)));
       } else {
         continue;

@@ -177,6 +177,10 @@ TEST_CASE("max-range and no-echo readings clear only", "[map2d]") {
   OccupancyGrid near(single_sonar());
   near.integrate({0.0, 0.025, 0.0}, 0, 0.005);
   CHECK(log_odds_at(near, {0.02, 0.03}) > 0);
+  // The sensor exactly on a cell centre: the apex cell is never made free by a tiny echo.
+  near.integrate({1.025, 1.025, 0.0}, 0, 0.04);
+  CHECK(log_odds_at(near, {1.025, 1.025}) >= 0);
+  CHECK(log_odds_at(near, {1.075, 1.025}) == 850);
 }
 
 TEST_CASE("the grid grows to cover new readings and keeps what it had", "[map2d]") {

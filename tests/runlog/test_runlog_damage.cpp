@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -316,4 +317,57 @@ TEST_CASE("kill -9 while writing: every complete record survives intact, the tai
   }
   INFO(kills << " kills, " << mid_record << " inside a record");
   CHECK(mid_record >= 3);
+}
+
+TEST_CASE("a write error stops the writer, is reported, and keeps what was written",
+          "[runlog][damage]") {
+  const std::string dir = fresh_dir("write_error");
+  // The child runs with a 100 kB file size limit: write() fails with EFBIG part-way.
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::signal(SIGXFSZ, SIG_IGN);
+    rlimit limit{100 * 1024, 100 * 1024};
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    int code = 10;
+    try {
+      RunLogWriterParams p;
+      p.block_when_full = true;
+      p.image_codec = ImageCodec::kRaw;
+      RunLogWriter w(dir, Manifest{}, p);
+      int refused = 0;
+      for (int i = 0; i < 200 && refused == 0; ++i)
+        refused += w.append(make_frame(i, {80, 60})) ? 0 : 1;
+      const RunLogWriterStats s = w.stats();
+      code = refused == 1 && s.failed ? 11 : 12;
+      try {
+        w.close();
+        code = 13;  // close() must report the error
+      } catch (const Error& e) {
+        if (std::string(e.what()).find("write failed") == std::string::npos) code = 14;
+      }
+      w.close();  // reported once; a second close is quiet
+    } catch (...) {
+      code = 15;
+    }
+    _exit(code);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 11);
+
+  RunLogReader reader(dir);
+  RunLogRecord record;
+  int64_t n = 0;
+  while (reader.next(record)) {
+    check_same(std::get<FrameRecord>(record), make_frame(n, {80, 60}));
+    ++n;
+  }
+  CHECK(n == 4);  // 24 kB per frame: four fit below the limit, the fifth is cut short
+  CHECK(reader.stats().file_bytes == 100 * 1024);
+  REQUIRE(reader.stats().tail.has_value());
+  CHECK_THAT(reader.stats().tail->reason, Catch::Contains("truncated"));
+  CHECK_FALSE(reader.stats().closed_cleanly);
+  CHECK(reader.stats().corrupt.empty());
 }
