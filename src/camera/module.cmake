@@ -1,1 +1,4 @@
-# camera module: sources are added here as the module is implemented.
+# camera module (include/svnav/camera.hpp): webcam pair, video pair, image sequence pair.
+target_sources(svnav PRIVATE
+  ${CMAKE_CURRENT_LIST_DIR}/image_paths.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/sources.cpp)
