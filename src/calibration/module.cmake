@@ -1,2 +1,10 @@
 # calibration + rectify modules (include/svnav/stereo_rig.hpp, calibration.hpp, rectify.hpp)
-target_sources(svnav PRIVATE ${CMAKE_CURRENT_LIST_DIR}/stereo_rig.cpp)
+target_sources(svnav PRIVATE
+  ${CMAKE_CURRENT_LIST_DIR}/stereo_rig.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/chessboard.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/stereo_calibration.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/report.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/ros_export.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/preview.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/capture.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/rectify.cpp)
