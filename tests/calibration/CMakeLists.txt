@@ -1,5 +1,11 @@
 svnav_add_test(calibration
   SOURCES test_chessboard.cpp test_calibration.cpp test_rectify.cpp test_ros_export.cpp
-          test_capture.cpp synthetic_board.cpp
+          test_capture.cpp test_calibrate_app.cpp synthetic_board.cpp
   LIBS nlohmann_json::nlohmann_json
   LABELS unit)
+if(TARGET svnav-calibrate)
+  # The tool tests run the built svnav-calibrate.
+  add_dependencies(test_calibration svnav-calibrate)
+  target_compile_definitions(test_calibration PRIVATE
+    SVNAV_CALIBRATE_EXE="$<TARGET_FILE:svnav-calibrate>")
+endif()
