@@ -141,6 +141,10 @@ int main(int argc, char** argv) {
                  "cornerSubPix) or sb (findChessboardCornersSB)")
       ->check(CLI::IsMember({"classic", "sb"}))
       ->capture_default_str();
+  cli.add_option("--refine-window", o.board.refine_window_fraction,
+                 "Classic detector: cornerSubPix half-window as a fraction of the corner spacing "
+                 "(0.05..0.5; ROS uses 0.5)")
+      ->capture_default_str();
   cli.add_option("--output", o.output, "Rig calibration YAML to write")->capture_default_str();
   cli.add_option("--report", o.report, "Quality report JSON to write (none by default)");
   cli.add_option("--ros-dir", o.ros_dir, "Also write ROS camera_info left.yaml/right.yaml here");
@@ -175,6 +179,10 @@ int main(int argc, char** argv) {
   cli.add_option("--max-pairs", o.capture.max_pairs,
                  "Live mode: calibrate as soon as this many pairs are accepted")
       ->capture_default_str();
+  cli.add_option("--max-motion", o.capture.max_board_motion_px,
+                 "Live mode: reject pairs while the board moves more than this per frame "
+                 "(mean corner motion), px; 0 disables")
+      ->capture_default_str();
   cli.add_flag("--show", o.show, "Live mode: show the cameras and detections in a window");
   cli.add_option("--mount-height", o.mount_height_m,
                  "Stored camera pose: height of the left camera above the floor, metres")
@@ -203,6 +211,8 @@ int main(int argc, char** argv) {
     if (!o.camera.empty()) {
       if (files || !o.check.empty())
         throw svnav::Error("--camera (live) cannot be combined with --left/--right or --check");
+      if (o.save_dir.empty())
+        throw svnav::Error("--save-dir must name a folder: the accepted pairs are saved there");
       o.webcam.size = parse_size(size, "--size");
       o.webcam.validate();
       o.capture.board = o.board;

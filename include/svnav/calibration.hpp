@@ -41,7 +41,7 @@ struct ChessboardParams {
   /// Detector; kClassic by default (see CornerDetector).
   CornerDetector detector = CornerDetector::kClassic;
   /// cornerSubPix half-window as a fraction of the smallest distance between neighbouring
-  /// corners in the image, in 0.05..0.45. Larger windows reach the board's outer edges and
+  /// corners in the image, in 0.05..0.5. Larger windows reach the board's outer edges and
   /// bias the corners (0.3 measured best on the OpenCV pairs; ROS uses 0.5).
   double refine_window_fraction = 0.3;
   /// Images with more pixels than this are downscaled to about this area for the coarse
@@ -68,7 +68,7 @@ class ChessboardDetector {
   /// Throws Error when `params` is invalid.
   explicit ChessboardDetector(const ChessboardParams& params = {});
 
-  /// Looks for the board in `image` (CV_8UC1, or CV_8UC3 BGR). On success writes its
+  /// Looks for the board in `image` (CV_8UC1, CV_8UC3 BGR or CV_8UC4 BGRA). On success writes its
   /// inner_corners.area() corners to `corners_px` (pixels, row-major, rows of
   /// inner_corners.width, first corner the upper end of the board's diagonal) and returns true;
   /// returns false (corners_px cleared) when no complete board is found.

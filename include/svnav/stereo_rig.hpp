@@ -34,6 +34,8 @@ struct StereoRig {
   double baseline_m = 0.063;  ///< distance between the optical centres, metres
   /// Whether images must be rectified before matching. false when the measured vertical
   /// misalignment of the unrectified pair is negligible (the Rectifier then passes through).
+  /// R1, R2, P1, P2 and Q always describe the images the Rectifier outputs: for a rig that
+  /// skips rectification (calibrate_stereo) R1 = R2 = I and P1/P2/Q model the raw images.
   bool rectify = true;
   /// Pose of the rectified left camera on the robot (see geometry.hpp for the frames).
   Eigen::Isometry3d T_robot_cam = camera_mount(0.20, 0.0, 0.10);

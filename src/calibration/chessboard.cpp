@@ -92,8 +92,8 @@ void ChessboardParams::validate() const {
           "ChessboardParams.inner_corners must be at least 3x3, got " + size_text(inner_corners));
   require(square_m > 0.0 && std::isfinite(square_m),
           "ChessboardParams.square_m must be > 0, got " + std::to_string(square_m));
-  require(refine_window_fraction >= 0.05 && refine_window_fraction <= 0.45,
-          "ChessboardParams.refine_window_fraction must be in 0.05..0.45, got " +
+  require(refine_window_fraction >= 0.05 && refine_window_fraction <= 0.5,
+          "ChessboardParams.refine_window_fraction must be in 0.05..0.5, got " +
               std::to_string(refine_window_fraction));
   require(detection_area_px >= 10000, "ChessboardParams.detection_area_px must be >= 10000, got " +
                                           std::to_string(detection_area_px));
@@ -116,11 +116,11 @@ ChessboardDetector::ChessboardDetector(const ChessboardParams& params) : params_
 
 bool ChessboardDetector::detect(const cv::Mat& image, std::vector<cv::Point2f>& corners_px) {
   assert(!image.empty() && image.depth() == CV_8U &&
-         (image.channels() == 1 || image.channels() == 3));
+         (image.channels() == 1 || image.channels() == 3 || image.channels() == 4));
   corners_px.clear();
   const cv::Mat* gray = &image;
-  if (image.channels() == 3) {
-    cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
+  if (image.channels() != 1) {
+    cv::cvtColor(image, gray_, image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
     gray = &gray_;
   }
   const cv::Size board = params_.inner_corners;

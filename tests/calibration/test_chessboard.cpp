@@ -47,7 +47,7 @@ TEST_CASE("ChessboardParams.validate names the broken field", "[chessboard][bada
   p.square_m = 0.0;
   CHECK_THROWS_WITH(p.validate(), Catch::Contains("ChessboardParams.square_m"));
   p = {};
-  p.refine_window_fraction = 0.5;
+  p.refine_window_fraction = 0.55;
   CHECK_THROWS_WITH(p.validate(), Catch::Contains("ChessboardParams.refine_window_fraction"));
   p = {};
   p.detection_area_px = 100;
@@ -88,6 +88,32 @@ TEST_CASE("classic detector finds the synthetic corners to a few hundredths of a
   const double sb_err = detection_error(sb_detector, img, truth);
   CHECK(sb_err >= 0.0);
   CHECK(sb_err < 0.2);
+}
+
+TEST_CASE("classic detector is more accurate than the sector-based one on synthetic views",
+          "[chessboard][slow]") {
+  // The measurement behind the default detector (docs/calibration.md); -s prints the errors.
+  const Scene s;
+  const auto poses = test::random_poses(s.rig, s.inner, s.square, 8, 40.0, 5);
+  REQUIRE(poses.size() == 8);
+  ChessboardParams sb;
+  sb.detector = CornerDetector::kSectorBased;
+  ChessboardDetector classic_detector, sb_detector(sb);
+  double classic_sq = 0.0, sb_sq = 0.0;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    std::vector<cv::Point2f> truth;
+    const cv::Mat img = test::render_board(s.rig.K1, s.rig.image_size, s.inner, s.square, poses[i],
+                                           truth, 0.8, 2.0, static_cast<unsigned>(i + 1));
+    const double c = detection_error(classic_detector, img, truth);
+    const double b = detection_error(sb_detector, img, truth);
+    REQUIRE(c >= 0.0);
+    REQUIRE(b >= 0.0);
+    classic_sq += c * c;
+    sb_sq += b * b;
+  }
+  const double classic_px = std::sqrt(classic_sq / 8), sb_px = std::sqrt(sb_sq / 8);
+  CHECK(classic_px < 0.05);
+  CHECK(sb_px > 2.0 * classic_px);
 }
 
 TEST_CASE("first corner is the upper end of the board's diagonal", "[chessboard]") {
