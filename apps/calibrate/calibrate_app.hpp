@@ -34,6 +34,9 @@ double elapsed_s(const Options& o);
 void finish_calibration(const Options& o, StereoCalibration& calib, const std::string& preview_left,
                         const std::string& preview_right, const StereoView* view);
 
+/// --make-board: writes a printable PNG of o.board at `dpi`. Returns the exit code.
+int write_board(const Options& o, const std::string& path, double dpi);
+
 /// Live mode (--camera): capture, then finish_calibration. Returns the exit code.
 int run_live(const Options& o);
 

@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <map>
 #include <string>
@@ -91,6 +92,23 @@ int run_check(const Options& o) {
 
 }  // namespace
 
+int write_board(const Options& o, const std::string& path, double dpi) {
+  if (!(dpi >= 50.0 && dpi <= 2400.0))
+    throw Error("--dpi must be in 50..2400, got " + std::to_string(dpi));
+  const double px_per_m = dpi / 0.0254;
+  const int square_px = static_cast<int>(std::lround(o.board.square_m * px_per_m));
+  const cv::Mat board = render_chessboard(o.board.inner_corners, square_px, square_px / 2);
+  write_png_atomically(path, board);
+  std::printf(
+      "Wrote %s: %dx%d inner corners, squares of %d px = %.2f mm at %.0f dpi (%.0f x %.0f "
+      "mm with the margin).\nPrint it at 100 %% (no scaling), measure a square and pass "
+      "it as --square in metres.\n",
+      path.c_str(), o.board.inner_corners.width, o.board.inner_corners.height, square_px,
+      square_px / px_per_m * 1000.0, dpi, board.cols / px_per_m * 1000.0,
+      board.rows / px_per_m * 1000.0);
+  return 0;
+}
+
 void finish_calibration(const Options& o, StereoCalibration& calib, const std::string& preview_left,
                         const std::string& preview_right, const StereoView* view) {
   calib.rig.T_robot_cam = camera_mount(o.mount_height_m, deg_to_rad(o.mount_tilt_deg),
@@ -124,6 +142,8 @@ int main(int argc, char** argv) {
       "svnav-calibrate"};
   std::string board = "9x6", size = "640x480", detector = "classic", rectify = "auto";
   bool no_tangential = false;
+  std::string make_board;
+  double dpi = 300.0;
 
   cli.add_option("--left", o.left,
                  "Left images: glob ('dir/left*.jpg', quoted), printf pattern ('left%02d.jpg'), "
@@ -184,6 +204,11 @@ int main(int argc, char** argv) {
                  "(mean corner motion), px; 0 disables")
       ->capture_default_str();
   cli.add_flag("--show", o.show, "Live mode: show the cameras and detections in a window");
+  cli.add_option("--make-board", make_board,
+                 "Only write a printable PNG of the --board with --square squares at --dpi, "
+                 "then exit");
+  cli.add_option("--dpi", dpi, "Resolution of the --make-board image, dots per inch")
+      ->capture_default_str();
   cli.add_option("--mount-height", o.mount_height_m,
                  "Stored camera pose: height of the left camera above the floor, metres")
       ->capture_default_str();
@@ -202,6 +227,7 @@ int main(int argc, char** argv) {
     o.board.detector =
         detector == "sb" ? svnav::CornerDetector::kSectorBased : svnav::CornerDetector::kClassic;
     o.board.validate();
+    if (!make_board.empty()) return write_board(o, make_board, dpi);
     o.calib.tangential = !no_tangential;
     o.calib.rectify = rectify == "always"  ? svnav::RectifyPolicy::kAlways
                       : rectify == "never" ? svnav::RectifyPolicy::kNever

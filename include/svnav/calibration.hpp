@@ -61,6 +61,11 @@ struct ChessboardParams {
   std::vector<cv::Point3f> object_points() const;
 };
 
+/// A printable board: `inner_corners` + 1 squares per side of `square_px` pixels each, black
+/// first (top-left), inside a white margin of `margin_px` (CV_8UC1). Throws Error for fewer
+/// than 3x3 inner corners, square_px < 4 or margin_px < 0.
+cv::Mat render_chessboard(cv::Size inner_corners, int square_px, int margin_px);
+
 /// Finds the inner corners of a chessboard in an image. Keeps its scratch buffers (grey and
 /// downscaled images), so detect() does not allocate after the first image of a given size.
 class ChessboardDetector {

@@ -110,6 +110,24 @@ std::vector<cv::Point3f> ChessboardParams::object_points() const {
   return pts;
 }
 
+cv::Mat render_chessboard(cv::Size inner_corners, int square_px, int margin_px) {
+  require(inner_corners.width >= 3 && inner_corners.height >= 3,
+          "render_chessboard: inner_corners must be at least 3x3, got " + size_text(inner_corners));
+  require(square_px >= 4,
+          "render_chessboard: square_px must be >= 4, got " + std::to_string(square_px));
+  require(margin_px >= 0,
+          "render_chessboard: margin_px must be >= 0, got " + std::to_string(margin_px));
+  const int nx = inner_corners.width + 1, ny = inner_corners.height + 1;
+  cv::Mat board(ny * square_px + 2 * margin_px, nx * square_px + 2 * margin_px, CV_8UC1,
+                cv::Scalar(255));
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      if ((i + j) % 2 == 0)
+        board(cv::Rect(margin_px + i * square_px, margin_px + j * square_px, square_px, square_px))
+            .setTo(0);
+  return board;
+}
+
 ChessboardDetector::ChessboardDetector(const ChessboardParams& params) : params_(params) {
   params_.validate();
 }

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 
+#include "svnav/calibration.hpp"
 #include "svnav/stereo_rig.hpp"
 #include "test_util.hpp"
 
@@ -108,6 +109,18 @@ TEST_CASE("svnav-calibrate: options, directories and list files", "[calibrate_ap
   const StereoRig rig = load_stereo_rig(dir + "/rig.yaml");
   CHECK_FALSE(rig.rectify);
   CHECK(rig.T_robot_cam.isApprox(camera_mount(0.3, deg_to_rad(10.0), 0.10)));
+
+  // A printable 7x5 board with 30 mm squares at 100 dpi: 118 px squares.
+  const Run b = calibrate(dir, "--make-board board.png --board 7x5 --square 0.03 --dpi 100");
+  REQUIRE(b.code == 0);
+  CHECK_THAT(b.out, Catch::Contains("squares of 118 px = 29.97 mm at 100 dpi"));
+  const cv::Mat board = cv::imread(dir + "/board.png", cv::IMREAD_GRAYSCALE);
+  CHECK(board.size() == cv::Size(8 * 118 + 2 * 59, 6 * 118 + 2 * 59));
+  ChessboardParams seven_by_five;
+  seven_by_five.inner_corners = {7, 5};
+  ChessboardDetector detector(seven_by_five);
+  std::vector<cv::Point2f> corners;
+  CHECK(detector.detect(board, corners));
 }
 
 // Runs svnav-calibrate in `dir` expecting failure with `message` on stderr; an existing
@@ -159,6 +172,7 @@ TEST_CASE("svnav-calibrate option and mode errors", "[calibrate_app][badarg]") {
   fails(dir, kPairs + " --board 9by6", "--board must look like WIDTHxHEIGHT");
   fails(dir, kPairs + " --alpha 2", "CalibrationParams.alpha");
   fails(dir, kPairs + " --detector fast", "--detector");
+  fails(dir, "--make-board b.png --dpi 10", "--dpi must be in 50..2400");
   fails(dir, "", "give both --left and --right");
   fails(dir, "--camera 0,1 " + kPairs, "cannot be combined");
   fails(dir, "--camera 0", "--camera must be two devices");

@@ -58,6 +58,24 @@ TEST_CASE("ChessboardParams.validate names the broken field", "[chessboard][bada
   CHECK_THROWS_AS(ChessboardDetector(p), Error);
 }
 
+TEST_CASE("a rendered printable board is found by the detector", "[chessboard]") {
+  // Half a square of margin, as svnav-calibrate --make-board prints it.
+  const cv::Mat board = render_chessboard({9, 6}, 30, 15);
+  CHECK(board.size() == cv::Size(10 * 30 + 30, 7 * 30 + 30));
+  CHECK(board.at<uchar>(15 + 5, 15 + 5) == 0);     // top-left square black
+  CHECK(board.at<uchar>(15 + 5, 15 + 35) == 255);  // its neighbour white
+  CHECK(board.at<uchar>(5, 5) == 255);             // margin
+  ChessboardDetector detector;
+  std::vector<cv::Point2f> found;
+  REQUIRE(detector.detect(board, found));
+  // The first inner corner sits one square in from the pattern's corner (pixel edges at -0.5).
+  CHECK(found.front().x == Approx(15 + 30 - 0.5).margin(0.1));
+  CHECK(found.front().y == Approx(15 + 30 - 0.5).margin(0.1));
+  CHECK_THROWS_WITH(render_chessboard({9, 2}, 30, 10), Catch::Contains("inner_corners"));
+  CHECK_THROWS_WITH(render_chessboard({9, 6}, 3, 10), Catch::Contains("square_px"));
+  CHECK_THROWS_WITH(render_chessboard({9, 6}, 30, -1), Catch::Contains("margin_px"));
+}
+
 TEST_CASE("object points are row-major with the square size", "[chessboard]") {
   ChessboardParams p;
   p.inner_corners = {4, 3};
