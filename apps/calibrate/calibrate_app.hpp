@@ -12,7 +12,8 @@ namespace svnav::calibrate_app {
 /// Everything the command line sets, already converted to library parameters.
 struct Options {
   std::vector<std::string> left, right;  ///< image set specifications (file and check modes)
-  std::string camera;                    ///< "L,R" (live mode)
+  std::string camera;                    ///< "L,R" devices (live mode)
+  std::string video;                     ///< "L,R" video files (live mode on recordings)
   std::string check;                     ///< rig to evaluate (check mode)
   std::string output = "rig.yaml";
   std::string report, ros_dir, ros_name = "stereo", preview;
@@ -37,7 +38,8 @@ void finish_calibration(const Options& o, StereoCalibration& calib, const std::s
 /// --make-board: writes a printable PNG of o.board at `dpi`. Returns the exit code.
 int write_board(const Options& o, const std::string& path, double dpi);
 
-/// Live mode (--camera): capture, then finish_calibration. Returns the exit code.
+/// Live mode (--camera, or --video for recordings): capture, then finish_calibration. Returns
+/// the exit code.
 int run_live(const Options& o);
 
 }  // namespace svnav::calibrate_app

@@ -23,14 +23,12 @@ cv::Size parse_size(const std::string& text, const std::string& option) {
   return {std::stoi(m[1]), std::stoi(m[2])};
 }
 
-std::vector<std::string> parse_device_pair(const std::string& text, const std::string& option) {
+std::vector<std::string> parse_pair(const std::string& text, const std::string& option,
+                                    const std::string& what) {
   const auto comma = text.find(',');
   if (comma == std::string::npos || comma == 0 || comma + 1 == text.size() ||
       text.find(',', comma + 1) != std::string::npos)
-    throw Error(option +
-                " must be two devices 'LEFT,RIGHT' (indices or paths, e.g. 0,1 or "
-                "/dev/video0,/dev/video2), got '" +
-                text + "'");
+    throw Error(option + " must be two " + what + ", got '" + text + "'");
   return {text.substr(0, comma), text.substr(comma + 1)};
 }
 

@@ -11,8 +11,10 @@ namespace svnav::calibrate_app {
 /// Parses "WxH" (e.g. "9x6", "640x480"); throws svnav::Error naming `option` otherwise.
 cv::Size parse_size(const std::string& text, const std::string& option);
 
-/// Splits "L,R" into two non-empty device names; throws svnav::Error naming `option`.
-std::vector<std::string> parse_device_pair(const std::string& text, const std::string& option);
+/// Splits "L,R" into two non-empty names; throws svnav::Error naming `option` and saying
+/// `what` was expected ("devices 'LEFT,RIGHT' ...").
+std::vector<std::string> parse_pair(const std::string& text, const std::string& option,
+                                    const std::string& what);
 
 /// Expands each specification (svnav::expand_image_paths) and concatenates the results; errors
 /// name `option`.

@@ -1,5 +1,5 @@
-// svnav-calibrate --camera: live capture from two webcams. Ctrl-C or Enter calibrates with the
-// pairs accepted so far; a second Ctrl-C aborts.
+// svnav-calibrate --camera / --video: live capture from two webcams (or two recordings). Ctrl-C or
+// Enter calibrates with the pairs accepted so far; a second Ctrl-C aborts.
 #include <poll.h>
 #include <unistd.h>
 #include <opencv2/calib3d.hpp>
@@ -83,8 +83,17 @@ void show(const StereoFrame& frame, const CalibrationCapture& capture, const Cap
 }  // namespace
 
 int run_live(const Options& o) {
-  const std::vector<std::string> devices = parse_device_pair(o.camera, "--camera");
-  std::unique_ptr<StereoSource> source = open_webcam_pair(devices[0], devices[1], o.webcam);
+  std::unique_ptr<StereoSource> source;
+  if (!o.camera.empty()) {
+    const std::vector<std::string> devices =
+        parse_pair(o.camera, "--camera",
+                   "devices 'LEFT,RIGHT' (indices or paths, e.g. 0,1 or /dev/video0,/dev/video2)");
+    source = open_webcam_pair(devices[0], devices[1], o.webcam);
+  } else {
+    const std::vector<std::string> files =
+        parse_pair(o.video, "--video", "video files 'LEFT,RIGHT'");
+    source = open_video_pair(files[0], files[1]);
+  }
   CalibrationCapture capture(o.capture, o.save_dir);
   std::cout << "Capturing from " << source->description() << "\n"
             << "Show the " << o.board.inner_corners.width << "x" << o.board.inner_corners.height
@@ -121,7 +130,7 @@ int run_live(const Options& o) {
   std::signal(SIGINT, SIG_DFL);
   std::cout << (end == CaptureEnd::kDone            ? "Coverage complete"
                 : end == CaptureEnd::kStopRequested ? "Calibration requested"
-                                                    : "Camera stream ended")
+                                                    : "The stream ended")
             << " with " << capture.views().size() << " pairs; calibrating...\n";
   StereoCalibration calib = capture.calibrate(o.calib);
   const std::string first_left = o.save_dir + "/left_000.png";

@@ -151,6 +151,8 @@ int main(int argc, char** argv) {
   cli.add_option("--right", o.right, "Right images, same forms, pair for pair with --left");
   cli.add_option("--camera", o.camera,
                  "Live mode: two UVC webcams 'LEFT,RIGHT' by index or device path (0,1)");
+  cli.add_option("--video", o.video,
+                 "Live mode from two recorded videos 'LEFT,RIGHT' instead of cameras");
   cli.add_option("--check", o.check,
                  "Evaluate this rig file on --left/--right pairs without recalibrating");
   cli.add_option("--board", board, "Chessboard inner corners, COLUMNSxROWS")->capture_default_str();
@@ -234,9 +236,12 @@ int main(int argc, char** argv) {
                                            : svnav::RectifyPolicy::kAuto;
     o.calib.validate();
     const bool files = !o.left.empty() || !o.right.empty();
-    if (!o.camera.empty()) {
+    if (!o.camera.empty() && !o.video.empty())
+      throw svnav::Error("--camera and --video cannot be combined");
+    if (!o.camera.empty() || !o.video.empty()) {
       if (files || !o.check.empty())
-        throw svnav::Error("--camera (live) cannot be combined with --left/--right or --check");
+        throw svnav::Error(std::string(o.camera.empty() ? "--video" : "--camera") +
+                           " (live) cannot be combined with --left/--right or --check");
       if (o.save_dir.empty())
         throw svnav::Error("--save-dir must name a folder: the accepted pairs are saved there");
       o.webcam.size = parse_size(size, "--size");

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <sys/wait.h>
 #include <cstdlib>
@@ -15,6 +16,7 @@
 #include <string>
 
 #include "svnav/calibration.hpp"
+#include "svnav/camera.hpp"
 #include "svnav/stereo_rig.hpp"
 #include "test_util.hpp"
 
@@ -125,6 +127,40 @@ TEST_CASE("svnav-calibrate: options, directories and list files", "[calibrate_ap
 
 // Runs svnav-calibrate in `dir` expecting failure with `message` on stderr; an existing
 // rig.yaml there must survive.
+TEST_CASE("svnav-calibrate live mode on two recorded videos", "[calibrate_app]") {
+  // The --camera code path with video files as the source: each pair held for 3 frames.
+  const std::string dir = test::fresh_dir("app_live_video");
+  const int fourcc = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  cv::VideoWriter wl(dir + "/l.avi", fourcc, 10.0, {640, 480});
+  cv::VideoWriter wr(dir + "/r.avi", fourcc, 10.0, {640, 480});
+  REQUIRE(wl.isOpened());
+  for (int id : test::opencv_pair_ids()) {
+    const cv::Mat l = cv::imread(test::opencv_image("left", id));
+    const cv::Mat r = cv::imread(test::opencv_image("right", id));
+    for (int k = 0; k < 3; ++k) {
+      wl.write(l);
+      wr.write(r);
+    }
+  }
+  wl.release();
+  wr.release();
+  const Run r = calibrate(dir,
+                          "--video l.avi,r.avi --save-dir pairs --report report.json "
+                          "--preview p.png");
+  INFO(r.out << r.err);
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("accepted pair 1 (frame "));
+  CHECK_THAT(r.out, Catch::Contains("The stream ended with"));
+  CHECK_THAT(r.out, Catch::Contains("--left 'pairs/left_*.png' --right 'pairs/right_*.png'"));
+  const auto j = nlohmann::json::parse(test::read_text(dir + "/report.json"));
+  const int used = j["pairs_used"].get<int>();
+  CHECK(used >= 5);
+  CHECK(expand_image_paths(dir + "/pairs/left_*.png").size() == static_cast<size_t>(used));
+  CHECK(j["rms_px"].get<double>() <= 0.45);
+  CHECK(fs::exists(dir + "/p.png"));
+  CHECK_NOTHROW(load_stereo_rig(dir + "/rig.yaml"));
+}
+
 static void fails(const std::string& dir, const std::string& args, const std::string& message) {
   std::ofstream(dir + "/rig.yaml") << "previous";
   const Run r = calibrate(dir, args);
@@ -176,6 +212,9 @@ TEST_CASE("svnav-calibrate option and mode errors", "[calibrate_app][badarg]") {
   fails(dir, "", "give both --left and --right");
   fails(dir, "--camera 0,1 " + kPairs, "cannot be combined");
   fails(dir, "--camera 0", "--camera must be two devices");
+  fails(dir, "--video a.avi", "--video must be two video files");
+  fails(dir, "--video a.avi,b.avi", "video 'a.avi': no such file");
+  fails(dir, "--video a.avi,b.avi --camera 0,1", "cannot be combined");
   fails(dir, "--camera /dev/video98,/dev/video99", "camera '/dev/video98': no such device");
   fails(dir, kPairs + " --check missing.yaml", "missing.yaml: cannot open rig file");
   // Output errors come after the work: a small set keeps this quick.
