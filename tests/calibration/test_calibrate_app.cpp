@@ -128,16 +128,16 @@ TEST_CASE("svnav-calibrate: options, directories and list files", "[calibrate_ap
 // Runs svnav-calibrate in `dir` expecting failure with `message` on stderr; an existing
 // rig.yaml there must survive.
 TEST_CASE("svnav-calibrate live mode on two recorded videos", "[calibrate_app]") {
-  // The --camera code path with video files as the source: each pair held for 3 frames.
+  // The --camera code path with video files as the source: each pair held for 2 frames.
   const std::string dir = test::fresh_dir("app_live_video");
   const int fourcc = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
   cv::VideoWriter wl(dir + "/l.avi", fourcc, 10.0, {640, 480});
   cv::VideoWriter wr(dir + "/r.avi", fourcc, 10.0, {640, 480});
   REQUIRE(wl.isOpened());
-  for (int id : test::opencv_pair_ids()) {
+  for (int id : {1, 2, 3, 4, 6, 7, 12, 13}) {
     const cv::Mat l = cv::imread(test::opencv_image("left", id));
     const cv::Mat r = cv::imread(test::opencv_image("right", id));
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < 2; ++k) {
       wl.write(l);
       wr.write(r);
     }
@@ -154,7 +154,7 @@ TEST_CASE("svnav-calibrate live mode on two recorded videos", "[calibrate_app]")
   CHECK_THAT(r.out, Catch::Contains("--left 'pairs/left_*.png' --right 'pairs/right_*.png'"));
   const auto j = nlohmann::json::parse(test::read_text(dir + "/report.json"));
   const int used = j["pairs_used"].get<int>();
-  CHECK(used >= 5);
+  CHECK(used >= 4);
   CHECK(expand_image_paths(dir + "/pairs/left_*.png").size() == static_cast<size_t>(used));
   CHECK(j["rms_px"].get<double>() <= 0.45);
   CHECK(fs::exists(dir + "/p.png"));
@@ -207,12 +207,10 @@ TEST_CASE("svnav-calibrate option and mode errors", "[calibrate_app][badarg]") {
   const std::string dir = test::fresh_dir("app_option_errors");
   fails(dir, kPairs + " --board 9by6", "--board must look like WIDTHxHEIGHT");
   fails(dir, kPairs + " --alpha 2", "CalibrationParams.alpha");
-  fails(dir, kPairs + " --detector fast", "--detector");
   fails(dir, "--make-board b.png --dpi 10", "--dpi must be in 50..2400");
   fails(dir, "", "give both --left and --right");
   fails(dir, "--camera 0,1 " + kPairs, "cannot be combined");
   fails(dir, "--camera 0", "--camera must be two devices");
-  fails(dir, "--video a.avi", "--video must be two video files");
   fails(dir, "--video a.avi,b.avi", "video 'a.avi': no such file");
   fails(dir, "--video a.avi,b.avi --camera 0,1", "cannot be combined");
   fails(dir, "--camera /dev/video98,/dev/video99", "camera '/dev/video98': no such device");

@@ -101,7 +101,7 @@ TEST_CASE("capture from an image sequence keeps pairs that add coverage and save
 
 TEST_CASE("capture from video files waits until the board is held still", "[capture]") {
   const std::string dir = test::fresh_dir("capture_video");
-  write_videos(dir + "/left.avi", dir + "/right.avi", 3);
+  write_videos(dir + "/left.avi", dir + "/right.avi", 2);
   auto source = open_video_pair(dir + "/left.avi", dir + "/right.avi");
   CalibrationCapture capture(CaptureParams{});  // motion check on, nothing saved
   std::atomic<bool> stop{false};
@@ -119,71 +119,71 @@ TEST_CASE("capture from video files waits until the board is held still", "[capt
   CHECK(end == CaptureEnd::kSourceEnded);
   REQUIRE(accepted_frames.size() >= 5);
   // A new board position is never accepted on its first frame: the board just moved there.
-  for (int64_t s : accepted_frames) CHECK(s % 3 != 0);
+  for (int64_t s : accepted_frames) CHECK(s % 2 == 1);
   CHECK(moving >= static_cast<int>(accepted_frames.size()));
   CHECK(capture.views().front().name == "frame " + std::to_string(accepted_frames.front()));
 }
 
-TEST_CASE("run_capture stops on request and when coverage is enough", "[capture]") {
-  const std::string data = SVNAV_OPENCV_DATA_DIR;
-  {
-    auto source = open_image_sequence_pair(data + "/left%02d.jpg", data + "/right%02d.jpg");
+TEST_CASE("run_capture endings, capture verdicts and bad parameters", "[capture][badarg]") {
+  SECTION("run_capture stops on request and when coverage is enough") {
+    const std::string data = SVNAV_OPENCV_DATA_DIR;
+    {
+      auto source = open_image_sequence_pair(data + "/left%02d.jpg", data + "/right%02d.jpg");
+      CalibrationCapture capture(no_motion_check());
+      std::atomic<bool> stop{false};
+      const CaptureEnd end =
+          run_capture(*source, capture, stop, [&](const StereoFrame&, const CaptureEvent& e) {
+            if (e.accepted == 2) stop = true;
+          });
+      CHECK(end == CaptureEnd::kStopRequested);
+      CHECK(capture.views().size() == 2);
+      CHECK_THROWS_WITH(capture.calibrate(), Catch::Contains("only 2 pair(s)"));
+    }
+    {
+      auto source = open_image_sequence_pair(data + "/left%02d.jpg", data + "/right%02d.jpg");
+      CaptureParams p = no_motion_check();
+      p.min_pairs = 3;
+      p.max_pairs = 4;
+      CalibrationCapture capture(p);
+      std::atomic<bool> stop{false};
+      CHECK(run_capture(*source, capture, stop) == CaptureEnd::kDone);
+      CHECK(capture.views().size() == 4);
+      CHECK(capture.done());
+      CHECK(capture.calibrate().report.pairs_used == 4);
+    }
+  }
+  SECTION("capture verdicts for frames without a usable board") {
     CalibrationCapture capture(no_motion_check());
-    std::atomic<bool> stop{false};
-    const CaptureEnd end =
-        run_capture(*source, capture, stop, [&](const StereoFrame&, const CaptureEvent& e) {
-          if (e.accepted == 2) stop = true;
-        });
-    CHECK(end == CaptureEnd::kStopRequested);
-    CHECK(capture.views().size() == 2);
-    CHECK_THROWS_WITH(capture.calibrate(), Catch::Contains("only 2 pair(s)"));
+    const cv::Mat board = cv::imread(test::opencv_image("left", 1));
+    const cv::Mat blank(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+    CHECK(capture.offer({blank, blank, 0, 0}).verdict == CaptureVerdict::kNoBoard);
+    CHECK(capture.offer({blank, board, 0, 1}).verdict == CaptureVerdict::kNoBoardLeft);
+    CHECK(capture.offer({board, blank, 0, 2}).verdict == CaptureVerdict::kNoBoardRight);
+    const cv::Mat small(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
+    CHECK(capture.offer({small, small, 0, 3}).verdict == CaptureVerdict::kWrongSize);
+    CHECK(capture.offer({board, small, 0, 4}).verdict == CaptureVerdict::kWrongSize);
+    CHECK(capture.image_size() == cv::Size(640, 480));
+    CHECK(capture.views().empty());
+    CHECK_FALSE(capture.done());
+    CHECK(std::string(to_string(CaptureVerdict::kBoardMoving)) == "board moving");
   }
-  {
-    auto source = open_image_sequence_pair(data + "/left%02d.jpg", data + "/right%02d.jpg");
-    CaptureParams p = no_motion_check();
-    p.min_pairs = 3;
-    p.max_pairs = 4;
-    CalibrationCapture capture(p);
-    std::atomic<bool> stop{false};
-    CHECK(run_capture(*source, capture, stop) == CaptureEnd::kDone);
-    CHECK(capture.views().size() == 4);
-    CHECK(capture.done());
-    CHECK(capture.calibrate().report.pairs_used == 4);
+  SECTION("CaptureParams.validate and bad save folders") {
+    CaptureParams p;
+    CHECK_NOTHROW(p.validate());
+    p.min_view_distance = 0.0;
+    CHECK_THROWS_WITH(p.validate(), Catch::Contains("CaptureParams.min_view_distance"));
+    p = {};
+    p.min_pairs = 2;
+    CHECK_THROWS_WITH(p.validate(), Catch::Contains("CaptureParams.min_pairs"));
+    p = {};
+    p.max_pairs = 10;
+    CHECK_THROWS_WITH(p.validate(), Catch::Contains("CaptureParams.max_pairs"));
+    p = {};
+    p.board.square_m = -1.0;
+    CHECK_THROWS_WITH(CalibrationCapture(p), Catch::Contains("ChessboardParams.square_m"));
+    const std::string file = test::fresh_dir("capture_badarg") + "/a_file";
+    std::ofstream(file) << "x";
+    CHECK_THROWS_WITH(CalibrationCapture(CaptureParams{}, file),
+                      Catch::Contains("cannot create the folder"));
   }
-}
-
-TEST_CASE("capture verdicts for frames without a usable board", "[capture]") {
-  CalibrationCapture capture(no_motion_check());
-  const cv::Mat board = cv::imread(test::opencv_image("left", 1));
-  const cv::Mat blank(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
-  CHECK(capture.offer({blank, blank, 0, 0}).verdict == CaptureVerdict::kNoBoard);
-  CHECK(capture.offer({blank, board, 0, 1}).verdict == CaptureVerdict::kNoBoardLeft);
-  CHECK(capture.offer({board, blank, 0, 2}).verdict == CaptureVerdict::kNoBoardRight);
-  const cv::Mat small(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
-  CHECK(capture.offer({small, small, 0, 3}).verdict == CaptureVerdict::kWrongSize);
-  CHECK(capture.offer({board, small, 0, 4}).verdict == CaptureVerdict::kWrongSize);
-  CHECK(capture.image_size() == cv::Size(640, 480));
-  CHECK(capture.views().empty());
-  CHECK_FALSE(capture.done());
-  CHECK(std::string(to_string(CaptureVerdict::kBoardMoving)) == "board moving");
-}
-
-TEST_CASE("CaptureParams.validate and bad save folders", "[capture][badarg]") {
-  CaptureParams p;
-  CHECK_NOTHROW(p.validate());
-  p.min_view_distance = 0.0;
-  CHECK_THROWS_WITH(p.validate(), Catch::Contains("CaptureParams.min_view_distance"));
-  p = {};
-  p.min_pairs = 2;
-  CHECK_THROWS_WITH(p.validate(), Catch::Contains("CaptureParams.min_pairs"));
-  p = {};
-  p.max_pairs = 10;
-  CHECK_THROWS_WITH(p.validate(), Catch::Contains("CaptureParams.max_pairs"));
-  p = {};
-  p.board.square_m = -1.0;
-  CHECK_THROWS_WITH(CalibrationCapture(p), Catch::Contains("ChessboardParams.square_m"));
-  const std::string file = test::fresh_dir("capture_badarg") + "/a_file";
-  std::ofstream(file) << "x";
-  CHECK_THROWS_WITH(CalibrationCapture(CaptureParams{}, file),
-                    Catch::Contains("cannot create the folder"));
 }

@@ -44,9 +44,19 @@ inline std::string read_text(const std::string& path) {
   return ss.str();
 }
 
-/// Detection of the 13 OpenCV pairs with the default 9x6 board.
-inline DetectedViews opencv_views() {
-  return detect_stereo_views(opencv_images("left"), opencv_images("right"), ChessboardParams{});
+/// Detection of the 13 OpenCV pairs with the default 9x6 board (computed once per process: each
+/// test case runs in its own process, its sections share it).
+inline const DetectedViews& opencv_views() {
+  static const DetectedViews views =
+      detect_stereo_views(opencv_images("left"), opencv_images("right"), ChessboardParams{});
+  return views;
+}
+
+/// Calibration of opencv_views() with default parameters (computed once per process).
+inline const StereoCalibration& opencv_calibration() {
+  static const StereoCalibration calibration = calibrate_stereo(
+      opencv_views().views, opencv_views().image_size, ChessboardParams{}, CalibrationParams{});
+  return calibration;
 }
 
 }  // namespace svnav::test
