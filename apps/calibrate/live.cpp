@@ -9,6 +9,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -83,6 +84,9 @@ void show(const StereoFrame& frame, const CalibrationCapture& capture, const Cap
 }  // namespace
 
 int run_live(const Options& o) {
+  // Qt aborts the process when it cannot reach a display: check before opening a window.
+  if (o.show && std::getenv("DISPLAY") == nullptr && std::getenv("WAYLAND_DISPLAY") == nullptr)
+    throw Error("--show needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set)");
   std::unique_ptr<StereoSource> source;
   if (!o.camera.empty()) {
     const std::vector<std::string> devices =

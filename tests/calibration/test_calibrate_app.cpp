@@ -32,8 +32,9 @@ struct Run {
 
 // Runs svnav-calibrate with `args` (shell syntax) in `dir`.
 Run calibrate(const std::string& dir, const std::string& args) {
-  const std::string cmd =
-      "cd '" + dir + "' && '" SVNAV_CALIBRATE_EXE "' " + args + " > out.txt 2> err.txt < /dev/null";
+  const std::string cmd = "cd '" + dir +
+                          "' && env -u DISPLAY -u WAYLAND_DISPLAY '" SVNAV_CALIBRATE_EXE "' " +
+                          args + " > out.txt 2> err.txt < /dev/null";
   const int status = std::system(cmd.c_str());
   Run r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -212,6 +213,7 @@ TEST_CASE("svnav-calibrate option and mode errors", "[calibrate_app][badarg]") {
   fails(dir, "--camera 0,1 " + kPairs, "cannot be combined");
   fails(dir, "--camera 0", "--camera must be two devices");
   fails(dir, "--video a.avi,b.avi", "video 'a.avi': no such file");
+  fails(dir, "--video a.avi,b.avi --show", "--show needs a display");
   fails(dir, "--video a.avi,b.avi --camera 0,1", "cannot be combined");
   fails(dir, "--camera /dev/video98,/dev/video99", "camera '/dev/video98': no such device");
   fails(dir, kPairs + " --check missing.yaml", "missing.yaml: cannot open rig file");
