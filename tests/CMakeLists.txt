@@ -33,10 +33,21 @@ function(svnav_add_test name)
     SVNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SVNAV_BINARY_DIR="${PROJECT_BINARY_DIR}")
   svnav_target_defaults(${exe})
-  catch_discover_tests(${exe} TEST_SPEC "~[slow]" TEST_PREFIX "${name}/"
-                       PROPERTIES LABELS "${T_LABELS}" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  catch_discover_tests(${exe} TEST_SPEC "[slow]" TEST_PREFIX "${name}/"
-                       PROPERTIES LABELS "${T_LABELS};slow" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  catch_discover_tests(${exe} TEST_SPEC "~[slow]" TEST_PREFIX "${name}/" TEST_LIST ${exe}_fast
+                       PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  catch_discover_tests(${exe} TEST_SPEC "[slow]" TEST_PREFIX "${name}/" TEST_LIST ${exe}_slow
+                       PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # Catch's discovery script writes PROPERTIES unquoted, so a list-valued LABELS would keep only
+  # its first element. Labels are set instead by a CTest include file that runs after Catch's.
+  set(label_file ${CMAKE_CURRENT_BINARY_DIR}/${exe}_labels.cmake)
+  file(WRITE ${label_file}
+    "foreach(t IN LISTS ${exe}_fast)\n"
+    "  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${T_LABELS}\")\n"
+    "endforeach()\n"
+    "foreach(t IN LISTS ${exe}_slow)\n"
+    "  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${T_LABELS};slow\")\n"
+    "endforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${label_file})
 endfunction()
 
 file(GLOB _svnav_test_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}

@@ -1,6 +1,7 @@
 // Umbrella header: every public module of the core library.
 #pragma once
 
+#include "svnav/calibration.hpp"
 #include "svnav/camera.hpp"
 #include "svnav/error.hpp"
 #include "svnav/geometry.hpp"
@@ -9,6 +10,7 @@
 #include "svnav/navigation.hpp"
 #include "svnav/odometry.hpp"
 #include "svnav/protocol.h"
+#include "svnav/rectify.hpp"
 #include "svnav/runlog.hpp"
 #include "svnav/segmenter.hpp"
 #include "svnav/stereo_rig.hpp"
