@@ -1,0 +1,55 @@
+// The simulated stereo camera: the paper's rig (two 640x480 webcams, 63 mm apart) on the rover,
+// with optional sensor noise, lens distortion and a small misalignment of the right camera.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <array>
+
+#include "svnav/stereo_rig.hpp"
+
+namespace svnav::sim {
+
+/// Parameters of the simulated rig. The default reproduces the paper's rover: cameras 20 cm above
+/// the floor looking straight ahead, so the floor closer than about 0.46 m to the cameras is
+/// below the image (a 20-40 cm obstacle band never sees the floor).
+struct SimCameraParams {
+  int width_px = 640;          ///< image width, 64..4096
+  int height_px = 480;         ///< image height, 48..4096
+  double focal_px = 550.0;     ///< focal length of both cameras (fx = fy), > 0
+  double baseline_m = 0.063;   ///< distance between the optical centres, 0.01..0.5
+  double height_m = 0.20;      ///< optical centres above the floor, 0.05..2
+  double tilt_down_deg = 0.0;  ///< pitch of both cameras below horizontal, -30..60
+  double forward_m = 0.10;     ///< optical centres ahead of the robot origin
+  double lateral_m = 0.0;      ///< rig centre to the left of the robot's x axis
+  double noise_sigma = 1.5;    ///< Gaussian sensor noise per channel, grey levels, 0..30
+  double right_gain = 1.0;     ///< exposure of the right camera relative to the left, 0.5..2
+  /// Lens distortion of each camera, OpenCV order (k1, k2, p1, p2, k3); zero = ideal pinhole.
+  std::array<double, 5> distortion_left{0, 0, 0, 0, 0};
+  std::array<double, 5> distortion_right{0, 0, 0, 0, 0};
+  /// Misalignment of the right camera: rotation about its own x (pitch), y (yaw) and z (roll)
+  /// axes, degrees, each within +-5.
+  Eigen::Vector3d right_rotation_deg{0, 0, 0};
+  /// Extra offset of the right camera centre in the left camera frame (x right, y down, z
+  /// forward) on top of the baseline, metres, each within +-0.01.
+  Eigen::Vector3d right_offset_m{0, 0, 0};
+
+  /// Throws Error naming the first field that breaks its rule.
+  void validate() const;
+  /// True when there is no distortion and no misalignment: raw images are already rectified.
+  bool ideal() const;
+};
+
+/// Pose of the raw left camera on the robot (T_robot_leftcam).
+Eigen::Isometry3d left_camera_mount(const SimCameraParams& params);
+/// Pose of the raw right camera in the raw left camera frame (T_leftcam_rightcam).
+Eigen::Isometry3d right_in_left(const SimCameraParams& params);
+
+/// The true calibration of the simulated rig: what a perfect calibration would recover (K1, D1,
+/// K2, D2, R, T, E, F) and its rectification (R1, R2, P1, P2, Q from cv::stereoRectify with
+/// CALIB_ZERO_DISPARITY and alpha 0; for an ideal rig StereoRig::ideal with rectify = false).
+/// T_robot_cam is the pose of the *rectified* left camera: the frame of the renderer's
+/// ground-truth depth and disparity.
+StereoRig true_rig(const SimCameraParams& params);
+
+}  // namespace svnav::sim

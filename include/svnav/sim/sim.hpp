@@ -1,0 +1,13 @@
+// Umbrella header of the simulator (target svnav::sim): worlds, renderer, sensors, rover,
+// simulator, ground truth, the simulated StereoSource and synthetic chessboards.
+#pragma once
+
+#include "svnav/sim/camera_model.hpp"
+#include "svnav/sim/chessboard.hpp"
+#include "svnav/sim/ground_truth.hpp"
+#include "svnav/sim/renderer.hpp"
+#include "svnav/sim/rover.hpp"
+#include "svnav/sim/sensors.hpp"
+#include "svnav/sim/simulator.hpp"
+#include "svnav/sim/stereo_source.hpp"
+#include "svnav/sim/world.hpp"

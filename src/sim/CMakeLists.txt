@@ -1,0 +1,39 @@
+# svnav::sim: simulated indoor world (worlds, stereo renderer with ground truth, sensors, rover
+# physics, simulated StereoSource). A separate static library so robot code that links only
+# svnav::svnav does not carry it.
+file(GLOB SVNAV_WORLD_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/worlds/*.yaml)
+set(_svnav_builtin_worlds ${CMAKE_CURRENT_BINARY_DIR}/builtin_worlds.cpp)
+add_custom_command(
+  OUTPUT ${_svnav_builtin_worlds}
+  COMMAND ${CMAKE_COMMAND} -DWORLD_DIR=${PROJECT_SOURCE_DIR}/data/worlds
+          -DOUT=${_svnav_builtin_worlds} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_worlds.cmake
+  DEPENDS ${SVNAV_WORLD_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/embed_worlds.cmake
+  COMMENT "Embedding the simulated worlds of data/worlds"
+  VERBATIM)
+
+add_library(svnav_sim STATIC
+  camera_model.cpp
+  lens.cpp
+  chessboard.cpp
+  ground_truth.cpp
+  params.cpp
+  renderer.cpp
+  scene.cpp
+  simulator.cpp
+  stereo_source.cpp
+  surfaces.cpp
+  texture.cpp
+  world.cpp
+  ${_svnav_builtin_worlds})
+add_library(svnav::sim ALIAS svnav_sim)
+set_target_properties(svnav_sim PROPERTIES EXPORT_NAME sim OUTPUT_NAME svnav_sim
+                                           POSITION_INDEPENDENT_CODE ON)
+target_include_directories(svnav_sim
+  PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(svnav_sim PUBLIC svnav::svnav)
+svnav_target_defaults(svnav_sim)

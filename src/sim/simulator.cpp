@@ -1,0 +1,511 @@
+#include "svnav/sim/simulator.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "scene.hpp"
+#include "svnav/error.hpp"
+#include "util.hpp"
+
+namespace svnav::sim {
+
+namespace {
+
+using detail::fmt;
+
+/// Clearance that ends a contact (see RoverState::in_contact).
+constexpr double kContactMargin = 0.005;
+
+/// Walking state of one person.
+struct Walker {
+  std::size_t target = 0;  // index of the waypoint walked to
+  int direction = 1;       // +1 / -1 along the path (back and forth when not looping)
+  double pause_left_s = 0.0;
+};
+
+/// Ornstein-Uhlenbeck step: a zero-mean process with standard deviation `sigma` and
+/// correlation time `tau_s`, advanced by dt_s.
+double ou_step(double x, double sigma, double tau_s, double dt_s, cv::RNG& rng) {
+  if (sigma <= 0.0) return 0.0;
+  const double a = std::exp(-dt_s / tau_s);
+  return a * x + sigma * std::sqrt(1.0 - a * a) * rng.gaussian(1.0);
+}
+
+/// Phase of an encoder wheel in channel-A cycles.
+double cycles(double angle_rad, int ppr) {
+  return angle_rad * ppr / (2.0 * kPi);
+}
+
+bool level_a(double c) {
+  return c - std::floor(c) < 0.5;
+}
+
+bool level_b(double c) {
+  const double d = c - 0.25;
+  return d - std::floor(d) < 0.5;
+}
+
+}  // namespace
+
+struct Simulator::Impl {
+  detail::Scene scene;
+  SimParams params;
+  StereoRig rig;
+  GroundTruth truth;
+  std::unique_ptr<StereoRenderer> renderer;
+
+  int64_t t_ns = 0;
+  MotorDriverInput in_left, in_right;
+  RoverState rover;
+  double motor_v[2] = {0, 0};  // motor (wheel surface) speeds, m/s
+  double ground_noise[2] = {0, 0};
+  double slip[2] = {0, 0};
+  EncoderState enc;
+  bool record_edges = false;
+  std::vector<EncoderEdge> edges;
+  int collisions = 0, falls = 0;
+  double distance_m = 0.0;
+  StepHook hook;
+
+  std::vector<Walker> walkers;
+  std::vector<PersonPose> people;
+  std::vector<detail::Solid> people_solids;
+
+  cv::RNG rng_physics, rng_sonar, rng_cliff, rng_compass;
+
+  Impl(World world, SimParams p)
+      : scene(world),
+        params(std::move(p)),
+        rig(true_rig(params.camera)),
+        truth(scene.world()),
+        rng_physics(detail::stream_seed(params.seed, 1)),
+        rng_sonar(detail::stream_seed(params.seed, 2)),
+        rng_cliff(detail::stream_seed(params.seed, 3)),
+        rng_compass(detail::stream_seed(params.seed, 4)) {
+    params.validate();
+    const World& w = scene.world();
+    for (const Person& q : w.people) {
+      Walker k;
+      k.target = q.path_m.size() > 1 ? 1 : 0;
+      walkers.push_back(k);
+      PersonPose pose;
+      pose.position_m = q.path_m[0];
+      if (q.path_m.size() > 1) {
+        const Eigen::Vector2d d = q.path_m[1] - q.path_m[0];
+        pose.heading_rad = std::atan2(d.y(), d.x());
+      }
+      people.push_back(pose);
+    }
+    update_people_solids();
+    const std::string why = pose_problem(w.start);
+    require(why.empty(), "world '" + w.name + "': the start pose " + describe(w.start) + " " + why);
+    rover.T_world_robot = w.start;
+  }
+
+  static std::string describe(const Pose2D& p) {
+    return "(" + fmt(p.x_m) + ", " + fmt(p.y_m) + ", " + fmt(rad_to_deg(p.theta_rad)) + " deg)";
+  }
+
+  void update_people_solids() {
+    people_solids.clear();
+    scene.people_solids(people, people_solids);
+  }
+
+  /// The rover's footprint at `pose`, grown by `margin` on every side.
+  geom::Polygon footprint(const Pose2D& pose, double margin = 0.0) const {
+    const RoverParams& r = params.rover;
+    const double c = std::cos(pose.theta_rad), s = std::sin(pose.theta_rad);
+    auto to_world = [&](double x, double y) {
+      return geom::Vec2(pose.x_m + c * x - s * y, pose.y_m + s * x + c * y);
+    };
+    const double hw = 0.5 * r.width_m + margin, front = r.front_m + margin,
+                 rear = r.rear_m + margin;
+    return {to_world(-rear, -hw), to_world(front, -hw), to_world(front, hw), to_world(-rear, hw)};
+  }
+
+  geom::Vec2 to_world(const Pose2D& pose, double x, double y) const {
+    const double c = std::cos(pose.theta_rad), s = std::sin(pose.theta_rad);
+    return {pose.x_m + c * x - s * y, pose.y_m + s * x + c * y};
+  }
+
+  /// Whether a wheel contact point is over a ledge.
+  bool wheel_over_ledge(const Pose2D& pose) const {
+    if (scene.ledges().empty()) return false;
+    const RoverParams& r = params.rover;
+    for (double x : {0.5 * r.wheelbase_m, 0.0, -0.5 * r.wheelbase_m}) {
+      for (double y : {0.5 * r.track_m, -0.5 * r.track_m}) {
+        if (scene.ledge_at(to_world(pose, x, y)) >= 0) return true;
+      }
+    }
+    return false;
+  }
+
+  /// Empty when the rover can stand at `pose`, else what is wrong.
+  std::string pose_problem(const Pose2D& pose) const {
+    const geom::Polygon fp = footprint(pose);
+    for (const auto& p : fp) {
+      if (!geom::point_in_polygon(p, scene.world().room.polygon_m))
+        return "puts the rover outside the room";
+    }
+    const int hit = scene.footprint_hit(fp, params.rover.body_z_min_m, params.rover.body_z_max_m,
+                                        people_solids);
+    if (hit) {
+      const auto objects = world_objects(scene.world());
+      return "collides with " + objects[static_cast<std::size_t>(hit)].name;
+    }
+    if (wheel_over_ledge(pose)) return "puts a wheel over a ledge";
+    return "";
+  }
+
+  double motor_target(const MotorDriverInput& in, double gain) const {
+    const RoverParams& r = params.rover;
+    if (in.pwm <= r.pwm_deadband) return 0.0;
+    const double duty = static_cast<double>(in.pwm - r.pwm_deadband) / (255.0 - r.pwm_deadband);
+    return (in.reverse ? -1.0 : 1.0) * duty * r.top_speed_mps() * gain;
+  }
+
+  void step() {
+    const double dt = static_cast<double>(params.physics_step_ns) * 1e-9;
+    const RoverParams& rp = params.rover;
+    const EncoderParams& ep = params.encoders;
+
+    // Random processes advance every step, whatever the rover does, so runs stay aligned.
+    for (int s = 0; s < 2; ++s) {
+      ground_noise[s] = ou_step(ground_noise[s], rp.speed_noise, 1.0, dt, rng_physics);
+      slip[s] = ou_step(slip[s], ep.slip_sigma, ep.slip_correlation_s, dt, rng_physics);
+    }
+
+    // Motors: first-order response of the wheel speed to the driver input.
+    const double a = 1.0 - std::exp(-dt / rp.motor_time_constant_s);
+    const double targets[2] = {motor_target(in_left, rp.left_gain),
+                               motor_target(in_right, rp.right_gain)};
+    for (int s = 0; s < 2; ++s) motor_v[s] += (targets[s] - motor_v[s]) * a;
+    if (rover.fallen) motor_v[0] = motor_v[1] = 0.0;
+    rover.v_left_mps = motor_v[0];
+    rover.v_right_mps = motor_v[1];
+
+    // Skid-steer body motion from the two sides' ground speeds, exact arc over the step.
+    const double gl = motor_v[0] * (1.0 + ground_noise[0]);
+    const double gr = motor_v[1] * (1.0 + ground_noise[1]);
+    double v = 0.5 * (gl + gr);
+    double w = (gr - gl) / (rp.track_m * rp.skid_factor);
+    const Pose2D& p0 = rover.T_world_robot;
+    Pose2D p1 = p0;
+    if (std::abs(w) < 1e-9) {
+      p1.x_m += v * dt * std::cos(p0.theta_rad);
+      p1.y_m += v * dt * std::sin(p0.theta_rad);
+    } else {
+      const double th = p0.theta_rad + w * dt;
+      p1.x_m += v / w * (std::sin(th) - std::sin(p0.theta_rad));
+      p1.y_m -= v / w * (std::cos(th) - std::cos(p0.theta_rad));
+      p1.theta_rad = wrap_angle(th);
+    }
+    if (v != 0.0 || w != 0.0) {
+      const int hit =
+          scene.footprint_hit(footprint(p1), rp.body_z_min_m, rp.body_z_max_m, people_solids);
+      if (hit) {
+        // Blocked: the rover stops against the obstacle (the motors stall).
+        if (!rover.in_contact) ++collisions;
+        rover.in_contact = true;
+        motor_v[0] = motor_v[1] = 0.0;
+        rover.v_left_mps = rover.v_right_mps = 0.0;
+        v = w = 0.0;
+      } else {
+        // Contact ends once the rover is clear of the obstacle by a margin, so creeping along
+        // it at the stall speed does not count as new collisions.
+        if (rover.in_contact)
+          rover.in_contact = scene.footprint_hit(footprint(p1, kContactMargin), rp.body_z_min_m,
+                                                 rp.body_z_max_m, people_solids) != 0;
+        rover.T_world_robot = p1;
+        if (wheel_over_ledge(p1)) {
+          rover.fallen = true;
+          ++falls;
+          motor_v[0] = motor_v[1] = 0.0;
+        }
+      }
+    }
+    rover.v_mps = v;
+    rover.omega_radps = w;
+    distance_m += std::abs(v) * dt;
+
+    // Free wheels roll with the body (with slip); encoder channels follow their rotation.
+    const double t0_ns = static_cast<double>(t_ns);
+    const std::size_t first_edge = edges.size();
+    for (int s = 0; s < 2; ++s) {
+      const double side = s == 0 ? -1.0 : 1.0;
+      const double ds = (v + side * w * 0.5 * ep.track_m) * dt;
+      const double scale = (1.0 + slip[s]) * (1.0 + ep.scale_error[static_cast<std::size_t>(s)]);
+      const double before = enc.wheel_angle_rad[static_cast<std::size_t>(s)];
+      const double after = before + ds * scale / (0.5 * ep.wheel_diameter_m);
+      enc.wheel_angle_rad[static_cast<std::size_t>(s)] = after;
+      const double c0 = cycles(before, ep.pulses_per_rev), c1 = cycles(after, ep.pulses_per_rev);
+      enc.ticks[static_cast<std::size_t>(s)] = static_cast<int64_t>(std::floor(c1));
+      enc.a[static_cast<std::size_t>(s)] = level_a(c1);
+      enc.b[static_cast<std::size_t>(s)] = level_b(c1);
+      if (record_edges && c0 != c1) add_edges(s, c0, c1, t0_ns, dt * 1e9);
+    }
+    if (edges.size() - first_edge > 1)
+      std::stable_sort(
+          edges.begin() + static_cast<std::ptrdiff_t>(first_edge), edges.end(),
+          [](const EncoderEdge& x, const EncoderEdge& y) { return x.stamp_ns < y.stamp_ns; });
+
+    walk_people(dt);
+    t_ns += params.physics_step_ns;
+    if (hook) hook(*outer);
+  }
+
+  /// Edges of both channels of wheel `s` between phases c0 and c1 (in cycles).
+  void add_edges(int s, double c0, double c1, double t0_ns, double dt_ns) {
+    const double lo = std::min(c0, c1), hi = std::max(c0, c1);
+    const double dir = c1 > c0 ? 1.0 : -1.0;
+    for (int ch = 0; ch < 2; ++ch) {
+      const double offset = ch == 0 ? 0.0 : 0.25;
+      // Channel edges sit at offset + k / 2.
+      for (double k = std::ceil((lo - offset) * 2.0); offset + k / 2.0 <= hi; k += 1.0) {
+        const double ce = offset + k / 2.0;
+        if (ce <= lo || ce > hi) continue;
+        EncoderEdge e;
+        e.stamp_ns = static_cast<int64_t>(std::llround(t0_ns + (ce - c0) / (c1 - c0) * dt_ns));
+        e.wheel = s;
+        e.channel = ch;
+        const double after = ce + dir * 1e-9;
+        e.level = ch == 0 ? level_a(after) : level_b(after);
+        edges.push_back(e);
+      }
+    }
+  }
+
+  void walk_people(double dt) {
+    const World& w = scene.world();
+    if (w.people.empty()) return;
+    const geom::Polygon fp = footprint(rover.T_world_robot);
+    bool moved = false;
+    for (std::size_t i = 0; i < w.people.size(); ++i) {
+      const Person& q = w.people[i];
+      Walker& k = walkers[i];
+      PersonPose& pose = people[i];
+      if (q.path_m.size() < 2 || q.speed_mps <= 0.0) continue;
+      if (k.pause_left_s > 0.0) {
+        k.pause_left_s -= dt;
+        continue;
+      }
+      const Eigen::Vector2d to = q.path_m[k.target] - pose.position_m;
+      const double dist = to.norm();
+      const double stride = q.speed_mps * dt;
+      const bool arrive = dist <= stride;
+      const Eigen::Vector2d next =
+          arrive ? q.path_m[k.target] : Eigen::Vector2d(pose.position_m + to * (stride / dist));
+      // A person keeps clear of the rover: wait while it is close to the next position.
+      const double reach = std::max(q.radius_m, 0.26);
+      if (geom::distance_to_region(next, fp) < reach + q.yield_distance_m) continue;
+      if (dist > 0.0) pose.heading_rad = std::atan2(to.y(), to.x());
+      pose.gait_phase_rad =
+          std::fmod(pose.gait_phase_rad + 2.0 * kPi * std::min(dist, stride) / 1.4, 2.0 * kPi);
+      pose.position_m = next;
+      moved = true;
+      if (arrive) {
+        k.pause_left_s = q.pause_s;
+        const std::size_t n = q.path_m.size();
+        if (q.loop) {
+          k.target = (k.target + 1) % n;
+        } else {
+          if ((k.direction > 0 && k.target + 1 == n) || (k.direction < 0 && k.target == 0))
+            k.direction = -k.direction;
+          k.target = static_cast<std::size_t>(static_cast<long>(k.target) + k.direction);
+        }
+      }
+    }
+    if (moved) update_people_solids();
+  }
+
+  SonarReading sonar(int index) {
+    const SonarParams& sp = params.sonar;
+    require(index >= 0 && index < static_cast<int>(sp.mounts.size()),
+            "Simulator::sonar: no sensor " + std::to_string(index));
+    const SonarMount& m = sp.mounts[static_cast<std::size_t>(index)];
+    const Pose2D& pose = rover.T_world_robot;
+    const std::vector<const std::vector<detail::Solid>*> sets{&scene.solids(), &people_solids};
+    double range = 0.0;
+    SonarReading out;
+    const double noise = rng_sonar.gaussian(1.0) * sp.noise_m;
+    const bool dropout = rng_sonar.uniform(0.0, 1.0) < sp.dropout_probability;
+    if (!dropout && detail::sonar_echo(sets, to_world(pose, m.x_m, m.y_m),
+                                       pose.theta_rad + deg_to_rad(m.yaw_deg), m.z_m, sp, range)) {
+      range = std::max(sp.min_range_m, range + noise);
+      if (range <= sp.max_range_m) {
+        out.echo = true;
+        out.range_m = range;
+      }
+    }
+    out.echo_pulse_us =
+        out.echo ? 2.0 * out.range_m / sp.speed_of_sound_mps * 1e6 : sp.no_echo_pulse_us;
+    return out;
+  }
+
+  CliffReading cliff(int index) {
+    const CliffParams& cp = params.cliff;
+    require(index >= 0 && index < static_cast<int>(cp.mounts.size()),
+            "Simulator::cliff: no sensor " + std::to_string(index));
+    const CliffMount& m = cp.mounts[static_cast<std::size_t>(index)];
+    const double floor_z = scene.floor_height(to_world(rover.T_world_robot, m.x_m, m.y_m));
+    CliffReading out;
+    out.floor_distance_m =
+        std::clamp(m.z_m - floor_z + rng_cliff.gaussian(1.0) * cp.noise_m, 0.0, cp.max_range_m);
+    out.cliff = out.floor_distance_m > cp.threshold_m;
+    return out;
+  }
+
+  CompassReading compass() {
+    const CompassParams& cp = params.compass;
+    const World& w = scene.world();
+    const Pose2D& pose = rover.T_world_robot;
+    Eigen::Vector3d field(w.field_horizontal_gauss * std::cos(w.magnetic_north_rad),
+                          w.field_horizontal_gauss * std::sin(w.magnetic_north_rad),
+                          -w.field_down_gauss);
+    if (cp.disturbances) {
+      const Eigen::Vector2d p(pose.x_m, pose.y_m);
+      for (const MagneticDisturbance& d : w.magnetic_disturbances) {
+        const double k = std::exp(-(p - d.center_m).squaredNorm() / (d.radius_m * d.radius_m));
+        field.head<2>() += k * d.field_gauss;
+      }
+    }
+    // Into the sensor frame (rotated by the heading plus the mounting bias).
+    const double yaw = pose.theta_rad + deg_to_rad(cp.bias_deg);
+    const Eigen::Matrix3d R_sensor_world =
+        Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const double sigma = w.field_horizontal_gauss * deg_to_rad(cp.noise_deg);
+    CompassReading out;
+    out.field_gauss = R_sensor_world * field + cp.hard_iron_gauss;
+    for (int i = 0; i < 3; ++i) out.field_gauss[i] += rng_compass.gaussian(1.0) * sigma;
+    out.heading_rad =
+        wrap_angle(w.magnetic_north_rad - std::atan2(out.field_gauss.y(), out.field_gauss.x()));
+    for (int i = 0; i < 3; ++i) {
+      const double c = std::round(out.field_gauss[i] * cp.gain_lsb_per_gauss);
+      out.raw[static_cast<std::size_t>(i)] =
+          (c < -2048.0 || c > 2047.0) ? int16_t{-4096} : static_cast<int16_t>(c);
+    }
+    return out;
+  }
+
+  Simulator* outer = nullptr;
+};
+
+Simulator::Simulator(World world, SimParams params)
+    : impl_(std::make_unique<Impl>(std::move(world), std::move(params))) {
+  impl_->outer = this;
+}
+
+Simulator::~Simulator() = default;
+
+const World& Simulator::world() const {
+  return impl_->scene.world();
+}
+const SimParams& Simulator::params() const {
+  return impl_->params;
+}
+int64_t Simulator::time_ns() const {
+  return impl_->t_ns;
+}
+void Simulator::step() {
+  impl_->step();
+}
+void Simulator::advance_to(int64_t t_ns) {
+  while (impl_->t_ns < t_ns) impl_->step();
+}
+void Simulator::advance(int64_t duration_ns) {
+  advance_to(impl_->t_ns + duration_ns);
+}
+void Simulator::set_step_hook(StepHook hook) {
+  impl_->hook = std::move(hook);
+}
+void Simulator::set_motor_inputs(const MotorDriverInput& left, const MotorDriverInput& right) {
+  impl_->in_left = left;
+  impl_->in_right = right;
+}
+std::pair<MotorDriverInput, MotorDriverInput> Simulator::motor_inputs() const {
+  return {impl_->in_left, impl_->in_right};
+}
+const RoverState& Simulator::rover() const {
+  return impl_->rover;
+}
+const Pose2D& Simulator::true_pose() const {
+  return impl_->rover.T_world_robot;
+}
+void Simulator::teleport(const Pose2D& pose) {
+  const std::string why = impl_->pose_problem(pose);
+  require(why.empty(), "Simulator::teleport: the pose " + Impl::describe(pose) + " " + why);
+  RoverState& r = impl_->rover;
+  r.T_world_robot = pose;
+  r.T_world_robot.theta_rad = wrap_angle(pose.theta_rad);
+  r.v_left_mps = r.v_right_mps = r.v_mps = r.omega_radps = 0.0;
+  r.in_contact = r.fallen = false;
+  impl_->motor_v[0] = impl_->motor_v[1] = 0.0;
+}
+bool Simulator::pose_is_free(const Pose2D& pose) const {
+  return impl_->pose_problem(pose).empty();
+}
+std::vector<Pose2D> Simulator::random_free_poses(int count, uint64_t seed) const {
+  require(count >= 1 && count <= 1'000'000, "Simulator::random_free_poses: count must be 1..1e6");
+  const geom::Bounds b = geom::bounds(impl_->scene.world().room.polygon_m);
+  cv::RNG rng(detail::stream_seed(seed, 13));
+  std::vector<Pose2D> poses;
+  for (int attempt = 0; attempt < 1000 * count && static_cast<int>(poses.size()) < count;
+       ++attempt) {
+    const Pose2D p{rng.uniform(b.x0, b.x1), rng.uniform(b.y0, b.y1), rng.uniform(-kPi, kPi)};
+    if (pose_is_free(p)) poses.push_back(p);
+  }
+  require(!poses.empty(), "Simulator::random_free_poses: no free pose in world '" +
+                              impl_->scene.world().name + "'");
+  return poses;
+}
+int Simulator::collisions() const {
+  return impl_->collisions;
+}
+int Simulator::falls() const {
+  return impl_->falls;
+}
+double Simulator::distance_travelled_m() const {
+  return impl_->distance_m;
+}
+const std::vector<PersonPose>& Simulator::people() const {
+  return impl_->people;
+}
+SonarReading Simulator::sonar(int index) {
+  return impl_->sonar(index);
+}
+CliffReading Simulator::cliff(int index) {
+  return impl_->cliff(index);
+}
+CompassReading Simulator::compass() {
+  return impl_->compass();
+}
+const EncoderState& Simulator::encoders() const {
+  return impl_->enc;
+}
+void Simulator::set_record_encoder_edges(bool on) {
+  impl_->record_edges = on;
+  if (!on) impl_->edges.clear();
+}
+void Simulator::take_encoder_edges(std::vector<EncoderEdge>& edges) {
+  edges.clear();
+  edges.swap(impl_->edges);
+}
+StereoRenderer& Simulator::renderer() {
+  if (!impl_->renderer)
+    impl_->renderer = std::make_unique<StereoRenderer>(impl_->scene.world(), impl_->params.camera,
+                                                       detail::stream_seed(impl_->params.seed, 5));
+  return *impl_->renderer;
+}
+void Simulator::render(StereoRender& out, const RenderRequest& request) {
+  renderer().render(impl_->rover.T_world_robot, impl_->people, impl_->t_ns, out, request);
+}
+const StereoRig& Simulator::rig() const {
+  return impl_->rig;
+}
+const GroundTruth& Simulator::ground_truth() const {
+  return impl_->truth;
+}
+
+}  // namespace svnav::sim

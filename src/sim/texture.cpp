@@ -1,0 +1,208 @@
+#include "texture.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <cassert>
+#include <cmath>
+
+#include "svnav/geometry.hpp"
+#include "util.hpp"
+
+namespace svnav::sim::detail {
+namespace {
+
+constexpr int N = kTextureSize;
+
+/// Uniform random values on a cells_x x cells_y grid, interpolated (bicubic) to N x N; tiles
+/// seamlessly because the grid is padded by wrapping before interpolation.
+cv::Mat tileable_noise(int cells_x, int cells_y, cv::RNG& rng) {
+  cv::Mat grid(cells_y, cells_x, CV_32F);
+  rng.fill(grid, cv::RNG::UNIFORM, 0.0, 1.0);
+  if (cells_x == N && cells_y == N) return grid;
+  const int pad = 2;
+  cv::Mat padded;
+  cv::copyMakeBorder(grid, padded, pad, pad, pad, pad, cv::BORDER_WRAP);
+  const int kx = N / cells_x, ky = N / cells_y;
+  cv::Mat big;
+  cv::resize(padded, big, cv::Size((cells_x + 2 * pad) * kx, (cells_y + 2 * pad) * ky), 0, 0,
+             cv::INTER_CUBIC);
+  return big(cv::Rect(pad * kx, pad * ky, N, N)).clone();
+}
+
+/// Fractal sum of tileable noise from min_cells to max_cells cells per side (doubling), each
+/// octave `persistence` times the amplitude of the previous.
+cv::Mat fbm(int min_cells, int max_cells, double persistence, cv::RNG& rng) {
+  cv::Mat sum = cv::Mat::zeros(N, N, CV_32F);
+  double amplitude = 1.0;
+  for (int cells = min_cells; cells <= max_cells; cells *= 2) {
+    sum += tileable_noise(cells, cells, rng) * amplitude;
+    amplitude *= persistence;
+  }
+  return sum;
+}
+
+/// Gaussian blur that keeps the texture tiling.
+cv::Mat blur_wrap(const cv::Mat& m, double sigma) {
+  const int pad = static_cast<int>(std::ceil(3 * sigma)) + 1;
+  cv::Mat padded, blurred;
+  cv::copyMakeBorder(m, padded, pad, pad, pad, pad, cv::BORDER_WRAP);
+  cv::GaussianBlur(padded, blurred, cv::Size(), sigma);
+  return blurred(cv::Rect(pad, pad, m.cols, m.rows)).clone();
+}
+
+/// To 8 bits with mean 128 and standard deviation `sigma` grey levels.
+cv::Mat normalise(const cv::Mat& f, double sigma) {
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(f, mean, stddev);
+  cv::Mat out;
+  const double k = stddev[0] > 0 ? sigma / stddev[0] : 0.0;
+  f.convertTo(out, CV_8U, k, 128.0 - k * mean[0]);
+  return out;
+}
+
+/// Per-cell random value in [0, 1) for integer cell coordinates (bricks, tiles).
+double cell_random(uint64_t seed, int i, int j) {
+  const uint64_t h = mix64(seed ^ mix64((static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32) |
+                                        static_cast<uint32_t>(j)));
+  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
+}
+
+cv::Mat noise_texture(cv::RNG& rng) {
+  return normalise(fbm(4, N, 0.72, rng), 46.0);
+}
+
+cv::Mat speckle_texture(cv::RNG& rng) {
+  cv::Mat fibres = blur_wrap(tileable_noise(N, N, rng), 0.7);
+  cv::Mat mottle = fbm(8, 128, 0.6, rng);
+  cv::Scalar fm, fs, mm, ms;
+  cv::meanStdDev(fibres, fm, fs);
+  cv::meanStdDev(mottle, mm, ms);
+  cv::Mat f = (fibres - fm[0]) / fs[0] + (mottle - mm[0]) / ms[0] * 0.45;
+  return normalise(f, 52.0);
+}
+
+cv::Mat wood_texture(cv::RNG& rng) {
+  // Grain lines run along the texture's t axis (vertical on walls and box sides): rings of a
+  // warped sine across s, streaks stretched along t, and fine pores.
+  const cv::Mat warp = fbm(4, 16, 0.5, rng);
+  const cv::Mat streaks = tileable_noise(256, 8, rng);
+  const cv::Mat pores = blur_wrap(tileable_noise(N, N, rng), 0.6);
+  cv::Mat f(N, N, CV_32F);
+  for (int y = 0; y < N; ++y) {
+    const float* w = warp.ptr<float>(y);
+    const float* s = streaks.ptr<float>(y);
+    const float* p = pores.ptr<float>(y);
+    float* o = f.ptr<float>(y);
+    for (int x = 0; x < N; ++x) {
+      const double ring = std::sin(2.0 * kPi * (x + 48.0 * w[x]) / 64.0);
+      o[x] = static_cast<float>(0.9 * ring + 1.1 * s[x] + 0.6 * p[x]);
+    }
+  }
+  return normalise(f, 44.0);
+}
+
+cv::Mat brick_texture(cv::RNG& rng, uint64_t seed) {
+  // Running bond: bricks 128 x 32 texels (256 x 64 mm with joints at scale 1), 4-texel joints.
+  const cv::Mat fine = fbm(64, N, 0.8, rng);
+  cv::Mat f(N, N, CV_32F);
+  for (int y = 0; y < N; ++y) {
+    const int row = y / 32, ly = y % 32;
+    const int offset = (row & 1) ? 64 : 0;
+    const float* g = fine.ptr<float>(y);
+    float* o = f.ptr<float>(y);
+    for (int x = 0; x < N; ++x) {
+      const int xs = (x + offset) % N;
+      const int col = xs / 128, lx = xs % 128;
+      const bool joint = lx < 4 || ly < 4;
+      const double base = joint ? 2.6 : 0.8 + 1.2 * cell_random(seed, row, col);
+      o[x] = static_cast<float>(base + 0.35 * g[x]);
+    }
+  }
+  return normalise(f, 50.0);
+}
+
+cv::Mat tiles_texture(cv::RNG& rng, uint64_t seed) {
+  // Square tiles of 128 texels (256 mm at scale 1) with 3-texel grout; marbled surface.
+  const cv::Mat marble = fbm(8, N, 0.7, rng);
+  cv::Mat f(N, N, CV_32F);
+  for (int y = 0; y < N; ++y) {
+    const float* g = marble.ptr<float>(y);
+    float* o = f.ptr<float>(y);
+    for (int x = 0; x < N; ++x) {
+      const bool grout = (x % 128) < 3 || (y % 128) < 3;
+      const double base = grout ? -1.0 : 1.0 + 0.5 * cell_random(seed, y / 128, x / 128);
+      o[x] = static_cast<float>(base + 0.45 * g[x]);
+    }
+  }
+  return normalise(f, 48.0);
+}
+
+cv::Mat fabric_texture(cv::RNG& rng, uint64_t seed) {
+  // Plain weave of 4-texel threads: over/under in a checker of thread crossings, each thread
+  // with its own shade, plus fuzz.
+  const cv::Mat fuzz = blur_wrap(tileable_noise(N, N, rng), 0.8);
+  const cv::Mat mottle = fbm(8, 64, 0.5, rng);
+  cv::Mat f(N, N, CV_32F);
+  for (int y = 0; y < N; ++y) {
+    const float* z = fuzz.ptr<float>(y);
+    const float* m = mottle.ptr<float>(y);
+    float* o = f.ptr<float>(y);
+    for (int x = 0; x < N; ++x) {
+      const bool warp_over = (((x / 4) + (y / 4)) & 1) == 0;
+      const int along = warp_over ? y % 4 : x % 4;  // position across the visible thread
+      const double profile = std::sin(kPi * (along + 0.5) / 4.0);
+      const double shade = warp_over ? cell_random(seed, 0, x / 4) : cell_random(seed, 1, y / 4);
+      o[x] = static_cast<float>(profile * (0.8 + 0.6 * shade) + 0.5 * z[x] + 0.5 * m[x]);
+    }
+  }
+  return normalise(f, 50.0);
+}
+
+}  // namespace
+
+std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed) {
+  cv::RNG rng(stream_seed(seed, 100 + static_cast<uint64_t>(kind)));
+  const uint64_t cells = stream_seed(seed, 200 + static_cast<uint64_t>(kind));
+  auto tex = std::make_unique<Texture>();
+  cv::Mat& base = tex->levels[0];
+  switch (kind) {
+    case TextureKind::kPlain:
+      base = cv::Mat::zeros(N, N, CV_8U);
+      break;
+    case TextureKind::kNoise:
+      base = noise_texture(rng);
+      break;
+    case TextureKind::kSpeckle:
+      base = speckle_texture(rng);
+      break;
+    case TextureKind::kWood:
+      base = wood_texture(rng);
+      break;
+    case TextureKind::kBrick:
+      base = brick_texture(rng, cells);
+      break;
+    case TextureKind::kTiles:
+      base = tiles_texture(rng, cells);
+      break;
+    case TextureKind::kFabric:
+      base = fabric_texture(rng, cells);
+      break;
+  }
+  for (int l = 1; l < kMipLevels; ++l) {
+    const cv::Mat& prev = tex->levels[static_cast<std::size_t>(l - 1)];
+    cv::resize(prev, tex->levels[static_cast<std::size_t>(l)],
+               cv::Size(prev.cols / 2, prev.rows / 2), 0, 0, cv::INTER_AREA);
+  }
+  for (int l = 0; l < kMipLevels; ++l) {
+    const cv::Mat& m = tex->levels[static_cast<std::size_t>(l)];
+    TextureLevel& f = tex->fast[static_cast<std::size_t>(l)];
+    assert(m.isContinuous() && m.cols == m.rows && (m.cols & (m.cols - 1)) == 0);
+    f.data = m.data;
+    f.shift = kTextureLog2 - l;
+    f.mask = m.cols - 1;
+    f.scale = 1.0f / static_cast<float>(1 << l);
+  }
+  return tex;
+}
+
+}  // namespace svnav::sim::detail

@@ -1,0 +1,61 @@
+// Procedural, seamlessly tiling grey-level textures with mip-maps (private).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "svnav/sim/world.hpp"
+
+namespace svnav::sim::detail {
+
+/// Texel size of a surface at scale 1, metres. A texture tiles every kTextureSize texels
+/// (2.048 m at scale 1), far beyond a block matcher's disparity search range.
+inline constexpr double kTexelM = 0.002;
+inline constexpr int kTextureLog2 = 10;
+inline constexpr int kTextureSize = 1 << kTextureLog2;
+inline constexpr int kMipLevels = kTextureLog2 - 1;  ///< levels 0 (1024^2) .. 8 (4^2)
+
+/// Raw access to one mip level (row r starts at data + (r << shift)).
+struct TextureLevel {
+  const uchar* data = nullptr;
+  int shift = 0;    ///< log2 of the side length
+  int mask = 0;     ///< side length - 1
+  float scale = 1;  ///< level-0 texels to this level's texels: 2^-level
+};
+
+/// A square power-of-two CV_8U texture and its mip chain (each level half the previous, area
+/// averaged, still tiling).
+struct Texture {
+  std::array<cv::Mat, kMipLevels> levels;
+  std::array<TextureLevel, kMipLevels> fast;  ///< filled by make_texture
+};
+
+/// Generates the texture of `kind` (deterministic for a seed). kPlain gives all zeros.
+std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed);
+
+/// floor() for floats well inside the int range (std::floor is a library call without SSE4.1).
+inline int fast_floor(float x) {
+  const int i = static_cast<int>(x);
+  return i - (x < static_cast<float>(i));
+}
+
+/// Bilinear sample of mip level `level` at texel coordinates (s, t) of level 0, wrapping.
+inline int sample_bilinear(const Texture& tex, int level, float s, float t) {
+  const TextureLevel& L = tex.fast[static_cast<std::size_t>(level)];
+  const float x = s * L.scale - 0.5f, y = t * L.scale - 0.5f;
+  const int ix = fast_floor(x), iy = fast_floor(y);
+  const int wx = static_cast<int>((x - static_cast<float>(ix)) * 256.0f);
+  const int wy = static_cast<int>((y - static_cast<float>(iy)) * 256.0f);
+  const int x0 = ix & L.mask, x1 = (ix + 1) & L.mask;
+  const uchar* r0 = L.data + ((iy & L.mask) << L.shift);
+  const uchar* r1 = L.data + (((iy + 1) & L.mask) << L.shift);
+  const int a = r0[x0] * 256 + (r0[x1] - r0[x0]) * wx;
+  const int b = r1[x0] * 256 + (r1[x1] - r1[x0]) * wx;
+  return (a * 256 + (b - a) * wy + (1 << 15)) >> 16;
+}
+
+}  // namespace svnav::sim::detail

@@ -1,0 +1,34 @@
+// Small worlds and helpers shared by the simulator tests.
+#pragma once
+
+#include <string>
+
+#include "svnav/sim/sim.hpp"
+
+namespace svnav::sim::test {
+
+/// A square room of side `side_m` (corner at the origin), plain floor and textured walls, with
+/// extra YAML lines appended at the top level (boxes, ledges, ...).
+inline World square_room(double side_m, const std::string& extra = "",
+                         const std::string& start = "{x_m: 1.0, y_m: 1.0, yaw_deg: 0}") {
+  const std::string s = std::to_string(side_m);
+  return parse_world("name: test\nroom:\n  polygon_m: [[0, 0], [" + s + ", 0], [" + s + ", " + s +
+                         "], [0, " + s + "]]\n  height_m: 2.5\n  wall: brick\n  floor: carpet\n" +
+                         extra + "start: " + start + "\n",
+                     "test world");
+}
+
+/// Simulator parameters without any noise or motor mismatch (exact expectations).
+inline SimParams noiseless() {
+  SimParams p;
+  p.camera.noise_sigma = 0.0;
+  p.rover.right_gain = 1.0;
+  p.rover.speed_noise = 0.0;
+  p.encoders.slip_sigma = 0.0;
+  p.sonar.noise_m = 0.0;
+  p.cliff.noise_m = 0.0;
+  p.compass.noise_deg = 0.0;
+  return p;
+}
+
+}  // namespace svnav::sim::test

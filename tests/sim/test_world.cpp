@@ -1,0 +1,254 @@
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "sim_test_util.hpp"
+#include "svnav/error.hpp"
+
+using namespace svnav;
+using namespace svnav::sim;
+
+namespace {
+
+const std::string kMinimal =
+    "name: tiny\n"
+    "room:\n"
+    "  polygon_m: [[0, 0], [4, 0], [4, 3], [0, 3]]\n"
+    "start: {x_m: 1, y_m: 1, yaw_deg: 90}\n";
+
+/// The message of the svnav::Error parsing `yaml` throws (fails the test if none).
+std::string parse_error(const std::string& yaml) {
+  try {
+    parse_world(yaml, "w.yaml");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  FAIL("no error for:\n" << yaml);
+  return "";
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+TEST_CASE("world file: a minimal world gets the documented defaults", "[world]") {
+  const World w = parse_world(kMinimal, "w.yaml");
+  CHECK(w.name == "tiny");
+  CHECK(w.room.polygon_m.size() == 4);
+  CHECK(w.room.height_m == Approx(2.5));
+  CHECK(w.room.wall.name == "plaster");
+  CHECK(w.room.floor.name == "carpet");
+  CHECK(w.start.theta_rad == Approx(kPi / 2));
+  CHECK(w.lighting == Approx(1.0));
+  CHECK(w.magnetic_north_rad == Approx(kPi / 2));
+  CHECK(w.boxes.empty());
+  // The YAML directive is optional and accepted.
+  CHECK(parse_world("%YAML:1.0\n---\n" + kMinimal).name == "tiny");
+}
+
+TEST_CASE("world file: surfaces by preset, by name and inline", "[world]") {
+  const World w =
+      parse_world(kMinimal +
+                  "surfaces:\n"
+                  "  red: {texture: plain, color: [200, 10, 10]}\n"
+                  "  dark_brick: {base: brick, color: [40, 20, 20], scale: 2}\n"
+                  "boxes:\n"
+                  "  - {center_m: [2, 1.5], size_m: [0.5, 0.4, 0.3], surface: red}\n"
+                  "  - {center_m: [3, 1.5], size_m: [0.5, 0.4, 0.3], surface: dark_brick}\n"
+                  "  - {center_m: [1, 2], size_m: [0.5, 0.4, 0.3], yaw_deg: 30,\n"
+                  "     surface: {texture: wood, color: [1, 2, 3], color2: [4, 5, 6]}}\n");
+  REQUIRE(w.boxes.size() == 3);
+  CHECK(w.boxes[0].surface.texture == TextureKind::kPlain);
+  CHECK(w.boxes[0].surface.color_rgb == cv::Vec3b(200, 10, 10));
+  CHECK(w.boxes[1].surface.texture == TextureKind::kBrick);
+  CHECK(w.boxes[1].surface.scale == Approx(2.0));
+  CHECK(w.boxes[1].surface.color_rgb == cv::Vec3b(40, 20, 20));
+  CHECK(w.boxes[2].surface.texture == TextureKind::kWood);
+  CHECK(w.boxes[2].surface.color2_rgb == cv::Vec3b(4, 5, 6));
+  CHECK(w.boxes[2].yaw_rad == Approx(kPi / 6));
+}
+
+TEST_CASE("world file: missing and malformed fields are named in the error", "[world][badarg]") {
+  using Catch::Matchers::Contains;
+  CHECK_THAT(parse_error("room:\n  polygon_m: [[0,0],[1,0],[1,1]]\nstart: {x_m: 0.5, y_m: 0.2}\n"),
+             Contains("w.yaml") && Contains("name") && Contains("missing"));
+  CHECK_THAT(parse_error("name: x\nstart: {x_m: 1, y_m: 1}\n"),
+             Contains("room") && Contains("missing"));
+  CHECK_THAT(parse_error(kMinimal + "boxes:\n  - {center_m: [2, 1], size_m: [0.5, 0.5]}\n"),
+             Contains("boxes[0].size_m") && Contains("3 numbers"));
+  CHECK_THAT(parse_error(kMinimal +
+                         "boxes:\n  - {center_m: [2, 1], size_m: [0.5, 0.5, 0.5], hieght: 1}\n"),
+             Contains("boxes[0].hieght") && Contains("unknown key"));
+  CHECK_THAT(parse_error(kMinimal + "cylinders:\n  - {center_m: [2, 1], height_m: 1}\n"),
+             Contains("cylinders[0].radius_m") && Contains("missing"));
+  CHECK_THAT(parse_error(kMinimal + "lighting: bright\n"),
+             Contains("lighting") && Contains("number"));
+  CHECK_THAT(parse_error(kMinimal + "lighting: 9\n"), Contains("lighting must be in"));
+  CHECK_THAT(
+      parse_error(kMinimal +
+                  "boxes:\n  - {center_m: [2, 1], size_m: [0.5, 0.5, 0.5], surface: velvet}\n"),
+      Contains("boxes[0].surface") && Contains("unknown surface 'velvet'"));
+  CHECK_THAT(parse_error(kMinimal + "surfaces:\n  s: {texture: marble}\n"),
+             Contains("surfaces.s.texture") && Contains("unknown texture"));
+  CHECK_THAT(parse_error(kMinimal + "surfaces:\n  s: {texture: noise, color: [300, 0, 0]}\n"),
+             Contains("surfaces.s.color") && Contains("0..255"));
+  CHECK_THAT(parse_error(kMinimal + "boxes:\n  - {center_m: [2, 1], size_m: [0.5, 0, 0.5]}\n"),
+             Contains("boxes[0]") && Contains("size_m must be > 0"));
+  CHECK_THAT(
+      parse_error(kMinimal + "boxes:\n  - {name: desk, center_m: [9, 1], size_m: [1, 1, 1]}\n"),
+      Contains("boxes[0] 'desk'") && Contains("outside the room"));
+  CHECK_THAT(
+      parse_error(
+          "name: x\nroom:\n  polygon_m: [[0,0],[2,2],[2,0],[0,2]]\nstart: {x_m: 1, y_m: 0.5}\n"),
+      Contains("simple polygon"));
+  CHECK_THAT(
+      parse_error(
+          "name: x\nroom:\n  polygon_m: [[0,0],[4,0],[4,4],[0,4]]\nstart: {x_m: 5, y_m: 1}\n"),
+      Contains("start") && Contains("outside the room"));
+  CHECK_THAT(
+      parse_error(
+          kMinimal +
+          "ledges:\n  - {polygon_m: [[0.5,0.5],[1.5,0.5],[1.5,1.5],[0.5,1.5]], drop_m: 0.2}\n"),
+      Contains("start") && Contains("over ledges[0]"));
+  CHECK_THAT(parse_error(kMinimal + "ledges:\n  - {polygon_m: [[2,0],[3,0],[3,1]], drop_m: -1}\n"),
+             Contains("ledges[0].drop_m"));
+  CHECK_THAT(parse_error(kMinimal + "people:\n  - {path_m: [[1, 2], [3, 2]], speed_mps: 5}\n"),
+             Contains("people[0].speed_mps"));
+  CHECK_THAT(parse_error(kMinimal + "people:\n  - {path_m: [[1, 2]], loop: maybe}\n"),
+             Contains("people[0].loop") && Contains("true or false"));
+  CHECK_THAT(parse_error(kMinimal + "room:\n  polygon_m: [[0,0],[1,0],[1,1]]\n"),
+             Contains("given twice"));
+  CHECK_THAT(parse_error("format_version: 2\n" + kMinimal), Contains("format version 2"));
+  CHECK_THAT(parse_error(kMinimal + "boxes: [1, 2\n"), Contains("not valid YAML"));
+  CHECK_THAT(
+      parse_error("name: x\nroom:\n  polygon_m: [[0,0],[4,0],[4,4],[0,4]]\n  walls: [brick]\n"
+                  "start: {x_m: 1, y_m: 1}\n"),
+      Contains("room.walls") && Contains("4 surfaces"));
+}
+
+TEST_CASE("world file: unreadable files and unknown names are reported", "[world][badarg]") {
+  using Catch::Matchers::Contains;
+  CHECK_THROWS_WITH(load_world("/nonexistent/world.yaml"), Contains("/nonexistent/world.yaml"));
+  CHECK_THROWS_WITH(resolve_world("no_such_world"),
+                    Contains("no_such_world") && Contains("office"));
+  CHECK_THROWS_WITH(builtin_world("atlantis"), Contains("atlantis") && Contains("corridor"));
+  CHECK_THROWS_WITH(surface_preset("velvet"), Contains("plaster"));
+}
+
+TEST_CASE("built-in worlds: every shipped world loads and the rover can start in it", "[world]") {
+  const auto names = builtin_world_names();
+  REQUIRE(names.size() >= 5);
+  for (const char* expected : {"corridor", "office", "plain_wall", "ledge", "person"})
+    CHECK(std::find(names.begin(), names.end(), expected) != names.end());
+  CHECK(std::find(names.begin(), names.end(), default_world_name()) != names.end());
+  for (const std::string& name : names) {
+    INFO(name);
+    const World w = builtin_world(name);
+    CHECK(w.name == name);
+    CHECK_NOTHROW(Simulator(w));
+    // The embedded copy is the file in data/worlds (the build regenerates it when files change).
+    CHECK(builtin_world_yaml(name) ==
+          read_file(std::string(SVNAV_SOURCE_DIR) + "/data/worlds/" + name + ".yaml"));
+  }
+  CHECK(resolve_world("").name == default_world_name());
+  const std::string path = std::string(SVNAV_SOURCE_DIR) + "/data/worlds/ledge.yaml";
+  CHECK(resolve_world(path).name == "ledge");
+  CHECK(load_world(path).ledges.size() == 2);
+}
+
+TEST_CASE("built-in worlds: features the worlds are meant to have", "[world]") {
+  CHECK(builtin_world("ledge").ledges.size() >= 1);
+  CHECK(builtin_world("person").people.size() >= 1);
+  const World plain = builtin_world("plain_wall");
+  bool has_plain = false;
+  for (const Surface& s : plain.room.walls)
+    has_plain = has_plain || s.texture == TextureKind::kPlain;
+  CHECK(has_plain);
+  const World office = builtin_world("office");
+  CHECK(office.boxes.size() + office.cylinders.size() >= 10);
+  CHECK(builtin_world("corridor").boxes.empty());
+}
+
+TEST_CASE("world objects: table order and obstacle flags", "[world]") {
+  const World w =
+      parse_world(kMinimal +
+                  "boxes:\n  - {name: crate, center_m: [2, 1], size_m: [0.4, 0.4, 0.4]}\n"
+                  "ledges:\n  - {polygon_m: [[3,2],[3.9,2],[3.9,2.9]], drop_m: 0.3}\n");
+  const auto objects = world_objects(w);
+  REQUIRE(objects.size() == 3 + 4 + 1 + 1);
+  CHECK(objects[0].kind == ObjectKind::kNone);
+  CHECK(objects[1].kind == ObjectKind::kFloor);
+  CHECK(objects[2].kind == ObjectKind::kCeiling);
+  CHECK(objects[3].kind == ObjectKind::kWall);
+  CHECK(objects[3].obstacle);
+  CHECK(objects[7].name == "crate");
+  CHECK(objects[7].obstacle);
+  CHECK(objects[8].kind == ObjectKind::kLedge);
+  CHECK_FALSE(objects[8].obstacle);
+  CHECK(objects[8].name == "ledge[0]");
+}
+
+TEST_CASE("parameters: validate() names the broken field", "[params][badarg]") {
+  using Catch::Matchers::Contains;
+  SimParams p;
+  CHECK_NOTHROW(p.validate());
+  p.camera.width_px = 10;
+  CHECK_THROWS_WITH(p.validate(), Contains("SimCameraParams.width_px"));
+  p = SimParams{};
+  p.camera.right_rotation_deg.x() = 9;
+  CHECK_THROWS_WITH(p.validate(), Contains("right_rotation_deg"));
+  p = SimParams{};
+  p.rover.motor_time_constant_s = 0;
+  CHECK_THROWS_WITH(p.validate(), Contains("RoverParams.motor_time_constant_s"));
+  p = SimParams{};
+  p.sonar.cone_deg = 0;
+  CHECK_THROWS_WITH(p.validate(), Contains("SonarParams.cone_deg"));
+  p = SimParams{};
+  p.sonar.max_range_m = 0.01;
+  CHECK_THROWS_WITH(p.validate(), Contains("SonarParams.max_range_m"));
+  p = SimParams{};
+  p.encoders.pulses_per_rev = 0;
+  CHECK_THROWS_WITH(p.validate(), Contains("EncoderParams.pulses_per_rev"));
+  p = SimParams{};
+  p.compass.noise_deg = -1;
+  CHECK_THROWS_WITH(p.validate(), Contains("CompassParams.noise_deg"));
+  p = SimParams{};
+  p.cliff.threshold_m = 0;
+  CHECK_THROWS_WITH(p.validate(), Contains("CliffParams.threshold_m"));
+  p = SimParams{};
+  p.physics_step_ns = 50;
+  CHECK_THROWS_WITH(p.validate(), Contains("SimParams.physics_step_ns"));
+  p = SimParams{};
+  p.rover.width_m = 0.1;
+  CHECK_THROWS_WITH(p.validate(), Contains("wheels must lie inside the footprint"));
+  CHECK_THROWS_WITH(Simulator(builtin_world("office"), p), Contains("RoverParams"));
+  OccupancyParams o;
+  o.resolution_m = 0;
+  CHECK_THROWS_WITH(o.validate(), Contains("OccupancyParams.resolution_m"));
+  BandParams b;
+  b.far_m = 0.1;
+  CHECK_THROWS_WITH(b.validate(), Contains("BandParams.far_m"));
+  SimStereoSourceParams s;
+  s.frame_rate_hz = 0;
+  CHECK_THROWS_WITH(s.validate(), Contains("SimStereoSourceParams.frame_rate_hz"));
+  ChessboardParams c;
+  c.inner_corners_x = 1;
+  CHECK_THROWS_WITH(c.validate(), Contains("ChessboardParams.inner_corners_x"));
+}
+
+TEST_CASE("simulator: a start pose that collides is refused with the obstacle's name",
+          "[world][badarg]") {
+  using Catch::Matchers::Contains;
+  const World w = parse_world(
+      kMinimal + "boxes:\n  - {name: crate, center_m: [1.2, 1], size_m: [0.3, 0.3, 0.3]}\n");
+  CHECK_THROWS_WITH(Simulator(w), Contains("start pose") && Contains("crate"));
+  Simulator sim(test::square_room(4.0));
+  CHECK_THROWS_WITH(sim.teleport({0.05, 1.0, 0.0}), Contains("outside the room"));
+}
