@@ -140,6 +140,35 @@ inline bool polygon_is_simple(const Polygon& poly) {
   return true;
 }
 
+/// Convex hull (counter-clockwise, no collinear points) of a small point set (Andrew's monotone
+/// chain).
+inline Polygon convex_hull(Polygon pts) {
+  std::sort(pts.begin(), pts.end(), [](const Vec2& a, const Vec2& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  if (pts.size() < 3) return pts;
+  Polygon hull(2 * pts.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {  // lower hull
+    while (k >= 2 && cross(hull[k - 1] - hull[k - 2], pts[i] - hull[k - 2]) <= 0) --k;
+    hull[k++] = pts[i];
+  }
+  for (std::size_t i = pts.size() - 1, t = k + 1; i-- > 0;) {  // upper hull
+    while (k >= t && cross(hull[k - 1] - hull[k - 2], pts[i] - hull[k - 2]) <= 0) --k;
+    hull[k++] = pts[i];
+  }
+  hull.resize(k - 1);
+  return hull;
+}
+
+/// Whether p is inside (or on the boundary of) a convex CCW polygon.
+inline bool inside_convex(const Vec2& p, const Polygon& hull) {
+  if (hull.size() < 3) return false;
+  for (std::size_t i = 0; i < hull.size(); ++i)
+    if (cross(hull[(i + 1) % hull.size()] - hull[i], p - hull[i]) < 0) return false;
+  return true;
+}
+
 /// Ray p + t * dir (|dir| = 1, t >= 0) against segment ab: distance t, if hit.
 inline std::optional<double> ray_segment(const Vec2& p, const Vec2& dir, const Vec2& a,
                                          const Vec2& b) {

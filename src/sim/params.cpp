@@ -88,7 +88,7 @@ void RoverParams::validate() const {
   in_range(motor_rpm, 1.0, 1000.0, "RoverParams.motor_rpm");
   in_range(wheel_diameter_m, 0.01, 1.0, "RoverParams.wheel_diameter_m");
   in_range(track_m, 0.02, 2.0, "RoverParams.track_m");
-  in_range(wheelbase_m, 0.0, 2.0, "RoverParams.wheelbase_m");
+  in_range(wheelbase_m, 0.02, 2.0, "RoverParams.wheelbase_m");
   in_range(skid_factor, 1.0, 3.0, "RoverParams.skid_factor");
   in_range(motor_time_constant_s, 0.001, 5.0, "RoverParams.motor_time_constant_s");
   require(pwm_deadband >= 0 && pwm_deadband <= 200,
@@ -101,6 +101,8 @@ void RoverParams::validate() const {
   in_range(width_m, 0.02, 2.0, "RoverParams.width_m");
   require(std::isfinite(body_z_min_m) && body_z_min_m >= 0.0 && body_z_max_m > body_z_min_m,
           "RoverParams.body_z_min_m must be >= 0 and below body_z_max_m");
+  require(std::isfinite(com_x_m) && std::abs(com_x_m) < 0.5 * wheelbase_m,
+          "RoverParams.com_x_m must lie between the front and rear axles, got " + fmt(com_x_m));
   require(0.5 * wheelbase_m <= std::min(front_m, rear_m) && 0.5 * track_m <= 0.5 * width_m,
           "RoverParams: the wheels must lie inside the footprint (wheelbase_m / 2 <= front_m, "
           "rear_m and track_m <= width_m)");

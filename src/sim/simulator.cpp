@@ -3,6 +3,7 @@
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "scene.hpp"
@@ -65,7 +66,7 @@ struct Simulator::Impl {
   EncoderState enc;
   bool record_edges = false;
   std::vector<EncoderEdge> edges;
-  int collisions = 0, falls = 0;
+  int collisions = 0, falls = 0, wheel_drops = 0;
   double distance_m = 0.0;
   StepHook hook;
 
@@ -130,16 +131,33 @@ struct Simulator::Impl {
     return {pose.x_m + c * x - s * y, pose.y_m + s * x + c * y};
   }
 
-  /// Whether a wheel contact point is over a ledge.
-  bool wheel_over_ledge(const Pose2D& pose) const {
-    if (scene.ledges().empty()) return false;
+  /// Wheel contact points (world) of the rover at `pose`: front, middle, rear axle, left/right.
+  std::array<geom::Vec2, 6> wheels(const Pose2D& pose) const {
     const RoverParams& r = params.rover;
-    for (double x : {0.5 * r.wheelbase_m, 0.0, -0.5 * r.wheelbase_m}) {
-      for (double y : {0.5 * r.track_m, -0.5 * r.track_m}) {
-        if (scene.ledge_at(to_world(pose, x, y)) >= 0) return true;
-      }
-    }
-    return false;
+    std::array<geom::Vec2, 6> out;
+    std::size_t k = 0;
+    for (double x : {0.5 * r.wheelbase_m, 0.0, -0.5 * r.wheelbase_m})
+      for (double y : {0.5 * r.track_m, -0.5 * r.track_m}) out[k++] = to_world(pose, x, y);
+    return out;
+  }
+
+  /// Number of wheels over a ledge.
+  int wheels_over_ledge(const Pose2D& pose) const {
+    if (scene.ledges().empty()) return 0;
+    int n = 0;
+    for (const auto& w : wheels(pose)) n += scene.ledge_at(w) >= 0;
+    return n;
+  }
+
+  /// Whether the rover tips: its centre of mass is outside the convex hull of the wheels that
+  /// still stand on the floor.
+  bool tips_over(const Pose2D& pose) const {
+    geom::Polygon support;
+    for (const auto& w : wheels(pose))
+      if (scene.ledge_at(w) < 0) support.push_back(w);
+    if (support.size() == 6) return false;
+    return !geom::inside_convex(to_world(pose, params.rover.com_x_m, 0.0),
+                                geom::convex_hull(support));
   }
 
   /// Empty when the rover can stand at `pose`, else what is wrong.
@@ -155,7 +173,7 @@ struct Simulator::Impl {
       const auto objects = world_objects(scene.world());
       return "collides with " + objects[static_cast<std::size_t>(hit)].name;
     }
-    if (wheel_over_ledge(pose)) return "puts a wheel over a ledge";
+    if (wheels_over_ledge(pose) > 0) return "puts a wheel over a ledge";
     return "";
   }
 
@@ -219,7 +237,10 @@ struct Simulator::Impl {
           rover.in_contact = scene.footprint_hit(footprint(p1, kContactMargin), rp.body_z_min_m,
                                                  rp.body_z_max_m, people_solids) != 0;
         rover.T_world_robot = p1;
-        if (wheel_over_ledge(p1)) {
+        const int over = wheels_over_ledge(p1);
+        if (over > rover.wheels_over_ledge) ++wheel_drops;
+        rover.wheels_over_ledge = over;
+        if (over > 0 && tips_over(p1)) {
           rover.fallen = true;
           ++falls;
           motor_v[0] = motor_v[1] = 0.0;
@@ -441,6 +462,7 @@ void Simulator::teleport(const Pose2D& pose) {
   r.T_world_robot.theta_rad = wrap_angle(pose.theta_rad);
   r.v_left_mps = r.v_right_mps = r.v_mps = r.omega_radps = 0.0;
   r.in_contact = r.fallen = false;
+  r.wheels_over_ledge = 0;
   impl_->motor_v[0] = impl_->motor_v[1] = 0.0;
 }
 bool Simulator::pose_is_free(const Pose2D& pose) const {
@@ -465,6 +487,9 @@ int Simulator::collisions() const {
 }
 int Simulator::falls() const {
   return impl_->falls;
+}
+int Simulator::wheel_drops() const {
+  return impl_->wheel_drops;
 }
 double Simulator::distance_travelled_m() const {
   return impl_->distance_m;

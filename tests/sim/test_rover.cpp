@@ -132,6 +132,28 @@ TEST_CASE("rover: falling off a ledge is counted once and the rover stays down",
   sim.advance(2'000'000'000);
   CHECK(sim.true_pose().x_m == fall_x);
   CHECK(sim.falls() == 1);
+  CHECK(sim.wheel_drops() == 1);
+  CHECK(sim.rover().wheels_over_ledge == 2);  // both front wheels: the rover tipped forward
+}
+
+TEST_CASE("rover: one wheel over the edge does not tip it, two on one side do", "[rover]") {
+  Simulator sim(ledge_world(), test::noiseless());
+  sim.teleport({2.6, 2.0, deg_to_rad(45)});  // approaching the edge x = 3 at 45 degrees
+  sim.set_motor_inputs({255, false}, {255, false});
+  while (sim.time_ns() < 10'000'000'000 && sim.rover().wheels_over_ledge == 0) sim.step();
+  REQUIRE(sim.rover().wheels_over_ledge == 1);
+  sim.set_motor_inputs({0, false}, {0, false});
+  sim.advance(1'000'000'000);
+  CHECK(sim.rover().wheels_over_ledge == 1);
+  CHECK_FALSE(sim.rover().fallen);
+  CHECK(sim.wheel_drops() == 1);
+  CHECK(sim.falls() == 0);
+  // Backing off is possible; driving on puts the middle wheel over too and the rover tips.
+  sim.set_motor_inputs({255, false}, {255, false});
+  while (sim.time_ns() < 20'000'000'000 && !sim.rover().fallen) sim.step();
+  CHECK(sim.rover().fallen);
+  CHECK(sim.rover().wheels_over_ledge == 2);
+  CHECK(sim.falls() == 1);
 }
 
 TEST_CASE("rover: stopping at the first cliff reading keeps it on the floor", "[rover]") {

@@ -59,7 +59,9 @@ struct CliffMount {
 
 /// Downward IR distance sensors with a threshold (TCRT5000/Sharp-style cliff detector).
 struct CliffParams {
-  std::vector<CliffMount> mounts{{0.16, 0.08, 0.03}, {0.16, -0.08, 0.03}};  ///< left, right
+  /// Left and right, ahead of and just outside the front wheels (so they see an edge before a
+  /// wheel reaches it, also when the rover skims along it).
+  std::vector<CliffMount> mounts{{0.16, 0.13, 0.03}, {0.16, -0.13, 0.03}};
   double threshold_m = 0.06;  ///< floor farther than this reads as a cliff, > 0
   double noise_m = 0.002;     ///< Gaussian distance noise, >= 0
   double max_range_m = 0.3;   ///< distance reported when the floor is farther, > threshold_m
@@ -101,8 +103,8 @@ std::array<uint8_t, 6> hmc5883l_data_registers(const std::array<int16_t, 3>& raw
 /// Free-wheel optical encoders (one per side, on the middle axle at the robot origin).
 struct EncoderParams {
   int pulses_per_rev = 400;         ///< channel A cycles per wheel revolution, 1..10000
-  double wheel_diameter_m = 0.065;  ///< free-wheel diameter, > 0
-  double track_m = 0.22;            ///< distance between the two free wheels, > 0
+  double wheel_diameter_m = 0.085;  ///< free-wheel diameter, > 0
+  double track_m = 0.25;            ///< distance between the two free wheels, > 0
   double slip_sigma = 0.005;        ///< relative wheel slip (1 sigma, slowly varying), 0..0.2
   double slip_correlation_s = 1.0;  ///< time constant of the slip variation, > 0
   std::array<double, 2> scale_error{0.0, 0.0};  ///< left, right: wheel diameter error (relative)

@@ -81,8 +81,11 @@ class Simulator {
   std::vector<Pose2D> random_free_poses(int count, uint64_t seed) const;
   /// Collisions so far: steps where the rover went from free to blocked.
   int collisions() const;
-  /// Falls over a ledge so far (0 or 1: a fallen rover stays down).
+  /// Falls over a ledge so far (0 or 1: a fallen rover stays down). See RoverState::fallen.
   int falls() const;
+  /// Times a wheel went over a drop-off edge (more wheels over a ledge than the step before),
+  /// whether or not the rover tipped: near misses at an edge.
+  int wheel_drops() const;
   /// Path length travelled by the robot origin, metres.
   double distance_travelled_m() const;
 
