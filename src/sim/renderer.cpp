@@ -17,6 +17,10 @@
 #include <limits>
 #include <map>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "lens.hpp"
 #include "scene.hpp"
 #include "svnav/error.hpp"
@@ -178,6 +182,80 @@ inline float pow64(float x) {
   x *= x;
   return x * x;
 }
+
+/// Texture values (0..255) of a run of pixels [x0, x1) of row y that all show the same textured
+/// plane: the hot loop of the renderer. Four pixels at a time with SSE2 (coordinates, mip
+/// levels, bilinear weights), the texel fetches one by one.
+inline void plane_texture_run(const PrimView& q, const float* iz, int x0, int x1, float fy,
+                              uint8_t* lum) {
+  const detail::Texture& tex = *q.tex;
+  const float sbase = q.sb * fy + q.sc, tbase = q.tb * fy + q.tc;
+  int x = x0;
+#if defined(__SSE2__)
+  const __m128 one = _mm_set1_ps(1.0f), half = _mm_set1_ps(0.5f), k256 = _mm_set1_ps(256.0f);
+  const __m128 sa = _mm_set1_ps(q.sa), ta = _mm_set1_ps(q.ta);
+  const __m128 sb = _mm_set1_ps(sbase), tb = _mm_set1_ps(tbase);
+  const __m128 sk = _mm_set1_ps(q.sk), tk = _mm_set1_ps(q.tk), mk = _mm_set1_ps(q.mip_k);
+  const __m128i i1 = _mm_set1_epi32(1), i127 = _mm_set1_epi32(127), zero = _mm_setzero_si128();
+  const __m128i mantissa = _mm_set1_epi32(0x7FFFFF), lmax = _mm_set1_epi32(kMipLevels - 1);
+  const __m128i size_exp = _mm_set1_epi32(127 + detail::kTextureLog2);
+  auto floor_ps = [](__m128 v) {
+    const __m128i i = _mm_cvttps_epi32(v);
+    return _mm_add_epi32(i, _mm_castps_si128(_mm_cmplt_ps(v, _mm_cvtepi32_ps(i))));
+  };
+  alignas(16) int32_t L[4], X0[4], X1[4], R0[4], R1[4], WX[4], WY[4];
+  for (; x + 4 <= x1; x += 4) {
+    const __m128 vx = _mm_add_ps(_mm_set1_ps(static_cast<float>(x)), _mm_setr_ps(0, 1, 2, 3));
+    const __m128 Z = _mm_div_ps(one, _mm_loadu_ps(iz + x));
+    const __m128 s = _mm_add_ps(sk, _mm_mul_ps(Z, _mm_add_ps(_mm_mul_ps(sa, vx), sb)));
+    const __m128 t = _mm_add_ps(tk, _mm_mul_ps(Z, _mm_add_ps(_mm_mul_ps(ta, vx), tb)));
+    // Mip level: the smallest L with footprint^2 <= 4^L (see mip_level_squared).
+    const __m128i bits = _mm_castps_si128(_mm_mul_ps(_mm_mul_ps(_mm_mul_ps(Z, Z), Z), mk));
+    __m128i e = _mm_sub_epi32(_mm_srli_epi32(bits, 23), i127);
+    e = _mm_add_epi32(e, _mm_add_epi32(_mm_cmpeq_epi32(_mm_and_si128(bits, mantissa), zero), i1));
+    __m128i lv = _mm_srai_epi32(_mm_add_epi32(e, i1), 1);
+    lv = _mm_and_si128(lv, _mm_cmpgt_epi32(lv, _mm_set1_epi32(-1)));
+    const __m128i over = _mm_cmpgt_epi32(lv, lmax);
+    lv = _mm_or_si128(_mm_andnot_si128(over, lv), _mm_and_si128(over, lmax));
+    // 2^-L and the level's side 2^(10-L) from exponent bits.
+    const __m128 scale = _mm_castsi128_ps(_mm_slli_epi32(_mm_sub_epi32(i127, lv), 23));
+    const __m128 side = _mm_castsi128_ps(_mm_slli_epi32(_mm_sub_epi32(size_exp, lv), 23));
+    const __m128i mask = _mm_sub_epi32(_mm_cvttps_epi32(side), i1);
+    const __m128 xs = _mm_sub_ps(_mm_mul_ps(s, scale), half);
+    const __m128 ys = _mm_sub_ps(_mm_mul_ps(t, scale), half);
+    const __m128i ix = floor_ps(xs), iy = floor_ps(ys);
+    const __m128i wx = _mm_cvttps_epi32(_mm_mul_ps(_mm_sub_ps(xs, _mm_cvtepi32_ps(ix)), k256));
+    const __m128i wy = _mm_cvttps_epi32(_mm_mul_ps(_mm_sub_ps(ys, _mm_cvtepi32_ps(iy)), k256));
+    const __m128i y0 = _mm_and_si128(iy, mask), y1 = _mm_and_si128(_mm_add_epi32(iy, i1), mask);
+    _mm_store_si128(reinterpret_cast<__m128i*>(L), lv);
+    _mm_store_si128(reinterpret_cast<__m128i*>(X0), _mm_and_si128(ix, mask));
+    _mm_store_si128(reinterpret_cast<__m128i*>(X1), _mm_and_si128(_mm_add_epi32(ix, i1), mask));
+    _mm_store_si128(reinterpret_cast<__m128i*>(R0),
+                    _mm_cvttps_epi32(_mm_mul_ps(_mm_cvtepi32_ps(y0), side)));
+    _mm_store_si128(reinterpret_cast<__m128i*>(R1),
+                    _mm_cvttps_epi32(_mm_mul_ps(_mm_cvtepi32_ps(y1), side)));
+    _mm_store_si128(reinterpret_cast<__m128i*>(WX), wx);
+    _mm_store_si128(reinterpret_cast<__m128i*>(WY), wy);
+    for (int k = 0; k < 4; ++k) {
+      const uchar* d = tex.fast[static_cast<std::size_t>(L[k])].data;
+      const uchar* r0 = d + R0[k];
+      const uchar* r1 = d + R1[k];
+      const int a = r0[X0[k]] * 256 + (r0[X1[k]] - r0[X0[k]]) * WX[k];
+      const int b = r1[X0[k]] * 256 + (r1[X1[k]] - r1[X0[k]]) * WX[k];
+      lum[x + k] = static_cast<uint8_t>((a * 256 + (b - a) * WY[k] + (1 << 15)) >> 16);
+    }
+  }
+#endif
+  for (; x < x1; ++x) {
+    const float fx = static_cast<float>(x);
+    const float Z = 1.0f / iz[x];
+    const float s = q.sk + Z * (q.sa * fx + sbase);
+    const float t = q.tk + Z * (q.ta * fx + tbase);
+    lum[x] = static_cast<uint8_t>(
+        detail::sample_bilinear(tex, mip_level_squared(Z * Z * Z * q.mip_k), s, t));
+  }
+}
+
 
 }  // namespace
 
@@ -767,6 +845,7 @@ struct StereoRenderer::Impl {
     const float lx = static_cast<float>(light.x()), ly = static_cast<float>(light.y()),
                 lz = static_cast<float>(light.z());
     const bool noisy = cam.noise_sigma > 0.0;
+    std::array<uint8_t, 4096> lum;  // texture values of one row (width <= 4096)
     for (int y = r0; y < r1; ++y) {
       const float* iz = buffers[vi].inv_z.ptr<float>(y);
       const uint16_t* pr = buffers[vi].prim.ptr<uint16_t>(y);
@@ -781,19 +860,22 @@ struct StereoRenderer::Impl {
       const float cxw = static_cast<float>(v.C.x()), cyw = static_cast<float>(v.C.y()),
                   czw = static_cast<float>(v.C.z());
       const float fy = static_cast<float>(y);
+      int run_end = 0;  // end of the current run of plane pixels whose `lum` is computed
       for (int x = 0; x < v.w; ++x, out += 3) {
         int b = 0, g = 0, r = 0;
         const PrimView& q = pv[pr[x]];
         if (q.type == PrimType::kPlane) {
-          const float Z = 1.0f / iz[x];
-          const float fx = static_cast<float>(x);
-          int t = 0;
-          if (q.tex) {
-            const float s = q.sk + Z * (q.sa * fx + q.sb * fy + q.sc);
-            const float tt = q.tk + Z * (q.ta * fx + q.tb * fy + q.tc);
-            t = detail::sample_bilinear(*q.tex, mip_level_squared(Z * Z * Z * q.mip_k), s, tt);
+          if (x >= run_end) {
+            // A new run of pixels on this plane: their texture values in one go.
+            run_end = x + 1;
+            while (run_end < v.w && pr[run_end] == pr[x]) ++run_end;
+            if (q.tex)
+              plane_texture_run(q, iz, x, run_end, fy, lum.data());
+            else
+              std::fill(lum.begin() + x, lum.begin() + run_end, uint8_t{0});
           }
-          const uchar* c = q.lut + t * 3;
+          const float fx = static_cast<float>(x);
+          const uchar* c = q.lut + lum[static_cast<std::size_t>(x)] * 3;
           b = c[0];
           g = c[1];
           r = c[2];
@@ -843,16 +925,41 @@ struct StereoRenderer::Impl {
 
   // ---- orchestration ----
 
-  void render_view(int vi, int cam_index, cv::Mat* colour, int64_t stamp_ns) {
-    const View& v = views[vi];
-    buffers[vi].create(v.w, v.h);
-    prepare_view(vi, cam_index);
-    const int stripes = (v.h + kStripeRows - 1) / kStripeRows;
-    cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range& range) {
-      for (int s = range.start; s < range.end; ++s) {
-        const int r0 = s * kStripeRows, r1 = std::min(v.h, r0 + kStripeRows);
-        geometry_rows(vi, r0, r1);
-        if (colour) shade_rows(vi, cam_index, *colour, stamp_ns, r0, r1);
+  /// One camera pass of a render: view index, camera (0 left, 1 right), where the colour goes
+  /// (nullptr: geometry only), and the grey image to derive per stripe (nullptr: none).
+  struct Pass {
+    int vi = 0, cam_index = 0;
+    cv::Mat* colour = nullptr;
+    cv::Mat* grey = nullptr;
+    bool ground_truth = false;  // write StereoRender's ground truth from this pass
+  };
+
+  /// Runs the passes in row stripes on the thread pool: one task per (pass, stripe), so the
+  /// cameras of a pair render concurrently and the pool synchronises once.
+  void run_passes(const std::vector<Pass>& passes, int64_t stamp_ns, StereoRender& out) {
+    std::vector<int> first_task;
+    int tasks = 0;
+    for (const Pass& p : passes) {
+      const View& v = views[p.vi];
+      buffers[p.vi].create(v.w, v.h);
+      prepare_view(p.vi, p.cam_index);
+      first_task.push_back(tasks);
+      tasks += (v.h + kStripeRows - 1) / kStripeRows;
+    }
+    cv::parallel_for_(cv::Range(0, tasks), [&](const cv::Range& range) {
+      for (int task = range.start; task < range.end; ++task) {
+        std::size_t k = passes.size() - 1;
+        while (first_task[k] > task) --k;
+        const Pass& p = passes[k];
+        const int h = views[p.vi].h;
+        const int r0 = (task - first_task[k]) * kStripeRows, r1 = std::min(h, r0 + kStripeRows);
+        geometry_rows(p.vi, r0, r1);
+        if (p.colour) shade_rows(p.vi, p.cam_index, *p.colour, stamp_ns, r0, r1);
+        if (p.grey) {
+          cv::Mat grey_rows = p.grey->rowRange(r0, r1);
+          cv::cvtColor(p.colour->rowRange(r0, r1), grey_rows, cv::COLOR_BGR2GRAY);
+        }
+        if (p.ground_truth) write_ground_truth(p.vi, out, r0, r1);
       }
     });
   }
@@ -874,53 +981,65 @@ struct StereoRenderer::Impl {
     const Eigen::Isometry3d T_world_right = T_world_left * T_left_right;
     const bool images = req.colour || req.grey;
     const cv::Size size(cam.width_px, cam.height_px);
+    std::vector<Pass> passes;
     if (images) {
       const Eigen::Isometry3d* poses[2] = {&T_world_left, &T_world_right};
       cv::Mat* targets[2] = {&out.left_bgr, &out.right_bgr};
+      cv::Mat* greys[2] = {&out.left_grey, &out.right_grey};
       for (int c = 0; c < 2; ++c) {
         set_raw_view(c, c, *poses[c]);
         targets[c]->create(size, CV_8UC3);
-        cv::Mat* colour = targets[c];
+        Pass p;
+        p.vi = p.cam_index = c;
+        p.colour = targets[c];
         if (dist[c].on) {
           canvas[c].create(views[c].h, views[c].w, CV_8UC3);
-          colour = &canvas[c];
+          p.colour = &canvas[c];
+        } else if (req.grey) {
+          greys[c]->create(size, CV_8UC1);
+          p.grey = greys[c];
         }
-        render_view(c, c, colour, stamp_ns);
-        if (dist[c].on)
-          cv::remap(canvas[c], *targets[c], dist[c].map1, dist[c].map2, cv::INTER_LINEAR,
-                    cv::BORDER_REPLICATE);
-      }
-      if (req.grey) {
-        cv::cvtColor(out.left_bgr, out.left_grey, cv::COLOR_BGR2GRAY);
-        cv::cvtColor(out.right_bgr, out.right_grey, cv::COLOR_BGR2GRAY);
+        passes.push_back(p);
       }
     }
+    const bool gt_pass = req.ground_truth && (!cam.ideal() || !images);
     if (req.ground_truth) {
-      int gt = 0;
-      if (!cam.ideal() || !images) {
-        gt = 2;
+      out.depth_m.create(size, CV_32F);
+      out.disparity_px16.create(size, CV_16S);
+      out.object_id.create(size, CV_16U);
+      if (gt_pass) {
         const double f = rig.focal_px();
         const cv::Point2d c = rig.principal_point_px();
         views[2].set(f, f, c.x, c.y, cam.width_px, cam.height_px, T_world_left * T_left_rect);
-        render_view(2, 0, nullptr, stamp_ns);
+        Pass p;
+        p.vi = 2;
+        p.ground_truth = true;
+        passes.push_back(p);
+      } else {
+        passes[0].ground_truth = true;  // the raw left camera is the rectified one
       }
-      write_ground_truth(gt, out);
+    }
+    run_passes(passes, stamp_ns, out);
+    if (images) {
+      cv::Mat* targets[2] = {&out.left_bgr, &out.right_bgr};
+      cv::Mat* greys[2] = {&out.left_grey, &out.right_grey};
+      for (int c = 0; c < 2; ++c) {
+        if (!dist[c].on) continue;
+        cv::remap(canvas[c], *targets[c], dist[c].map1, dist[c].map2, cv::INTER_LINEAR,
+                  cv::BORDER_REPLICATE);
+        if (req.grey) cv::cvtColor(*targets[c], *greys[c], cv::COLOR_BGR2GRAY);
+      }
     }
     out.T_world_robot = pose;
     out.stamp_ns = stamp_ns;
   }
 
-  void write_ground_truth(int vi, StereoRender& out) const {
-    const int w = cam.width_px, h = cam.height_px;
-    out.depth_m.create(h, w, CV_32F);
-    out.disparity_px16.create(h, w, CV_16S);
-    out.object_id.create(h, w, CV_16U);
+  /// Rows [r0, r1) of the ground truth from the buffers of view `vi` (outputs allocated).
+  void write_ground_truth(int vi, StereoRender& out, int r0, int r1) const {
+    const int w = cam.width_px;
     const float fb16 = static_cast<float>(rig.focal_px() * rig.baseline_m * kDisparityScale);
-    std::vector<uint16_t> prim_object(prims.size());
-    for (std::size_t i = 0; i < prims.size(); ++i)
-      prim_object[i] = static_cast<uint16_t>(prims[i].object_id);
     const float inf = std::numeric_limits<float>::infinity();
-    for (int y = 0; y < h; ++y) {
+    for (int y = r0; y < r1; ++y) {
       const float* iz = buffers[vi].inv_z.ptr<float>(y);
       const uint16_t* pr = buffers[vi].prim.ptr<uint16_t>(y);
       float* dm = out.depth_m.ptr<float>(y);
@@ -931,7 +1050,7 @@ struct StereoRenderer::Impl {
         if (z > 0.0f && pr[x] != 0) {
           dm[x] = 1.0f / z;
           dp[x] = cv::saturate_cast<int16_t>(fb16 * z);
-          id[x] = prim_object[pr[x]];
+          id[x] = static_cast<uint16_t>(prims[pr[x]].object_id);
         } else {
           dm[x] = inf;
           dp[x] = kInvalidDisparity16;
