@@ -256,7 +256,6 @@ inline void plane_texture_run(const PrimView& q, const float* iz, int x0, int x1
   }
 }
 
-
 }  // namespace
 
 struct StereoRenderer::Impl {
@@ -900,7 +899,8 @@ struct StereoRenderer::Impl {
           const float nx = px * inv_r, ny = py * inv_r;
           float t = 0.0f;
           if (q.tex) {
-            const float s = q.s0 + std::atan2(ny, nx) * q.r * q.inv_texel;
+            // Mirrored around the cylinder (angle 0..pi twice) so the texture has no seam.
+            const float s = q.s0 + std::abs(std::atan2(ny, nx)) * q.r * q.inv_texel;
             const float tt = q.t0 - pz * q.inv_texel;
             t = static_cast<float>(detail::sample_bilinear(*q.tex, mip_level(Z * q.mip_k), s, tt)) *
                 (1.0f / 255.0f);

@@ -29,11 +29,11 @@ constexpr std::array<Preset, 20> kPresets{{
     {"cardboard", TextureKind::kNoise, {138, 104, 62}, {206, 166, 112}, 1.0, 0.0},
     {"carpet", TextureKind::kSpeckle, {62, 66, 84}, {150, 154, 172}, 1.0, 0.0},
     {"ceiling", TextureKind::kNoise, {196, 196, 190}, {244, 244, 238}, 3.0, 0.0},
-    {"concrete", TextureKind::kNoise, {100, 100, 98}, {176, 176, 170}, 2.0, 0.0},
+    {"concrete", TextureKind::kNoise, {100, 100, 98}, {176, 176, 170}, 1.0, 0.0},
     {"dark", TextureKind::kNoise, {18, 18, 22}, {62, 62, 70}, 1.0, 0.0},
     {"fabric", TextureKind::kFabric, {52, 62, 104}, {118, 128, 180}, 1.0, 0.0},
     {"glossy_tiles", TextureKind::kTiles, {160, 160, 156}, {226, 224, 216}, 1.0, 0.6},
-    {"metal", TextureKind::kNoise, {112, 118, 124}, {178, 184, 190}, 0.5, 0.5},
+    {"metal", TextureKind::kNoise, {112, 118, 124}, {178, 184, 190}, 1.0, 0.5},
     {"plain_blue", TextureKind::kPlain, {96, 128, 176}, {96, 128, 176}, 1.0, 0.0},
     {"plain_grey", TextureKind::kPlain, {150, 150, 150}, {150, 150, 150}, 1.0, 0.0},
     {"plain_white", TextureKind::kPlain, {232, 232, 226}, {232, 232, 226}, 1.0, 0.0},
@@ -43,7 +43,7 @@ constexpr std::array<Preset, 20> kPresets{{
     {"skin", TextureKind::kNoise, {164, 116, 92}, {222, 172, 142}, 0.5, 0.0},
     {"tiles", TextureKind::kTiles, {160, 160, 156}, {226, 224, 216}, 1.0, 0.0},
     {"trousers", TextureKind::kFabric, {28, 34, 58}, {78, 88, 130}, 1.0, 0.0},
-    {"wallpaper", TextureKind::kSpeckle, {170, 156, 120}, {228, 214, 176}, 2.0, 0.0},
+    {"wallpaper", TextureKind::kSpeckle, {170, 156, 120}, {228, 214, 176}, 1.0, 0.0},
     {"wood", TextureKind::kWood, {112, 70, 38}, {196, 146, 94}, 1.0, 0.0},
 }};
 

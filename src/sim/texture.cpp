@@ -2,6 +2,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 
@@ -67,26 +68,34 @@ double cell_random(uint64_t seed, int i, int j) {
   return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
 }
 
+/// Zero mean, unit standard deviation (so components mix with explicit weights).
+cv::Mat unit(const cv::Mat& m) {
+  cv::Scalar mean, sd;
+  cv::meanStdDev(m, mean, sd);
+  return (m - mean[0]) / std::max(sd[0], 1e-9);
+}
+
+// Every texture carries detail at all scales from a few texels up, so a block matcher finds
+// something in its window at any distance, and the periodic ones (brick, tiles, weave) vary
+// enough from cell to cell that their period is not mistaken for a match.
+
 cv::Mat noise_texture(cv::RNG& rng) {
-  return normalise(fbm(4, N, 0.72, rng), 46.0);
+  return normalise(fbm(8, N, 0.88, rng), 50.0);
 }
 
 cv::Mat speckle_texture(cv::RNG& rng) {
-  cv::Mat fibres = blur_wrap(tileable_noise(N, N, rng), 0.7);
-  cv::Mat mottle = fbm(8, 128, 0.6, rng);
-  cv::Scalar fm, fs, mm, ms;
-  cv::meanStdDev(fibres, fm, fs);
-  cv::meanStdDev(mottle, mm, ms);
-  cv::Mat f = (fibres - fm[0]) / fs[0] + (mottle - mm[0]) / ms[0] * 0.45;
-  return normalise(f, 52.0);
+  const cv::Mat fibres = unit(blur_wrap(tileable_noise(N, N, rng), 0.7));
+  const cv::Mat tufts = unit(fbm(64, 512, 0.8, rng));
+  const cv::Mat mottle = unit(fbm(8, 64, 0.6, rng));
+  return normalise(fibres + 0.7 * tufts + 0.35 * mottle, 52.0);
 }
 
 cv::Mat wood_texture(cv::RNG& rng) {
   // Grain lines run along the texture's t axis (vertical on walls and box sides): rings of a
   // warped sine across s, streaks stretched along t, and fine pores.
   const cv::Mat warp = fbm(4, 16, 0.5, rng);
-  const cv::Mat streaks = tileable_noise(256, 8, rng);
-  const cv::Mat pores = blur_wrap(tileable_noise(N, N, rng), 0.6);
+  const cv::Mat streaks = unit(tileable_noise(256, 16, rng));
+  const cv::Mat pores = unit(fbm(128, N, 0.85, rng));
   cv::Mat f(N, N, CV_32F);
   for (int y = 0; y < N; ++y) {
     const float* w = warp.ptr<float>(y);
@@ -95,64 +104,68 @@ cv::Mat wood_texture(cv::RNG& rng) {
     float* o = f.ptr<float>(y);
     for (int x = 0; x < N; ++x) {
       const double ring = std::sin(2.0 * kPi * (x + 48.0 * w[x]) / 64.0);
-      o[x] = static_cast<float>(0.9 * ring + 1.1 * s[x] + 0.6 * p[x]);
+      o[x] = static_cast<float>(0.8 * ring + 0.8 * s[x] + 0.9 * p[x]);
     }
   }
-  return normalise(f, 44.0);
+  return normalise(f, 46.0);
 }
 
 cv::Mat brick_texture(cv::RNG& rng, uint64_t seed) {
-  // Running bond: bricks 128 x 32 texels (256 x 64 mm with joints at scale 1), 4-texel joints.
-  const cv::Mat fine = fbm(64, N, 0.8, rng);
+  // Running bond: bricks 128 x 32 texels (256 x 64 mm with joints at scale 1), 4-texel joints,
+  // each brick its own shade, rough surfaces.
+  const cv::Mat rough = unit(fbm(32, N, 0.85, rng));
   cv::Mat f(N, N, CV_32F);
   for (int y = 0; y < N; ++y) {
     const int row = y / 32, ly = y % 32;
     const int offset = (row & 1) ? 64 : 0;
-    const float* g = fine.ptr<float>(y);
+    const float* g = rough.ptr<float>(y);
     float* o = f.ptr<float>(y);
     for (int x = 0; x < N; ++x) {
       const int xs = (x + offset) % N;
       const int col = xs / 128, lx = xs % 128;
       const bool joint = lx < 4 || ly < 4;
-      const double base = joint ? 2.6 : 0.8 + 1.2 * cell_random(seed, row, col);
-      o[x] = static_cast<float>(base + 0.35 * g[x]);
+      const double base = joint ? 2.0 : 1.4 * (cell_random(seed, row, col) - 0.5);
+      o[x] = static_cast<float>(base + (joint ? 0.4 : 1.0) * g[x]);
     }
   }
   return normalise(f, 50.0);
 }
 
 cv::Mat tiles_texture(cv::RNG& rng, uint64_t seed) {
-  // Square tiles of 128 texels (256 mm at scale 1) with 3-texel grout; marbled surface.
-  const cv::Mat marble = fbm(8, N, 0.7, rng);
+  // Square tiles of 128 texels (256 mm at scale 1) with 3-texel grout; marbled, speckled
+  // surfaces.
+  const cv::Mat marble = unit(fbm(16, N, 0.85, rng));
+  const cv::Mat veins = unit(fbm(4, 32, 0.6, rng));
   cv::Mat f(N, N, CV_32F);
   for (int y = 0; y < N; ++y) {
     const float* g = marble.ptr<float>(y);
+    const float* v = veins.ptr<float>(y);
     float* o = f.ptr<float>(y);
     for (int x = 0; x < N; ++x) {
       const bool grout = (x % 128) < 3 || (y % 128) < 3;
-      const double base = grout ? -1.0 : 1.0 + 0.5 * cell_random(seed, y / 128, x / 128);
-      o[x] = static_cast<float>(base + 0.45 * g[x]);
+      const double base = grout ? -2.2 : 0.8 * (cell_random(seed, y / 128, x / 128) - 0.5);
+      o[x] = static_cast<float>(base + (grout ? 0.3 : 1.0) * g[x] + 0.4 * v[x]);
     }
   }
-  return normalise(f, 48.0);
+  return normalise(f, 46.0);
 }
 
 cv::Mat fabric_texture(cv::RNG& rng, uint64_t seed) {
   // Plain weave of 4-texel threads: over/under in a checker of thread crossings, each thread
-  // with its own shade, plus fuzz.
-  const cv::Mat fuzz = blur_wrap(tileable_noise(N, N, rng), 0.8);
-  const cv::Mat mottle = fbm(8, 64, 0.5, rng);
+  // with its own shade, plus fuzz and dye variation.
+  const cv::Mat fuzz = unit(blur_wrap(tileable_noise(N, N, rng), 0.8));
+  const cv::Mat dye = unit(fbm(16, 256, 0.8, rng));
   cv::Mat f(N, N, CV_32F);
   for (int y = 0; y < N; ++y) {
     const float* z = fuzz.ptr<float>(y);
-    const float* m = mottle.ptr<float>(y);
+    const float* m = dye.ptr<float>(y);
     float* o = f.ptr<float>(y);
     for (int x = 0; x < N; ++x) {
       const bool warp_over = (((x / 4) + (y / 4)) & 1) == 0;
       const int along = warp_over ? y % 4 : x % 4;  // position across the visible thread
       const double profile = std::sin(kPi * (along + 0.5) / 4.0);
       const double shade = warp_over ? cell_random(seed, 0, x / 4) : cell_random(seed, 1, y / 4);
-      o[x] = static_cast<float>(profile * (0.8 + 0.6 * shade) + 0.5 * z[x] + 0.5 * m[x]);
+      o[x] = static_cast<float>(2.0 * profile * (0.7 + 0.6 * shade) + 0.5 * z[x] + 0.8 * m[x]);
     }
   }
   return normalise(f, 50.0);
