@@ -2,6 +2,7 @@
 // truth (left/right colour and grey, depth, disparity, object ids), over many poses of a world.
 #include <nlohmann/json.hpp>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
@@ -14,6 +15,7 @@
 #include "app.hpp"
 #include "bench.hpp"
 #include "svnav/sim/sim.hpp"
+#include "svnav/triangulation.hpp"
 
 namespace svnav::bench {
 
@@ -27,7 +29,24 @@ struct RenderOptions {
   uint64_t seed = 1;
   bool distortion = false;
   bool no_noise = false;
+  bool stereo_check = false;
 };
+
+/// OpenCV's StereoBM (9x9 SAD, 192 disparities: the paper's matcher) on a rendered pair, scored
+/// against the ground truth on textured pixels visible in both images. Accumulates counts.
+void stereo_check(cv::StereoBM& bm, const sim::StereoRenderer& renderer, const sim::StereoRender& r,
+                  int64_t& evaluated, int64_t& matched, double& bad2_pixels) {
+  cv::Mat disparity, visible, textured;
+  bm.compute(r.left_grey, r.right_grey, disparity);
+  disparity.setTo(kInvalidDisparity16, disparity < 0);
+  sim::visible_in_right_mask(r.disparity_px16, visible);
+  renderer.textured_mask(r, textured);
+  const sim::DisparityScore s =
+      sim::score_disparity(disparity, r.disparity_px16, visible & textured);
+  evaluated += s.evaluated_pixels;
+  matched += s.matched_pixels;
+  bad2_pixels += s.bad2 * static_cast<double>(s.matched_pixels);
+}
 
 double process_cpu_ms() {
   timespec ts{};
@@ -54,6 +73,9 @@ int run_render(const RenderOptions& o) {
   // Wall-clock time per pair, and the CPU time the process spent on it (all threads): on a
   // shared machine the latter shows the cost independently of other load.
   std::vector<double> ms, cpu_ms;
+  int64_t evaluated = 0, matched = 0;
+  double bad2_pixels = 0.0;
+  const cv::Ptr<cv::StereoBM> bm = cv::StereoBM::create(192, 9);
   for (int i = 0; i < o.frames; ++i) {
     const double c0 = process_cpu_ms();
     const auto t0 = std::chrono::steady_clock::now();
@@ -62,6 +84,7 @@ int run_render(const RenderOptions& o) {
     const auto t1 = std::chrono::steady_clock::now();
     cpu_ms.push_back(process_cpu_ms() - c0);
     ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    if (o.stereo_check) stereo_check(*bm, renderer, out, evaluated, matched, bad2_pixels);
   }
   std::sort(ms.begin(), ms.end());
   std::sort(cpu_ms.begin(), cpu_ms.end());
@@ -84,6 +107,10 @@ int run_render(const RenderOptions& o) {
   j["max_ms"] = ms.back();
   j["cpu_median_ms"] = cpu_ms[cpu_ms.size() / 2];
   j["goal_median_ms"] = 15.0;
+  if (o.stereo_check) {
+    j["stereobm_density"] = evaluated ? static_cast<double>(matched) / evaluated : 0.0;
+    j["stereobm_bad2"] = matched ? bad2_pixels / matched : 0.0;
+  }
   std::cout << j.dump() << std::endl;
   return 0;
 }
@@ -110,6 +137,9 @@ Runner add_render(CLI::App& root) {
   cmd->add_flag("--distortion", o->distortion,
                 "Render with lens distortion and a misaligned right camera");
   cmd->add_flag("--no-noise", o->no_noise, "Render without sensor noise");
+  cmd->add_flag("--stereo-check", o->stereo_check,
+                "Also match each pair with OpenCV StereoBM (9x9, 192 disparities) and report its "
+                "density and bad2 (> 2 px) on textured pixels visible in both images");
   return [o] { return run_render(*o); };
 }
 

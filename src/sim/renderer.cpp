@@ -37,6 +37,7 @@ using Vec3 = Eigen::Vector3d;
 
 constexpr double kNearM = 0.005;  // near clipping distance of faces
 constexpr int kStripeRows = 16;
+constexpr int kNoisePad = 256;  // the noise field is this much larger than the image
 
 /// A pinhole view: intrinsics and pose, plus the world ray of pixel (u, v) with camera z = 1:
 /// d = D0 + u * Du + v * Dv (so the ray parameter is the camera depth Z).
@@ -203,7 +204,7 @@ inline void plane_texture_run(const PrimView& q, const float* iz, int x0, int x1
     const __m128i i = _mm_cvttps_epi32(v);
     return _mm_add_epi32(i, _mm_castps_si128(_mm_cmplt_ps(v, _mm_cvtepi32_ps(i))));
   };
-  alignas(16) int32_t L[4], X0[4], X1[4], R0[4], R1[4], WX[4], WY[4];
+  alignas(16) int32_t L[4], X0[4], X1[4], R0[4], R1[4];
   for (; x + 4 <= x1; x += 4) {
     const __m128 vx = _mm_add_ps(_mm_set1_ps(static_cast<float>(x)), _mm_setr_ps(0, 1, 2, 3));
     const __m128 Z = _mm_div_ps(one, _mm_loadu_ps(iz + x));
@@ -234,16 +235,39 @@ inline void plane_texture_run(const PrimView& q, const float* iz, int x0, int x1
                     _mm_cvttps_epi32(_mm_mul_ps(_mm_cvtepi32_ps(y0), side)));
     _mm_store_si128(reinterpret_cast<__m128i*>(R1),
                     _mm_cvttps_epi32(_mm_mul_ps(_mm_cvtepi32_ps(y1), side)));
-    _mm_store_si128(reinterpret_cast<__m128i*>(WX), wx);
-    _mm_store_si128(reinterpret_cast<__m128i*>(WY), wy);
+    // Fetch the four texels of each pixel, blend in SIMD (8-bit weights, as sample_bilinear).
+    alignas(16) int32_t A[4], B[4], C[4], D[4];
     for (int k = 0; k < 4; ++k) {
       const uchar* d = tex.fast[static_cast<std::size_t>(L[k])].data;
       const uchar* r0 = d + R0[k];
       const uchar* r1 = d + R1[k];
-      const int a = r0[X0[k]] * 256 + (r0[X1[k]] - r0[X0[k]]) * WX[k];
-      const int b = r1[X0[k]] * 256 + (r1[X1[k]] - r1[X0[k]]) * WX[k];
-      lum[x + k] = static_cast<uint8_t>((a * 256 + (b - a) * WY[k] + (1 << 15)) >> 16);
+      A[k] = r0[X0[k]];
+      B[k] = r0[X1[k]];
+      C[k] = r1[X0[k]];
+      D[k] = r1[X1[k]];
     }
+    // Along x: A * 256 + (B - A) * wx as a multiply-add of 16-bit pairs (A, B - A) . (256, wx).
+    const __m128i k256 = _mm_set1_epi32(256);
+    const __m128i va = _mm_load_si128(reinterpret_cast<const __m128i*>(A));
+    const __m128i vb = _mm_load_si128(reinterpret_cast<const __m128i*>(B));
+    const __m128i vc = _mm_load_si128(reinterpret_cast<const __m128i*>(C));
+    const __m128i vd = _mm_load_si128(reinterpret_cast<const __m128i*>(D));
+    const __m128i wx16 = _mm_or_si128(k256, _mm_slli_epi32(wx, 16));  // (256, wx) pairs
+    const __m128i top =
+        _mm_madd_epi16(_mm_or_si128(va, _mm_slli_epi32(_mm_sub_epi32(vb, va), 16)), wx16);
+    const __m128i bot =
+        _mm_madd_epi16(_mm_or_si128(vc, _mm_slli_epi32(_mm_sub_epi32(vd, vc), 16)), wx16);
+    // result = (top * 256 + (bot - top) * wy + 2^15) >> 16, in 32 bits: top, bot < 2^16.
+    const __m128i diff = _mm_sub_epi32(bot, top);
+    // (bot - top) * wy: |diff| < 2^16, wy < 2^8: product < 2^24; SSE2 has no 32-bit mullo,
+    // so multiply as floats (exact below 2^24).
+    const __m128i prod = _mm_cvttps_epi32(_mm_mul_ps(_mm_cvtepi32_ps(diff), _mm_cvtepi32_ps(wy)));
+    const __m128i sum =
+        _mm_add_epi32(_mm_add_epi32(_mm_slli_epi32(top, 8), prod), _mm_set1_epi32(1 << 15));
+    const __m128i v = _mm_srai_epi32(sum, 16);
+    const __m128i packed = _mm_packus_epi16(_mm_packs_epi32(v, v), _mm_setzero_si128());
+    const int32_t four = _mm_cvtsi128_si32(packed);
+    std::memcpy(lum + x, &four, 4);
   }
 #endif
   for (; x < x1; ++x) {
@@ -275,7 +299,10 @@ struct StereoRenderer::Impl {
 
   Eigen::Isometry3d T_robot_left, T_left_right, T_left_rect;
   Vec3 light;  // unit, world
-  std::array<int8_t, 1024> noise{};
+  // Sensor noise: a Gaussian field larger than the image, split into its positive and negative
+  // parts (saturating adds are SIMD-fast); each camera of each pair reads it at its own random
+  // offset, so left and right noise are independent.
+  cv::Mat noise_plus, noise_minus;
 
   Distortion dist[2];
   View views[3];  // left, right, ground truth (rectified left)
@@ -296,9 +323,13 @@ struct StereoRenderer::Impl {
     T_left_rect = Eigen::Isometry3d::Identity();
     T_left_rect.linear() = R1.transpose();
     light = scene.world().light_direction.normalized();
-    cv::RNG rng(detail::stream_seed(seed, 7));
-    for (auto& v : noise) {
-      v = static_cast<int8_t>(std::clamp(std::lround(rng.gaussian(cam.noise_sigma)), -127l, 127l));
+    if (cam.noise_sigma > 0.0) {
+      cv::RNG rng(detail::stream_seed(seed, 7));
+      cv::Mat field(cam.height_px + kNoisePad, cam.width_px + kNoisePad, CV_32FC3);
+      rng.fill(field, cv::RNG::NORMAL, 0.0, cam.noise_sigma);
+      field.convertTo(noise_plus, CV_8UC3);  // saturates the negative part to 0
+      cv::Mat negated = -field;
+      negated.convertTo(noise_minus, CV_8UC3);
     }
     const std::array<double, 5>* d[2] = {&cam.distortion_left, &cam.distortion_right};
     for (int i = 0; i < 2; ++i) setup_distortion(*d[i], dist[i]);
@@ -793,7 +824,41 @@ struct StereoRenderer::Impl {
         float* iz = buffers[vi].inv_z.ptr<float>(y);
         uint16_t* pr = buffers[vi].prim.ptr<uint16_t>(y);
         const Vec3 row = v.D0 + y * v.Dv;
-        for (int x = c.u0; x <= c.u1; ++x) {
+        // Pixels of this row whose ray line passes within r of the axis: with the 2D ray
+        // d(u) = P + u Q, cross(d, m)^2 <= r^2 |d|^2 is a quadratic inequality in u.
+        int u0 = c.u0, u1 = c.u1;
+        {
+          const double Px = row.x(), Py = row.y(), Qx = v.Du.x(), Qy = v.Du.y();
+          const double alpha = Px * my - Py * mx, beta = Qx * my - Qy * mx;
+          const double r2 = c.r * c.r;
+          const double qa = beta * beta - r2 * (Qx * Qx + Qy * Qy);
+          const double qb = alpha * beta - r2 * (Px * Qx + Py * Qy);
+          const double qc = alpha * alpha - r2 * (Px * Px + Py * Py);
+          if (qa > 0.0) {
+            const double disc = qb * qb - qa * qc;
+            if (disc < 0.0) continue;
+            const double sq = std::sqrt(disc);
+            const double lo = (-qb - sq) / qa - 1.0, hi = (-qb + sq) / qa + 1.0;
+            if (hi < u0 || lo > u1) continue;
+            u0 = std::max(u0, static_cast<int>(std::floor(lo)));
+            u1 = std::min(u1, static_cast<int>(std::ceil(hi)));
+          }
+          // ... and that point towards it: d(u) . (c - C) > 0, linear in u.
+          const double pm = Px * mx + Py * my, qm = Qx * mx + Qy * my;
+          if (qm == 0.0) {
+            if (pm >= 0.0) continue;
+          } else {
+            const double u_turn = -pm / qm;
+            if (qm > 0.0) {
+              if (u_turn < u0) continue;
+              if (u_turn < u1) u1 = static_cast<int>(std::ceil(u_turn));
+            } else {
+              if (u_turn > u1) continue;
+              if (u_turn > u0) u0 = static_cast<int>(std::floor(u_turn));
+            }
+          }
+        }
+        for (int x = u0; x <= u1; ++x) {
           const double dx = row.x() + x * v.Du.x(), dy = row.y() + x * v.Du.y();
           const double dz = row.z() + x * v.Du.z();
           const double a = dx * dx + dy * dy;
@@ -835,7 +900,7 @@ struct StereoRenderer::Impl {
 
   // ---- shading pass ----
 
-  void shade_rows(int vi, int cam_index, cv::Mat& colour, int64_t stamp_ns, int r0, int r1) {
+  void shade_rows(int vi, cv::Mat& colour, int r0, int r1) {
     const View& v = views[vi];
     const auto& pv = prim_views[vi];
     const World& w = scene.world();
@@ -843,14 +908,11 @@ struct StereoRenderer::Impl {
     const float lit = static_cast<float>(w.lighting);
     const float lx = static_cast<float>(light.x()), ly = static_cast<float>(light.y()),
                 lz = static_cast<float>(light.z());
-    const bool noisy = cam.noise_sigma > 0.0;
     std::array<uint8_t, 4096> lum;  // texture values of one row (width <= 4096)
     for (int y = r0; y < r1; ++y) {
       const float* iz = buffers[vi].inv_z.ptr<float>(y);
       const uint16_t* pr = buffers[vi].prim.ptr<uint16_t>(y);
       uchar* out = colour.ptr<uchar>(y);
-      cv::RNG rng(detail::stream_seed(seed ^ static_cast<uint64_t>(stamp_ns),
-                                      static_cast<uint64_t>(cam_index * 65536 + y)));
       const Vec3 rowd = v.D0 + y * v.Dv;
       const float rdx = static_cast<float>(rowd.x()), rdy = static_cast<float>(rowd.y()),
                   rdz = static_cast<float>(rowd.z());
@@ -859,66 +921,67 @@ struct StereoRenderer::Impl {
       const float cxw = static_cast<float>(v.C.x()), cyw = static_cast<float>(v.C.y()),
                   czw = static_cast<float>(v.C.z());
       const float fy = static_cast<float>(y);
-      int run_end = 0;  // end of the current run of plane pixels whose `lum` is computed
-      for (int x = 0; x < v.w; ++x, out += 3) {
-        int b = 0, g = 0, r = 0;
-        const PrimView& q = pv[pr[x]];
+      // Runs of pixels showing the same primitive.
+      for (int x = 0; x < v.w;) {
+        const uint16_t id = pr[x];
+        int xe = x + 1;
+        while (xe < v.w && pr[xe] == id) ++xe;
+        const PrimView& q = pv[id];
+        uchar* o = out + 3 * x;
         if (q.type == PrimType::kPlane) {
-          if (x >= run_end) {
-            // A new run of pixels on this plane: their texture values in one go.
-            run_end = x + 1;
-            while (run_end < v.w && pr[run_end] == pr[x]) ++run_end;
-            if (q.tex)
-              plane_texture_run(q, iz, x, run_end, fy, lum.data());
-            else
-              std::fill(lum.begin() + x, lum.begin() + run_end, uint8_t{0});
-          }
-          const float fx = static_cast<float>(x);
-          const uchar* c = q.lut + lum[static_cast<std::size_t>(x)] * 3;
-          b = c[0];
-          g = c[1];
-          r = c[2];
-          if (q.gloss > 0.0f) {
-            const float dx = rdx + fx * dux, dy = rdy + fx * duy, dz = rdz + fx * duz;
-            const float inv = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
-            const float hx = lx - dx * inv, hy = ly - dy * inv, hz = lz - dz * inv;
-            const float nh =
-                (q.nx * hx + q.ny * hy + q.nz * hz) / std::sqrt(hx * hx + hy * hy + hz * hz);
-            const int spec = nh > 0.0f ? static_cast<int>(q.gloss * pow64(nh)) : 0;
-            b += spec;
-            g += spec;
-            r += spec;
+          if (q.tex)
+            plane_texture_run(q, iz, x, xe, fy, lum.data());
+          else
+            std::fill(lum.begin() + x, lum.begin() + xe, uint8_t{0});
+          if (q.gloss <= 0.0f) {
+            for (int k = x; k < xe; ++k, o += 3) {
+              const uchar* c = q.lut + lum[static_cast<std::size_t>(k)] * 3;
+              o[0] = c[0];
+              o[1] = c[1];
+              o[2] = c[2];
+            }
+          } else {
+            for (int k = x; k < xe; ++k, o += 3) {
+              // View-dependent highlight (Blinn-Phong, exponent 64) towards the light.
+              const float fx = static_cast<float>(k);
+              const float dx = rdx + fx * dux, dy = rdy + fx * duy, dz = rdz + fx * duz;
+              const float inv = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
+              const float hx = lx - dx * inv, hy = ly - dy * inv, hz = lz - dz * inv;
+              const float nh =
+                  (q.nx * hx + q.ny * hy + q.nz * hz) / std::sqrt(hx * hx + hy * hy + hz * hz);
+              const int spec = nh > 0.0f ? static_cast<int>(q.gloss * pow64(nh)) : 0;
+              const uchar* c = q.lut + lum[static_cast<std::size_t>(k)] * 3;
+              o[0] = cv::saturate_cast<uchar>(c[0] + spec);
+              o[1] = cv::saturate_cast<uchar>(c[1] + spec);
+              o[2] = cv::saturate_cast<uchar>(c[2] + spec);
+            }
           }
         } else if (q.type == PrimType::kCylinderSide) {
-          const float Z = 1.0f / iz[x];
-          const float fx = static_cast<float>(x);
-          const float px = cxw + Z * (rdx + fx * dux) - q.ccx;
-          const float py = cyw + Z * (rdy + fx * duy) - q.ccy;
-          const float pz = czw + Z * (rdz + fx * duz);
-          const float inv_r = 1.0f / std::sqrt(px * px + py * py);
-          const float nx = px * inv_r, ny = py * inv_r;
-          float t = 0.0f;
-          if (q.tex) {
-            // Mirrored around the cylinder (angle 0..pi twice) so the texture has no seam.
-            const float s = q.s0 + std::abs(std::atan2(ny, nx)) * q.r * q.inv_texel;
-            const float tt = q.t0 - pz * q.inv_texel;
-            t = static_cast<float>(detail::sample_bilinear(*q.tex, mip_level(Z * q.mip_k), s, tt)) *
-                (1.0f / 255.0f);
+          for (int k = x; k < xe; ++k, o += 3) {
+            const float Z = 1.0f / iz[k];
+            const float fx = static_cast<float>(k);
+            const float px = cxw + Z * (rdx + fx * dux) - q.ccx;
+            const float py = cyw + Z * (rdy + fx * duy) - q.ccy;
+            const float pz = czw + Z * (rdz + fx * duz);
+            const float inv_r = 1.0f / std::sqrt(px * px + py * py);
+            const float nx = px * inv_r, ny = py * inv_r;
+            float t = 0.0f;
+            if (q.tex) {
+              // Mirrored around the cylinder (angle 0..pi twice) so the texture has no seam.
+              const float s = q.s0 + std::abs(std::atan2(ny, nx)) * q.r * q.inv_texel;
+              const float tt = q.t0 - pz * q.inv_texel;
+              t = static_cast<float>(
+                      detail::sample_bilinear(*q.tex, mip_level(Z * q.mip_k), s, tt)) *
+                  (1.0f / 255.0f);
+            }
+            const float shade = lit * (amb + dif * std::max(0.0f, nx * lx + ny * ly));
+            for (int c = 0; c < 3; ++c)
+              o[c] = cv::saturate_cast<uchar>((q.c1[c] + (q.c2[c] - q.c1[c]) * t) * shade + 0.5f);
           }
-          const float shade = lit * (amb + dif * std::max(0.0f, nx * lx + ny * ly));
-          b = static_cast<int>((q.c1[0] + (q.c2[0] - q.c1[0]) * t) * shade + 0.5f);
-          g = static_cast<int>((q.c1[1] + (q.c2[1] - q.c1[1]) * t) * shade + 0.5f);
-          r = static_cast<int>((q.c1[2] + (q.c2[2] - q.c1[2]) * t) * shade + 0.5f);
+        } else {
+          std::fill(o, o + 3 * (xe - x), uchar{0});
         }
-        if (noisy) {
-          const unsigned n = rng.next();
-          b += noise[n & 1023u];
-          g += noise[(n >> 10) & 1023u];
-          r += noise[(n >> 20) & 1023u];
-        }
-        out[0] = cv::saturate_cast<uchar>(b);
-        out[1] = cv::saturate_cast<uchar>(g);
-        out[2] = cv::saturate_cast<uchar>(r);
+        x = xe;
       }
     }
   }
@@ -932,7 +995,20 @@ struct StereoRenderer::Impl {
     cv::Mat* colour = nullptr;
     cv::Mat* grey = nullptr;
     bool ground_truth = false;  // write StereoRender's ground truth from this pass
+    bool noise = false;         // add sensor noise to `colour` (a raw camera image)
   };
+
+  /// Adds the sensor noise to rows [r0, r1) of camera `cam_index`'s image of the pair at
+  /// `stamp_ns`.
+  void add_noise(cv::Mat& image, int cam_index, int64_t stamp_ns, int r0, int r1) const {
+    const uint64_t h = detail::stream_seed(seed ^ static_cast<uint64_t>(stamp_ns),
+                                           static_cast<uint64_t>(20 + cam_index));
+    const int ox = static_cast<int>(h % kNoisePad), oy = static_cast<int>((h >> 20) % kNoisePad);
+    const cv::Rect roi(ox, oy + r0, image.cols, r1 - r0);
+    cv::Mat rows = image.rowRange(r0, r1);
+    cv::add(rows, noise_plus(roi), rows);
+    cv::subtract(rows, noise_minus(roi), rows);
+  }
 
   /// Runs the passes in row stripes on the thread pool: one task per (pass, stripe), so the
   /// cameras of a pair render concurrently and the pool synchronises once.
@@ -954,7 +1030,8 @@ struct StereoRenderer::Impl {
         const int h = views[p.vi].h;
         const int r0 = (task - first_task[k]) * kStripeRows, r1 = std::min(h, r0 + kStripeRows);
         geometry_rows(p.vi, r0, r1);
-        if (p.colour) shade_rows(p.vi, p.cam_index, *p.colour, stamp_ns, r0, r1);
+        if (p.colour) shade_rows(p.vi, *p.colour, r0, r1);
+        if (p.noise) add_noise(*p.colour, p.cam_index, stamp_ns, r0, r1);
         if (p.grey) {
           cv::Mat grey_rows = p.grey->rowRange(r0, r1);
           cv::cvtColor(p.colour->rowRange(r0, r1), grey_rows, cv::COLOR_BGR2GRAY);
@@ -995,9 +1072,12 @@ struct StereoRenderer::Impl {
         if (dist[c].on) {
           canvas[c].create(views[c].h, views[c].w, CV_8UC3);
           p.colour = &canvas[c];
-        } else if (req.grey) {
-          greys[c]->create(size, CV_8UC1);
-          p.grey = greys[c];
+        } else {
+          p.noise = cam.noise_sigma > 0.0;
+          if (req.grey) {
+            greys[c]->create(size, CV_8UC1);
+            p.grey = greys[c];
+          }
         }
         passes.push_back(p);
       }
@@ -1027,6 +1107,7 @@ struct StereoRenderer::Impl {
         if (!dist[c].on) continue;
         cv::remap(canvas[c], *targets[c], dist[c].map1, dist[c].map2, cv::INTER_LINEAR,
                   cv::BORDER_REPLICATE);
+        if (cam.noise_sigma > 0.0) add_noise(*targets[c], c, stamp_ns, 0, targets[c]->rows);
         if (req.grey) cv::cvtColor(*targets[c], *greys[c], cv::COLOR_BGR2GRAY);
       }
     }
