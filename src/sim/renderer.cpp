@@ -20,6 +20,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#endif
 
 #include "lens.hpp"
 #include "scene.hpp"
@@ -184,14 +187,98 @@ inline float pow64(float x) {
   return x * x;
 }
 
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define SVNAV_SIM_HAVE_AVX2 1
+/// plane_texture_run for CPUs with AVX2 (chosen at run time): eight pixels at a time, the four
+/// texels of each fetched with two gathers (one 32-bit read covers two neighbours in a row).
+/// Returns the first pixel it did not do (the caller finishes the run).
+__attribute__((target("avx2"))) int plane_texture_run_avx2(const PrimView& q, const float* iz,
+                                                           int x0, int x1, float fy, uint8_t* lum) {
+  const detail::Texture& tex = *q.tex;
+  const int* base = reinterpret_cast<const int*>(tex.storage.data());
+  const float sbase = q.sb * fy + q.sc, tbase = q.tb * fy + q.tc;
+  const __m256 one = _mm256_set1_ps(1.0f), half = _mm256_set1_ps(0.5f),
+               k256f = _mm256_set1_ps(256.0f);
+  const __m256 sa = _mm256_set1_ps(q.sa), ta = _mm256_set1_ps(q.ta);
+  const __m256 sb = _mm256_set1_ps(sbase), tb = _mm256_set1_ps(tbase);
+  const __m256 sk = _mm256_set1_ps(q.sk), tk = _mm256_set1_ps(q.tk), mk = _mm256_set1_ps(q.mip_k);
+  const __m256i i1 = _mm256_set1_epi32(1), i127 = _mm256_set1_epi32(127),
+                zero = _mm256_setzero_si256(), byte = _mm256_set1_epi32(0xFF);
+  const __m256i mantissa = _mm256_set1_epi32(0x7FFFFF), lmax = _mm256_set1_epi32(kMipLevels - 1);
+  const __m256i log2n = _mm256_set1_epi32(detail::kTextureLog2);
+  static_assert(kMipLevels == 8, "one permute register holds the level offsets");
+  const __m256i offsets = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tex.offset.data()));
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  int x = x0;
+  for (; x + 8 <= x1; x += 8) {
+    const __m256 vx = _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(x), lane));
+    const __m256 Z = _mm256_div_ps(one, _mm256_loadu_ps(iz + x));
+    const __m256 s = _mm256_add_ps(sk, _mm256_mul_ps(Z, _mm256_add_ps(_mm256_mul_ps(sa, vx), sb)));
+    const __m256 t = _mm256_add_ps(tk, _mm256_mul_ps(Z, _mm256_add_ps(_mm256_mul_ps(ta, vx), tb)));
+    const __m256i bits =
+        _mm256_castps_si256(_mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(Z, Z), Z), mk));
+    __m256i e = _mm256_sub_epi32(_mm256_srli_epi32(bits, 23), i127);
+    e = _mm256_add_epi32(
+        e, _mm256_add_epi32(_mm256_cmpeq_epi32(_mm256_and_si256(bits, mantissa), zero), i1));
+    const __m256i lv = _mm256_min_epi32(
+        _mm256_max_epi32(_mm256_srai_epi32(_mm256_add_epi32(e, i1), 1), zero), lmax);
+    const __m256 scale = _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_sub_epi32(i127, lv), 23));
+    const __m256i shift = _mm256_sub_epi32(log2n, lv);
+    const __m256i mask = _mm256_sub_epi32(_mm256_sllv_epi32(i1, shift), i1);
+    const __m256 xs = _mm256_sub_ps(_mm256_mul_ps(s, scale), half);
+    const __m256 ys = _mm256_sub_ps(_mm256_mul_ps(t, scale), half);
+    const __m256 fx0 = _mm256_floor_ps(xs), fy0 = _mm256_floor_ps(ys);
+    const __m256i ix = _mm256_cvttps_epi32(fx0), iy = _mm256_cvttps_epi32(fy0);
+    const __m256i wx = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(xs, fx0), k256f));
+    const __m256i wy = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(ys, fy0), k256f));
+    const __m256i xa = _mm256_and_si256(ix, mask);
+    const __m256i level_base = _mm256_permutevar8x32_epi32(offsets, lv);
+    const __m256i row0 =
+        _mm256_add_epi32(level_base, _mm256_sllv_epi32(_mm256_and_si256(iy, mask), shift));
+    const __m256i row1 = _mm256_add_epi32(
+        level_base, _mm256_sllv_epi32(_mm256_and_si256(_mm256_add_epi32(iy, i1), mask), shift));
+    const __m256i g0 = _mm256_i32gather_epi32(base, _mm256_add_epi32(row0, xa), 1);
+    const __m256i g1 = _mm256_i32gather_epi32(base, _mm256_add_epi32(row1, xa), 1);
+    const __m256i A = _mm256_and_si256(g0, byte), C = _mm256_and_si256(g1, byte);
+    __m256i B = _mm256_and_si256(_mm256_srli_epi32(g0, 8), byte);
+    __m256i D = _mm256_and_si256(_mm256_srli_epi32(g1, 8), byte);
+    const __m256i wraps = _mm256_cmpeq_epi32(xa, mask);  // right neighbour is texel 0
+    if (!_mm256_testz_si256(wraps, wraps)) {
+      const __m256i b0 = _mm256_i32gather_epi32(base, row0, 1);
+      const __m256i b1 = _mm256_i32gather_epi32(base, row1, 1);
+      B = _mm256_blendv_epi8(B, _mm256_and_si256(b0, byte), wraps);
+      D = _mm256_blendv_epi8(D, _mm256_and_si256(b1, byte), wraps);
+    }
+    // The same integer blend as sample_bilinear.
+    const __m256i top =
+        _mm256_add_epi32(_mm256_slli_epi32(A, 8), _mm256_mullo_epi32(_mm256_sub_epi32(B, A), wx));
+    const __m256i bot =
+        _mm256_add_epi32(_mm256_slli_epi32(C, 8), _mm256_mullo_epi32(_mm256_sub_epi32(D, C), wx));
+    const __m256i v = _mm256_srai_epi32(
+        _mm256_add_epi32(_mm256_add_epi32(_mm256_slli_epi32(top, 8),
+                                          _mm256_mullo_epi32(_mm256_sub_epi32(bot, top), wy)),
+                         _mm256_set1_epi32(1 << 15)),
+        16);
+    const __m128i p16 = _mm_packs_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(lum + x), _mm_packus_epi16(p16, p16));
+  }
+  return x;
+}
+#endif
+
 /// Texture values (0..255) of a run of pixels [x0, x1) of row y that all show the same textured
 /// plane: the hot loop of the renderer. Four pixels at a time with SSE2 (coordinates, mip
 /// levels, bilinear weights), the texel fetches one by one.
 inline void plane_texture_run(const PrimView& q, const float* iz, int x0, int x1, float fy,
-                              uint8_t* lum) {
+                              uint8_t* lum, bool avx2) {
   const detail::Texture& tex = *q.tex;
   const float sbase = q.sb * fy + q.sc, tbase = q.tb * fy + q.tc;
   int x = x0;
+#if defined(SVNAV_SIM_HAVE_AVX2)
+  if (avx2) x = plane_texture_run_avx2(q, iz, x0, x1, fy, lum);
+#else
+  (void)avx2;
+#endif
 #if defined(__SSE2__)
   const __m128 one = _mm_set1_ps(1.0f), half = _mm_set1_ps(0.5f), k256 = _mm_set1_ps(256.0f);
   const __m128 sa = _mm_set1_ps(q.sa), ta = _mm_set1_ps(q.ta);
@@ -289,6 +376,7 @@ struct StereoRenderer::Impl {
   uint64_t seed;
   std::vector<ObjectInfo> objects;
   std::vector<bool> object_textured;
+  bool avx2 = false;  // the CPU has AVX2: use the vectorised texture fetch
 
   std::map<TextureKind, std::unique_ptr<Texture>> textures;
   std::vector<SurfaceDef> surfaces;
@@ -315,6 +403,9 @@ struct StereoRenderer::Impl {
   Impl(const World& world, const SimCameraParams& camera, uint64_t seed_)
       : scene(world), cam(camera), rig(true_rig(camera)), seed(seed_) {
     objects = world_objects(scene.world());
+#if defined(SVNAV_SIM_HAVE_AVX2)
+    avx2 = __builtin_cpu_supports("avx2");
+#endif
     build_surfaces_and_prims();
     T_robot_left = left_camera_mount(cam);
     T_left_right = right_in_left(cam);
@@ -930,7 +1021,7 @@ struct StereoRenderer::Impl {
         uchar* o = out + 3 * x;
         if (q.type == PrimType::kPlane) {
           if (q.tex)
-            plane_texture_run(q, iz, x, xe, fy, lum.data());
+            plane_texture_run(q, iz, x, xe, fy, lum.data(), avx2);
           else
             std::fill(lum.begin() + x, lum.begin() + xe, uint8_t{0});
           if (q.gloss <= 0.0f) {

@@ -177,7 +177,7 @@ std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed) {
   cv::RNG rng(stream_seed(seed, 100 + static_cast<uint64_t>(kind)));
   const uint64_t cells = stream_seed(seed, 200 + static_cast<uint64_t>(kind));
   auto tex = std::make_unique<Texture>();
-  cv::Mat& base = tex->levels[0];
+  cv::Mat base;
   switch (kind) {
     case TextureKind::kPlain:
       base = cv::Mat::zeros(N, N, CV_8U);
@@ -201,14 +201,24 @@ std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed) {
       base = fabric_texture(rng, cells);
       break;
   }
-  for (int l = 1; l < kMipLevels; ++l) {
-    const cv::Mat& prev = tex->levels[static_cast<std::size_t>(l - 1)];
-    cv::resize(prev, tex->levels[static_cast<std::size_t>(l)],
-               cv::Size(prev.cols / 2, prev.rows / 2), 0, 0, cv::INTER_AREA);
-  }
+  std::array<cv::Mat, kMipLevels> chain;
+  chain[0] = base;
+  std::size_t total = 0;
   for (int l = 0; l < kMipLevels; ++l) {
-    const cv::Mat& m = tex->levels[static_cast<std::size_t>(l)];
-    TextureLevel& f = tex->fast[static_cast<std::size_t>(l)];
+    const std::size_t i = static_cast<std::size_t>(l);
+    if (l > 0)
+      cv::resize(chain[i - 1], chain[i], cv::Size(chain[i - 1].cols / 2, chain[i - 1].rows / 2), 0,
+                 0, cv::INTER_AREA);
+    tex->offset[i] = static_cast<int32_t>(total);
+    total += chain[i].total();
+  }
+  tex->storage.assign(total + 4, 0);
+  for (int l = 0; l < kMipLevels; ++l) {
+    const std::size_t i = static_cast<std::size_t>(l);
+    cv::Mat& m = tex->levels[i];
+    m = cv::Mat(chain[i].size(), CV_8U, tex->storage.data() + tex->offset[i]);
+    chain[i].copyTo(m);
+    TextureLevel& f = tex->fast[i];
     assert(m.isContinuous() && m.cols == m.rows && (m.cols & (m.cols - 1)) == 0);
     f.data = m.data;
     f.shift = kTextureLog2 - l;

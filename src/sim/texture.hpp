@@ -17,7 +17,7 @@ namespace svnav::sim::detail {
 inline constexpr double kTexelM = 0.002;
 inline constexpr int kTextureLog2 = 10;
 inline constexpr int kTextureSize = 1 << kTextureLog2;
-inline constexpr int kMipLevels = kTextureLog2 - 1;  ///< levels 0 (1024^2) .. 8 (4^2)
+inline constexpr int kMipLevels = 8;  ///< levels 0 (1024^2) .. 7 (8^2)
 
 /// Raw access to one mip level (row r starts at data + (r << shift)).
 struct TextureLevel {
@@ -28,10 +28,17 @@ struct TextureLevel {
 };
 
 /// A square power-of-two CV_8U texture and its mip chain (each level half the previous, area
-/// averaged, still tiling).
+/// averaged, still tiling), all levels in one buffer (so a vectorised fetch can address any
+/// level from one base pointer; 4 bytes of padding allow 32-bit reads at the last texel).
 struct Texture {
-  std::array<cv::Mat, kMipLevels> levels;
-  std::array<TextureLevel, kMipLevels> fast;  ///< filled by make_texture
+  std::vector<uchar> storage;                 ///< every level, level 0 first
+  std::array<int32_t, kMipLevels> offset{};   ///< start of each level in `storage`
+  std::array<cv::Mat, kMipLevels> levels;     ///< headers over `storage`
+  std::array<TextureLevel, kMipLevels> fast;  ///< the same for the inner loops
+
+  Texture() = default;
+  Texture(const Texture&) = delete;  // levels point into storage
+  Texture& operator=(const Texture&) = delete;
 };
 
 /// Generates the texture of `kind` (deterministic for a seed). kPlain gives all zeros.
