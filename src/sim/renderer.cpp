@@ -178,13 +178,23 @@ inline int mip_level_squared(float footprint2) {
   return std::clamp((e + 1) >> 1, 0, kMipLevels - 1);
 }
 
-inline float pow64(float x) {
-  x *= x;
-  x *= x;
+inline float pow16(float x) {
   x *= x;
   x *= x;
   x *= x;
   return x * x;
+}
+
+/// View-dependent highlight (Blinn-Phong, exponent 16) of the lamp on a glossy surface with unit
+/// normal (nx, ny, nz) at world point p seen along the ray d from the camera: gloss * (n.h)^16.
+inline float highlight(float gloss, float px, float py, float pz, float nx, float ny, float nz,
+                       float dx, float dy, float dz, const float lamp[3]) {
+  const float lx = lamp[0] - px, ly = lamp[1] - py, lz = lamp[2] - pz;
+  const float il = 1.0f / std::sqrt(lx * lx + ly * ly + lz * lz);
+  const float iv = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
+  const float hx = lx * il - dx * iv, hy = ly * il - dy * iv, hz = lz * il - dz * iv;
+  const float nh = (nx * hx + ny * hy + nz * hz) / std::sqrt(hx * hx + hy * hy + hz * hz);
+  return nh > 0.0f ? gloss * pow16(nh) : 0.0f;
 }
 
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
@@ -386,7 +396,8 @@ struct StereoRenderer::Impl {
   int floor_prim = 1, ceiling_prim = 2, first_ledge_prim = 3;
 
   Eigen::Isometry3d T_robot_left, T_left_right, T_left_rect;
-  Vec3 light;  // unit, world
+  Vec3 light;  // unit, world: direction of the diffuse light
+  Vec3 lamp;   // world: position of the lamp glossy surfaces reflect
   // Sensor noise: a Gaussian field larger than the image, split into its positive and negative
   // parts (saturating adds are SIMD-fast); each camera of each pair reads it at its own random
   // offset, so left and right noise are independent.
@@ -414,6 +425,12 @@ struct StereoRenderer::Impl {
     T_left_rect = Eigen::Isometry3d::Identity();
     T_left_rect.linear() = R1.transpose();
     light = scene.world().light_direction.normalized();
+    if (scene.world().lamp_m) {
+      lamp = *scene.world().lamp_m;
+    } else {
+      const geom::Bounds b = geom::bounds(scene.world().room.polygon_m);
+      lamp = Vec3(0.5 * (b.x0 + b.x1), 0.5 * (b.y0 + b.y1), scene.world().room.height_m - 0.1);
+    }
     if (cam.noise_sigma > 0.0) {
       cv::RNG rng(detail::stream_seed(seed, 7));
       cv::Mat field(cam.height_px + kNoisePad, cam.width_px + kNoisePad, CV_32FC3);
@@ -997,8 +1014,9 @@ struct StereoRenderer::Impl {
     const World& w = scene.world();
     const float amb = static_cast<float>(w.ambient), dif = static_cast<float>(1.0 - w.ambient);
     const float lit = static_cast<float>(w.lighting);
-    const float lx = static_cast<float>(light.x()), ly = static_cast<float>(light.y()),
-                lz = static_cast<float>(light.z());
+    const float lx = static_cast<float>(light.x()), ly = static_cast<float>(light.y());
+    const float lamp_f[3] = {static_cast<float>(lamp.x()), static_cast<float>(lamp.y()),
+                             static_cast<float>(lamp.z())};
     std::array<uint8_t, 4096> lum;  // texture values of one row (width <= 4096)
     for (int y = r0; y < r1; ++y) {
       const float* iz = buffers[vi].inv_z.ptr<float>(y);
@@ -1033,14 +1051,12 @@ struct StereoRenderer::Impl {
             }
           } else {
             for (int k = x; k < xe; ++k, o += 3) {
-              // View-dependent highlight (Blinn-Phong, exponent 64) towards the light.
               const float fx = static_cast<float>(k);
               const float dx = rdx + fx * dux, dy = rdy + fx * duy, dz = rdz + fx * duz;
-              const float inv = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
-              const float hx = lx - dx * inv, hy = ly - dy * inv, hz = lz - dz * inv;
-              const float nh =
-                  (q.nx * hx + q.ny * hy + q.nz * hz) / std::sqrt(hx * hx + hy * hy + hz * hz);
-              const int spec = nh > 0.0f ? static_cast<int>(q.gloss * pow64(nh)) : 0;
+              const float Z = 1.0f / iz[k];
+              const int spec =
+                  static_cast<int>(highlight(q.gloss, cxw + Z * dx, cyw + Z * dy, czw + Z * dz,
+                                             q.nx, q.ny, q.nz, dx, dy, dz, lamp_f));
               const uchar* c = q.lut + lum[static_cast<std::size_t>(k)] * 3;
               o[0] = cv::saturate_cast<uchar>(c[0] + spec);
               o[1] = cv::saturate_cast<uchar>(c[1] + spec);
@@ -1066,8 +1082,13 @@ struct StereoRenderer::Impl {
                   (1.0f / 255.0f);
             }
             const float shade = lit * (amb + dif * std::max(0.0f, nx * lx + ny * ly));
+            float spec = 0.0f;
+            if (q.gloss > 0.0f)
+              spec = highlight(q.gloss, px + q.ccx, py + q.ccy, pz, nx, ny, 0.0f, rdx + fx * dux,
+                               rdy + fx * duy, rdz + fx * duz, lamp_f);
             for (int c = 0; c < 3; ++c)
-              o[c] = cv::saturate_cast<uchar>((q.c1[c] + (q.c2[c] - q.c1[c]) * t) * shade + 0.5f);
+              o[c] = cv::saturate_cast<uchar>((q.c1[c] + (q.c2[c] - q.c1[c]) * t) * shade + spec +
+                                              0.5f);
           }
         } else {
           std::fill(o, o + 3 * (xe - x), uchar{0});

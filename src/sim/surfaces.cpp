@@ -32,7 +32,7 @@ constexpr std::array<Preset, 20> kPresets{{
     {"concrete", TextureKind::kNoise, {100, 100, 98}, {176, 176, 170}, 1.0, 0.0},
     {"dark", TextureKind::kNoise, {18, 18, 22}, {62, 62, 70}, 1.0, 0.0},
     {"fabric", TextureKind::kFabric, {52, 62, 104}, {118, 128, 180}, 1.0, 0.0},
-    {"glossy_tiles", TextureKind::kTiles, {160, 160, 156}, {226, 224, 216}, 1.0, 0.6},
+    {"glossy_tiles", TextureKind::kTiles, {150, 150, 146}, {216, 214, 206}, 1.0, 0.4},
     {"metal", TextureKind::kNoise, {112, 118, 124}, {178, 184, 190}, 1.0, 0.5},
     {"plain_blue", TextureKind::kPlain, {96, 128, 176}, {96, 128, 176}, 1.0, 0.0},
     {"plain_grey", TextureKind::kPlain, {150, 150, 150}, {150, 150, 150}, 1.0, 0.0},

@@ -218,10 +218,11 @@ double radians(double deg) {
 }
 
 World parse_root(const Reader& r, const cv::FileNode& root) {
-  r.check_map(root, "",
-              {"format_version", "name", "description", "surfaces", "room", "boxes", "cylinders",
-               "ledges", "people", "lighting", "ambient", "light_direction", "magnetic_north_deg",
-               "field_horizontal_gauss", "field_down_gauss", "magnetic_disturbances", "start"});
+  r.check_map(
+      root, "",
+      {"format_version", "name", "description", "surfaces", "room", "boxes", "cylinders", "ledges",
+       "people", "lighting", "ambient", "light_direction", "lamp_m", "magnetic_north_deg",
+       "field_horizontal_gauss", "field_down_gauss", "magnetic_disturbances", "start"});
   const double version = r.number(root, "", "format_version", 1);
   if (version != 1)
     r.fail("format_version",
@@ -329,6 +330,10 @@ World parse_root(const Reader& r, const cv::FileNode& root) {
     const auto d = r.numbers(root["light_direction"], "light_direction", 3,
                              "a direction [x, y, z] towards the light");
     w.light_direction = {d[0], d[1], d[2]};
+  }
+  if (!root["lamp_m"].empty()) {
+    const auto d = r.numbers(root["lamp_m"], "lamp_m", 3, "a position [x, y, z] in metres");
+    w.lamp_m = Eigen::Vector3d(d[0], d[1], d[2]);
   }
   w.magnetic_north_rad = radians(r.number(root, "", "magnetic_north_deg", 90.0));
   w.field_horizontal_gauss = r.number(root, "", "field_horizontal_gauss", w.field_horizontal_gauss);
@@ -460,6 +465,8 @@ void World::validate() const {
   require(light_direction.allFinite() && light_direction.z() > 0.0,
           w + "light_direction must point upwards (z > 0), got " +
               fmt(Eigen::Vector3d(light_direction)));
+  require(!lamp_m || (lamp_m->allFinite() && lamp_m->z() > 0.0),
+          w + "lamp_m must be a finite position above the floor");
   require(field_horizontal_gauss > 0.0 && field_horizontal_gauss < 2.0,
           w + "field_horizontal_gauss must be in (0, 2), got " + fmt(field_horizontal_gauss));
   require(std::abs(field_down_gauss) < 2.0,

@@ -292,3 +292,32 @@ TEST_CASE("render: people appear where the simulator says they are", "[render]")
   CHECK(nearest > 1.9 - 0.3);
   CHECK(nearest < 1.9);
 }
+
+TEST_CASE("render: glossy surfaces show the lamp differently to the two cameras", "[render]") {
+  // Left/right difference at corresponding floor points (through the true disparity): a glossy
+  // floor's highlight moves with the viewpoint, a matte floor looks the same from both.
+  auto view_difference = [](const std::string& floor) {
+    const World w = parse_world(
+        "name: g\nroom:\n  polygon_m: [[0, 0], [8, 0], [8, 5], [0, 5]]\n"
+        "  floor: " +
+        floor + "\nstart: {x_m: 1.0, y_m: 2.5}\n");
+    Simulator sim(w, test::noiseless());
+    StereoRender r;
+    sim.render(r);
+    double sum = 0;
+    int n = 0;
+    for (int y = 380; y < 480; y += 4) {
+      for (int x = 200; x < 600; x += 4) {
+        const double d = r.disparity_px16.at<int16_t>(y, x) / 16.0;
+        const int xr = static_cast<int>(std::lround(x - d));
+        sum += std::abs(r.left_grey.at<uchar>(y, x) - r.right_grey.at<uchar>(y, xr));
+        ++n;
+      }
+    }
+    return sum / n;
+  };
+  const double matte = view_difference("tiles");
+  const double glossy = view_difference("glossy_tiles");
+  CHECK(matte < 6.0);
+  CHECK(glossy > matte + 2.0);
+}

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -126,6 +127,9 @@ struct World {
   double lighting = 1.0;  ///< brightness factor of the whole scene, 0.05..3 (0.3 = dim room)
   double ambient = 0.55;  ///< share of light that is ambient (no direction), 0..1
   Eigen::Vector3d light_direction{0.3, 0.2, 1.0};  ///< towards the main light, world frame
+  /// Ceiling lamp whose reflection glossy surfaces show (view-dependent highlights). Unset:
+  /// above the centre of the room's bounding box, 0.1 m below the ceiling.
+  std::optional<Eigen::Vector3d> lamp_m;
   double magnetic_north_rad = kPi / 2;   ///< direction of magnetic north, CCW from world x
   double field_horizontal_gauss = 0.20;  ///< horizontal Earth field, > 0
   double field_down_gauss = 0.43;        ///< vertical Earth field component pointing down
