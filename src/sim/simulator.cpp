@@ -100,9 +100,48 @@ struct Simulator::Impl {
       people.push_back(pose);
     }
     update_people_solids();
+    check_people_paths();
     const std::string why = pose_problem(w.start);
     require(why.empty(), "world '" + w.name + "': the start pose " + describe(w.start) + " " + why);
     rover.T_world_robot = w.start;
+  }
+
+  /// People walk straight between waypoints and only avoid the rover: their paths must keep
+  /// clear of the furniture and stay on the floor.
+  void check_people_paths() const {
+    const World& w = scene.world();
+    const auto objects = world_objects(w);
+    constexpr double kClearance = 0.15;  // half a person's width
+    for (std::size_t i = 0; i < w.people.size(); ++i) {
+      const Person& q = w.people[i];
+      const std::size_t n = q.path_m.size();
+      const std::size_t segments = n < 2 ? 0 : (q.loop && n > 2 ? n : n - 1);
+      for (std::size_t k = 0; k < std::max<std::size_t>(segments, 1); ++k) {
+        const geom::Vec2 a = q.path_m[k % n], b = q.path_m[(k + 1) % n];
+        const std::string where = "world '" + w.name + "': people[" + std::to_string(i) + "]" +
+                                  (q.name.empty() ? "" : " '" + q.name + "'") + " path from " +
+                                  fmt(Eigen::Vector2d(a)) + " to " + fmt(Eigen::Vector2d(b));
+        for (const detail::Solid& so : scene.solids()) {
+          if (so.z0 >= q.height_m || so.z1 <= 0.02) continue;  // overhead, or flat on the floor
+          double d = 0.0;
+          if (so.shape == detail::Solid::Shape::kCircle) {
+            d = geom::distance_point_segment(so.center, a, b) - so.radius;
+          } else if (so.shape == detail::Solid::Shape::kSegment) {
+            d = geom::distance_segment_segment(a, b, so.pts[0], so.pts[1]);
+          } else {
+            d = geom::polygon_segment_overlap(so.pts, a, b) ? 0.0 : 1e9;
+            for (std::size_t e = 0; e < so.pts.size() && d > 0.0; ++e)
+              d = std::min(d, geom::distance_segment_segment(a, b, so.pts[e],
+                                                             so.pts[(e + 1) % so.pts.size()]));
+          }
+          require(d >= kClearance, where + " passes within " + fmt(kClearance) + " m of " +
+                                       objects[static_cast<std::size_t>(so.object_id)].name);
+        }
+        for (const detail::LedgeRegion& l : scene.ledges())
+          require(!geom::polygon_segment_overlap(l.poly, a, b),
+                  where + " crosses " + objects[static_cast<std::size_t>(l.object_id)].name);
+      }
+    }
   }
 
   static std::string describe(const Pose2D& p) {

@@ -548,6 +548,115 @@ World resolve_world(const std::string& spec) {
               ")");
 }
 
+namespace {
+
+/// Writes world YAML (flow style for small maps and lists).
+class YamlWriter {
+ public:
+  std::string str() const { return out_.str(); }
+  std::ostringstream& out() { return out_; }
+
+  static std::string num(double v) {
+    std::ostringstream s;
+    s.precision(17);
+    s << v;
+    return s.str();
+  }
+  static std::string quoted(const std::string& s) {
+    std::string q = "\"";
+    for (char c : s) {
+      if (c == '"' || c == '\\') q += '\\';
+      q += c;
+    }
+    return q + "\"";
+  }
+  static std::string vec2(const Eigen::Vector2d& v) {
+    return "[" + num(v.x()) + ", " + num(v.y()) + "]";
+  }
+  static std::string vec3(const Eigen::Vector3d& v) {
+    return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
+  }
+  static std::string points(const std::vector<Eigen::Vector2d>& pts) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < pts.size(); ++i) s += (i ? ", " : "") + vec2(pts[i]);
+    return s + "]";
+  }
+  static std::string rgb(const cv::Vec3b& c) {
+    return "[" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) +
+           "]";
+  }
+  static std::string surface(const Surface& s) {
+    return std::string("{texture: ") + texture_kind_name(s.texture) +
+           ", color: " + rgb(s.color_rgb) + ", color2: " + rgb(s.color2_rgb) +
+           ", scale: " + num(s.scale) + ", gloss: " + num(s.gloss) + "}";
+  }
+  static double deg(double rad) { return rad * 180.0 / kPi; }
+
+ private:
+  std::ostringstream out_;
+};
+
+}  // namespace
+
+std::string world_to_yaml(const World& w) {
+  using Y = YamlWriter;
+  YamlWriter y;
+  std::ostringstream& o = y.out();
+  o << "%YAML:1.0\n---\n";
+  o << "format_version: 1\n";
+  o << "name: " << Y::quoted(w.name) << "\n";
+  o << "description: " << Y::quoted(w.description) << "\n";
+  o << "room:\n";
+  o << "  polygon_m: " << Y::points(w.room.polygon_m) << "\n";
+  o << "  height_m: " << Y::num(w.room.height_m) << "\n";
+  o << "  wall: " << Y::surface(w.room.wall) << "\n";
+  if (!w.room.walls.empty()) {
+    o << "  walls:\n";
+    for (const Surface& s : w.room.walls) o << "    - " << Y::surface(s) << "\n";
+  }
+  o << "  floor: " << Y::surface(w.room.floor) << "\n";
+  o << "  ceiling: " << Y::surface(w.room.ceiling) << "\n";
+  auto name = [](const std::string& n) {
+    return n.empty() ? std::string() : "name: " + Y::quoted(n) + ", ";
+  };
+  if (!w.boxes.empty()) o << "boxes:\n";
+  for (const Box& b : w.boxes)
+    o << "  - {" << name(b.name) << "center_m: " << Y::vec2(b.center_m)
+      << ", size_m: " << Y::vec3(b.size_m) << ", yaw_deg: " << Y::num(Y::deg(b.yaw_rad))
+      << ", z_min_m: " << Y::num(b.z_min_m) << ", surface: " << Y::surface(b.surface) << "}\n";
+  if (!w.cylinders.empty()) o << "cylinders:\n";
+  for (const Cylinder& c : w.cylinders)
+    o << "  - {" << name(c.name) << "center_m: " << Y::vec2(c.center_m)
+      << ", radius_m: " << Y::num(c.radius_m) << ", height_m: " << Y::num(c.height_m)
+      << ", z_min_m: " << Y::num(c.z_min_m) << ", surface: " << Y::surface(c.surface) << "}\n";
+  if (!w.ledges.empty()) o << "ledges:\n";
+  for (const Ledge& l : w.ledges)
+    o << "  - {" << name(l.name) << "polygon_m: " << Y::points(l.polygon_m)
+      << ", drop_m: " << Y::num(l.drop_m) << ", surface: " << Y::surface(l.surface) << "}\n";
+  if (!w.people.empty()) o << "people:\n";
+  for (const Person& q : w.people)
+    o << "  - {" << name(q.name) << "path_m: " << Y::points(q.path_m)
+      << ", speed_mps: " << Y::num(q.speed_mps) << ", radius_m: " << Y::num(q.radius_m)
+      << ", height_m: " << Y::num(q.height_m) << ", pause_s: " << Y::num(q.pause_s)
+      << ", loop: " << (q.loop ? "true" : "false")
+      << ", yield_distance_m: " << Y::num(q.yield_distance_m) << ", shirt: " << Y::surface(q.shirt)
+      << ", trousers: " << Y::surface(q.trousers) << "}\n";
+  o << "lighting: " << Y::num(w.lighting) << "\n";
+  o << "ambient: " << Y::num(w.ambient) << "\n";
+  o << "light_direction: " << Y::vec3(w.light_direction) << "\n";
+  if (w.lamp_m) o << "lamp_m: " << Y::vec3(*w.lamp_m) << "\n";
+  o << "magnetic_north_deg: " << Y::num(Y::deg(w.magnetic_north_rad)) << "\n";
+  o << "field_horizontal_gauss: " << Y::num(w.field_horizontal_gauss) << "\n";
+  o << "field_down_gauss: " << Y::num(w.field_down_gauss) << "\n";
+  if (!w.magnetic_disturbances.empty()) o << "magnetic_disturbances:\n";
+  for (const MagneticDisturbance& d : w.magnetic_disturbances)
+    o << "  - {center_m: " << Y::vec2(d.center_m) << ", radius_m: " << Y::num(d.radius_m)
+      << ", field_gauss: " << Y::vec2(d.field_gauss) << "}\n";
+  o << "start: {x_m: " << Y::num(w.start.x_m) << ", y_m: " << Y::num(w.start.y_m)
+    << ", yaw_deg: " << Y::num(Y::deg(w.start.theta_rad)) << "}\n";
+  return y.str();
+}
+
 const char* object_kind_name(ObjectKind kind) {
   switch (kind) {
     case ObjectKind::kNone:

@@ -249,6 +249,66 @@ TEST_CASE("simulator: a start pose that collides is refused with the obstacle's 
   const World w = parse_world(
       kMinimal + "boxes:\n  - {name: crate, center_m: [1.2, 1], size_m: [0.3, 0.3, 0.3]}\n");
   CHECK_THROWS_WITH(Simulator(w), Contains("start pose") && Contains("crate"));
+  // People walk straight between waypoints: paths through furniture or over ledges are refused.
+  CHECK_THROWS_WITH(
+      Simulator(parse_world(kMinimal + "boxes:\n  - {name: crate, center_m: [2.5, 2], size_m: "
+                                       "[0.4, 0.4, 0.4]}\n"
+                                       "people:\n  - {name: bob, path_m: [[1.5, 2], [3.5, 2]]}\n")),
+      Contains("people[0] 'bob' path") && Contains("crate"));
+  CHECK_THROWS_WITH(Simulator(parse_world(
+                        kMinimal + "ledges:\n  - {name: pit, polygon_m: [[2, 2], [3, 2], [3, 2.9], "
+                                   "[2, 2.9]], drop_m: 0.3}\n"
+                                   "people:\n  - {path_m: [[1.5, 2.5], [3.5, 2.5]]}\n")),
+                    Contains("people[0] path") && Contains("crosses pit"));
   Simulator sim(test::square_room(4.0));
   CHECK_THROWS_WITH(sim.teleport({0.05, 1.0, 0.0}), Contains("outside the room"));
+}
+
+TEST_CASE("world file: world_to_yaml writes a file that reads back to the same world", "[world]") {
+  for (const std::string& name : builtin_world_names()) {
+    INFO(name);
+    const World a = builtin_world(name);
+    const World b = parse_world(world_to_yaml(a), "round trip");
+    CHECK(b.name == a.name);
+    CHECK(b.description == a.description);
+    REQUIRE(b.room.polygon_m.size() == a.room.polygon_m.size());
+    for (std::size_t i = 0; i < a.room.polygon_m.size(); ++i)
+      CHECK((b.room.polygon_m[i] - a.room.polygon_m[i]).norm() == 0.0);
+    CHECK(b.room.walls.size() == a.room.walls.size());
+    CHECK(b.room.floor.texture == a.room.floor.texture);
+    CHECK(b.room.floor.color2_rgb == a.room.floor.color2_rgb);
+    REQUIRE(b.boxes.size() == a.boxes.size());
+    for (std::size_t i = 0; i < a.boxes.size(); ++i) {
+      CHECK(b.boxes[i].name == a.boxes[i].name);
+      CHECK(b.boxes[i].yaw_rad == Approx(a.boxes[i].yaw_rad).margin(1e-12));
+      CHECK((b.boxes[i].size_m - a.boxes[i].size_m).norm() == 0.0);
+      CHECK(b.boxes[i].z_min_m == a.boxes[i].z_min_m);
+      CHECK(b.boxes[i].surface.scale == a.boxes[i].surface.scale);
+      CHECK(b.boxes[i].surface.gloss == a.boxes[i].surface.gloss);
+    }
+    REQUIRE(b.cylinders.size() == a.cylinders.size());
+    for (std::size_t i = 0; i < a.cylinders.size(); ++i)
+      CHECK(b.cylinders[i].radius_m == a.cylinders[i].radius_m);
+    REQUIRE(b.ledges.size() == a.ledges.size());
+    for (std::size_t i = 0; i < a.ledges.size(); ++i)
+      CHECK(b.ledges[i].drop_m == a.ledges[i].drop_m);
+    REQUIRE(b.people.size() == a.people.size());
+    for (std::size_t i = 0; i < a.people.size(); ++i) {
+      CHECK(b.people[i].path_m.size() == a.people[i].path_m.size());
+      CHECK(b.people[i].loop == a.people[i].loop);
+      CHECK(b.people[i].shirt.color_rgb == a.people[i].shirt.color_rgb);
+    }
+    CHECK(b.magnetic_disturbances.size() == a.magnetic_disturbances.size());
+    CHECK(b.magnetic_north_rad == Approx(a.magnetic_north_rad).margin(1e-12));
+    CHECK(b.start.x_m == a.start.x_m);
+    CHECK(b.start.theta_rad == Approx(a.start.theta_rad).margin(1e-12));
+    CHECK_FALSE(b.lamp_m.has_value());
+  }
+  World lit = builtin_world("corridor");
+  lit.lamp_m = Eigen::Vector3d(2.0, 1.0, 2.4);
+  lit.name = "a \"quoted\" name";
+  const World back = parse_world(world_to_yaml(lit));
+  REQUIRE(back.lamp_m.has_value());
+  CHECK(back.lamp_m->x() == 2.0);
+  CHECK(back.name == lit.name);
 }

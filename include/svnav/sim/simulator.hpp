@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "svnav/sim/camera_model.hpp"
@@ -76,10 +77,10 @@ class Simulator {
   /// a ledge; people at their current positions).
   bool pose_is_free(const Pose2D& pose) const;
   /// `count` poses where the rover could stand, uniformly spread over the room with uniform
-  /// headings (deterministic for a seed): scenes for rendering-based tests and scoring. Throws
-  /// Error when none is found.
+  /// headings (deterministic for a seed): scenes for rendering-based tests and scoring. Fewer
+  /// only when 1000 * count random tries found fewer; throws Error when none is found.
   std::vector<Pose2D> random_free_poses(int count, uint64_t seed) const;
-  /// Collisions so far: steps where the rover went from free to blocked.
+  /// Collisions so far: blocked steps while not already in contact (RoverState::in_contact).
   int collisions() const;
   /// Falls over a ledge so far (0 or 1: a fallen rover stays down). See RoverState::fallen.
   int falls() const;

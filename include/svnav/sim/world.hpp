@@ -160,6 +160,10 @@ std::string default_world_name();
 /// `spec` is a path to a world file, or the name of a built-in world, or empty for the default.
 /// Throws Error when it is neither an existing file nor a built-in name.
 World resolve_world(const std::string& spec);
+/// The world as world-file YAML (every field written, surfaces inline), so a run log can carry
+/// the exact world: parse_world(world_to_yaml(w)) gives w back (angles through degrees, to
+/// the precision of 17 significant digits).
+std::string world_to_yaml(const World& world);
 
 /// What a surface seen in a render belongs to (see ObjectInfo).
 enum class ObjectKind { kNone, kFloor, kCeiling, kWall, kBox, kCylinder, kLedge, kPerson };
