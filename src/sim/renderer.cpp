@@ -410,6 +410,7 @@ struct StereoRenderer::Impl {
   std::vector<PrimView> prim_views[3];
   std::vector<FaceView> face_views[3];
   std::vector<CylView> cyl_views[3];
+  std::vector<detail::Solid> people_parts;  // per-render scratch (reused)
 
   Impl(const World& world, const SimCameraParams& camera, uint64_t seed_)
       : scene(world), cam(camera), rig(true_rig(camera)), seed(seed_) {
@@ -684,7 +685,8 @@ struct StereoRenderer::Impl {
   // ---- per-render setup ----
 
   void place_people(const std::vector<PersonPose>& people) {
-    std::vector<detail::Solid> parts;
+    std::vector<detail::Solid>& parts = people_parts;
+    parts.clear();
     scene.people_solids(people, parts);
     for (CylDef& c : cyls) {
       if (c.person < 0) continue;
@@ -1122,10 +1124,13 @@ struct StereoRenderer::Impl {
     cv::subtract(rows, noise_minus(roi), rows);
   }
 
-  /// Runs the passes in row stripes on the thread pool: one task per (pass, stripe), so the
+  std::vector<Pass> passes;     // per-render scratch (reused)
+  std::vector<int> first_task;  // first task index of each pass (reused)
+
+  /// Runs `passes` in row stripes on the thread pool: one task per (pass, stripe), so the
   /// cameras of a pair render concurrently and the pool synchronises once.
-  void run_passes(const std::vector<Pass>& passes, int64_t stamp_ns, StereoRender& out) {
-    std::vector<int> first_task;
+  void run_passes(int64_t stamp_ns, StereoRender& out) {
+    first_task.clear();
     int tasks = 0;
     for (const Pass& p : passes) {
       const View& v = views[p.vi];
@@ -1170,7 +1175,7 @@ struct StereoRenderer::Impl {
     const Eigen::Isometry3d T_world_right = T_world_left * T_left_right;
     const bool images = req.colour || req.grey;
     const cv::Size size(cam.width_px, cam.height_px);
-    std::vector<Pass> passes;
+    passes.clear();
     if (images) {
       const Eigen::Isometry3d* poses[2] = {&T_world_left, &T_world_right};
       cv::Mat* targets[2] = {&out.left_bgr, &out.right_bgr};
@@ -1211,7 +1216,7 @@ struct StereoRenderer::Impl {
         passes[0].ground_truth = true;  // the raw left camera is the rectified one
       }
     }
-    run_passes(passes, stamp_ns, out);
+    run_passes(stamp_ns, out);
     if (images) {
       cv::Mat* targets[2] = {&out.left_bgr, &out.right_bgr};
       cv::Mat* greys[2] = {&out.left_grey, &out.right_grey};

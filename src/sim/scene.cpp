@@ -171,8 +171,8 @@ bool hit_solid(const Solid& s, const geom::Vec2& o, const geom::Vec2& d, double&
 
 }  // namespace
 
-bool cast_ray(const std::vector<const std::vector<Solid>*>& sets, const geom::Vec2& origin,
-              const geom::Vec2& dir, double z, double tan_half, RayHit& hit) {
+bool cast_ray(const SolidSets& sets, const geom::Vec2& origin, const geom::Vec2& dir, double z,
+              double tan_half, RayHit& hit) {
   bool any = false;
   hit.t = std::numeric_limits<double>::infinity();
   for (const auto* set : sets) {
@@ -191,8 +191,8 @@ bool cast_ray(const std::vector<const std::vector<Solid>*>& sets, const geom::Ve
   return any;
 }
 
-bool sonar_echo(const std::vector<const std::vector<Solid>*>& sets, const geom::Vec2& origin,
-                double yaw, double z, const SonarParams& params, double& range) {
+bool sonar_echo(const SolidSets& sets, const geom::Vec2& origin, double yaw, double z,
+                const SonarParams& params, double& range) {
   const double half = deg_to_rad(0.5 * params.cone_deg);
   const double tan_half = std::tan(half);
   const double cos_glancing = std::cos(deg_to_rad(params.glancing_deg));

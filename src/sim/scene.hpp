@@ -77,6 +77,9 @@ class Scene {
   double min_floor_z_ = 0.0;
 };
 
+/// The solid lists a query looks at (static scene and people), without allocating.
+using SolidSets = std::array<const std::vector<Solid>*, 2>;
+
 /// Exact nearest hit of a horizontal ray from `origin` (height z) along unit `dir` with any of
 /// the solids whose height range contains the ray's vertical spread at the hit
 /// [z - t * tan_half, z + t * tan_half]. Returns distance and the 2D unit surface normal.
@@ -85,13 +88,13 @@ struct RayHit {
   geom::Vec2 normal{0, 0};
   int object_id = 0;
 };
-bool cast_ray(const std::vector<const std::vector<Solid>*>& sets, const geom::Vec2& origin,
-              const geom::Vec2& dir, double z, double tan_half, RayHit& hit);
+bool cast_ray(const SolidSets& sets, const geom::Vec2& origin, const geom::Vec2& dir, double z,
+              double tan_half, RayHit& hit);
 
 /// The ultrasound echo range (noise-free) of a sensor at `origin` (height z) looking along
 /// `yaw`: the nearest unoccluded surface point in the cone whose incidence is within
 /// params.glancing_deg. Returns false when there is no such point within max_range_m.
-bool sonar_echo(const std::vector<const std::vector<Solid>*>& sets, const geom::Vec2& origin,
-                double yaw, double z, const SonarParams& params, double& range);
+bool sonar_echo(const SolidSets& sets, const geom::Vec2& origin, double yaw, double z,
+                const SonarParams& params, double& range);
 
 }  // namespace svnav::sim::detail

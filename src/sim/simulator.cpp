@@ -73,6 +73,7 @@ struct Simulator::Impl {
   std::vector<Walker> walkers;
   std::vector<PersonPose> people;
   std::vector<detail::Solid> people_solids;
+  geom::Polygon fp_scratch;  // footprint polygon reused by the per-step checks
 
   cv::RNG rng_physics, rng_sonar, rng_cliff, rng_compass;
 
@@ -153,16 +154,22 @@ struct Simulator::Impl {
     scene.people_solids(people, people_solids);
   }
 
-  /// The rover's footprint at `pose`, grown by `margin` on every side.
-  geom::Polygon footprint(const Pose2D& pose, double margin = 0.0) const {
+  /// The rover's footprint at `pose`, grown by `margin` on every side, written into `out`
+  /// (resized to 4 corners; a member scratch polygon in the per-step paths).
+  void footprint(const Pose2D& pose, double margin, geom::Polygon& out) const {
     const RoverParams& r = params.rover;
-    const double c = std::cos(pose.theta_rad), s = std::sin(pose.theta_rad);
-    auto to_world = [&](double x, double y) {
-      return geom::Vec2(pose.x_m + c * x - s * y, pose.y_m + s * x + c * y);
-    };
     const double hw = 0.5 * r.width_m + margin, front = r.front_m + margin,
                  rear = r.rear_m + margin;
-    return {to_world(-rear, -hw), to_world(front, -hw), to_world(front, hw), to_world(-rear, hw)};
+    out.resize(4);
+    out[0] = to_world(pose, -rear, -hw);
+    out[1] = to_world(pose, front, -hw);
+    out[2] = to_world(pose, front, hw);
+    out[3] = to_world(pose, -rear, hw);
+  }
+  geom::Polygon footprint(const Pose2D& pose) const {
+    geom::Polygon out;
+    footprint(pose, 0.0, out);
+    return out;
   }
 
   geom::Vec2 to_world(const Pose2D& pose, double x, double y) const {
@@ -260,8 +267,9 @@ struct Simulator::Impl {
       p1.theta_rad = wrap_angle(th);
     }
     if (v != 0.0 || w != 0.0) {
+      footprint(p1, 0.0, fp_scratch);
       const int hit =
-          scene.footprint_hit(footprint(p1), rp.body_z_min_m, rp.body_z_max_m, people_solids);
+          scene.footprint_hit(fp_scratch, rp.body_z_min_m, rp.body_z_max_m, people_solids);
       if (hit) {
         // Blocked: the rover stops against the obstacle (the motors stall).
         if (!rover.in_contact) ++collisions;
@@ -272,9 +280,11 @@ struct Simulator::Impl {
       } else {
         // Contact ends once the rover is clear of the obstacle by a margin, so creeping along
         // it at the stall speed does not count as new collisions.
-        if (rover.in_contact)
-          rover.in_contact = scene.footprint_hit(footprint(p1, kContactMargin), rp.body_z_min_m,
-                                                 rp.body_z_max_m, people_solids) != 0;
+        if (rover.in_contact) {
+          footprint(p1, kContactMargin, fp_scratch);
+          rover.in_contact =
+              scene.footprint_hit(fp_scratch, rp.body_z_min_m, rp.body_z_max_m, people_solids) != 0;
+        }
         rover.T_world_robot = p1;
         const int over = wheels_over_ledge(p1);
         if (over > rover.wheels_over_ledge) ++wheel_drops;
@@ -340,7 +350,8 @@ struct Simulator::Impl {
   void walk_people(double dt) {
     const World& w = scene.world();
     if (w.people.empty()) return;
-    const geom::Polygon fp = footprint(rover.T_world_robot);
+    footprint(rover.T_world_robot, 0.0, fp_scratch);
+    const geom::Polygon& fp = fp_scratch;
     bool moved = false;
     for (std::size_t i = 0; i < w.people.size(); ++i) {
       const Person& q = w.people[i];
@@ -386,7 +397,7 @@ struct Simulator::Impl {
             "Simulator::sonar: no sensor " + std::to_string(index));
     const SonarMount& m = sp.mounts[static_cast<std::size_t>(index)];
     const Pose2D& pose = rover.T_world_robot;
-    const std::vector<const std::vector<detail::Solid>*> sets{&scene.solids(), &people_solids};
+    const detail::SolidSets sets{&scene.solids(), &people_solids};
     double range = 0.0;
     SonarReading out;
     const double noise = rng_sonar.gaussian(1.0) * sp.noise_m;
