@@ -86,6 +86,17 @@ TEST_CASE("sonar: poles, side sensors and obstacles below the beam", "[sensors][
   // The side sensors look 30 degrees away: the pole is outside their cones.
   CHECK_FALSE(sim.sonar(0).echo);
   CHECK_FALSE(sim.sonar(2).echo);
+  // Index 0 is the left (+30 deg) sensor, 2 the right one (svnav::SonarIndex order).
+  const SonarMount& left = sim.params().sonar.mounts[0];
+  CHECK(left.yaw_deg == 30.0);
+  CHECK(left.y_m > 0.0);
+  Simulator side(test::square_room(20.0,
+                                   "cylinders:\n  - {center_m: [5.0, 10.6], radius_m: 0.05, "
+                                   "height_m: 1.0}\n",
+                                   "{x_m: 4.0, y_m: 10.0, yaw_deg: 0}"),
+                 test::noiseless());
+  CHECK(side.sonar(0).echo);
+  CHECK_FALSE(side.sonar(2).echo);
 }
 
 TEST_CASE("cliff sensors: flag over a ledge, floor distance", "[sensors][cliff]") {

@@ -26,9 +26,10 @@ struct SonarMount {
 /// HC-SR04-like ultrasound model: the echo comes from the nearest surface inside the cone whose
 /// incidence angle (between the ray and the surface normal) is below `glancing_deg`.
 struct SonarParams {
-  /// Default: right (-30 deg), centre (0) and left (+30 deg) at the front bumper.
+  /// Default: left (index 0, +30 deg), centre (1, 0 deg) and right (2, -30 deg) at the front
+  /// bumper (the order of svnav::SonarIndex in navigation.hpp).
   std::vector<SonarMount> mounts{
-      {0.15, -0.07, 0.10, -30.0}, {0.16, 0.0, 0.10, 0.0}, {0.15, 0.07, 0.10, 30.0}};
+      {0.15, 0.07, 0.10, 30.0}, {0.16, 0.0, 0.10, 0.0}, {0.15, -0.07, 0.10, -30.0}};
   double cone_deg = 15.0;             ///< full opening angle of the beam, 1..60
   double min_range_m = 0.02;          ///< closer surfaces read as min_range_m, >= 0
   double max_range_m = 4.0;           ///< farther surfaces give no echo, > min_range_m
