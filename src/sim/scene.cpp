@@ -29,6 +29,7 @@ Scene::Scene(const World& world) : world_(world), ids_(world) {
     s.z1 = world_.room.height_m;
     s.object_id = ids_.first_wall + static_cast<int>(i);
     s.part = static_cast<int>(i);
+    s.finish();
     solids_.push_back(s);
   }
   for (std::size_t i = 0; i < world_.boxes.size(); ++i) {
@@ -39,6 +40,7 @@ Scene::Scene(const World& world) : world_(world), ids_(world) {
     s.z0 = b.z_min_m;
     s.z1 = b.z_min_m + b.size_m.z();
     s.object_id = ids_.first_box + static_cast<int>(i);
+    s.finish();
     solids_.push_back(s);
   }
   for (std::size_t i = 0; i < world_.cylinders.size(); ++i) {
@@ -50,6 +52,7 @@ Scene::Scene(const World& world) : world_(world), ids_(world) {
     s.z0 = c.z_min_m;
     s.z1 = c.z_min_m + c.height_m;
     s.object_id = ids_.first_cylinder + static_cast<int>(i);
+    s.finish();
     solids_.push_back(s);
   }
   for (std::size_t i = 0; i < world_.ledges.size(); ++i) {
@@ -96,6 +99,7 @@ void Scene::people_solids(const std::vector<PersonPose>& poses, std::vector<Soli
       s.z1 = z1;
       s.object_id = id;
       s.part = k;
+      s.finish();
       out.push_back(s);
     };
     const double leg_r = 0.065, torso_r = std::min(0.18, q.radius_m);
@@ -128,9 +132,17 @@ bool footprint_meets(const Solid& s, const geom::Polygon& footprint) {
 
 int Scene::footprint_hit(const geom::Polygon& footprint, double z_min, double z_max,
                          const std::vector<Solid>& extra) const {
+  geom::Vec2 c = geom::Vec2::Zero();
+  for (const auto& p : footprint) c += p;
+  c /= static_cast<double>(footprint.size());
+  double r = 0.0;
+  for (const auto& p : footprint) r = std::max(r, (p - c).norm());
   for (const auto* set : {&solids_, &extra}) {
     for (const Solid& s : *set) {
-      if (z_overlap(s, z_min, z_max) && footprint_meets(s, footprint)) return s.object_id;
+      if (!z_overlap(s, z_min, z_max)) continue;
+      const double reach = r + s.bound_radius;
+      if ((s.bound_center - c).squaredNorm() > reach * reach) continue;
+      if (footprint_meets(s, footprint)) return s.object_id;
     }
   }
   return 0;

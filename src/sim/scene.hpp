@@ -2,6 +2,7 @@
 // ground truth query, plus the ledges and the people's body parts (private).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -15,13 +16,29 @@ namespace svnav::sim::detail {
 struct Solid {
   enum class Shape { kSegment, kPolygon, kCircle };
   Shape shape = Shape::kPolygon;
-  geom::Polygon pts;        ///< segment: its two ends; polygon: convex corners, CCW
-  geom::Vec2 center{0, 0};  ///< circle centre
-  double radius = 0.0;      ///< circle radius
-  double z0 = 0.0;          ///< bottom height
-  double z1 = 0.0;          ///< top height
-  int object_id = 0;        ///< index into world_objects()
-  int part = 0;             ///< people: 0, 1 legs, 2 torso, 3 head; room walls: edge index
+  geom::Polygon pts;              ///< segment: its two ends; polygon: convex corners, CCW
+  geom::Vec2 center{0, 0};        ///< circle centre
+  double radius = 0.0;            ///< circle radius
+  double z0 = 0.0;                ///< bottom height
+  double z1 = 0.0;                ///< top height
+  int object_id = 0;              ///< index into world_objects()
+  int part = 0;                   ///< people: 0, 1 legs, 2 torso, 3 head; room walls: edge index
+  geom::Vec2 bound_center{0, 0};  ///< bounding circle of the footprint (quick rejection)
+  double bound_radius = 0.0;
+
+  /// Computes the bounding circle (call after filling the shape).
+  void finish() {
+    if (shape == Shape::kCircle) {
+      bound_center = center;
+      bound_radius = radius;
+      return;
+    }
+    bound_center = geom::Vec2::Zero();
+    for (const auto& p : pts) bound_center += p;
+    bound_center /= static_cast<double>(pts.size());
+    bound_radius = 0.0;
+    for (const auto& p : pts) bound_radius = std::max(bound_radius, (p - bound_center).norm());
+  }
 };
 
 /// A ledge: the floor inside `poly` is at floor_z (< 0).
