@@ -30,7 +30,22 @@ struct RenderOptions {
   bool distortion = false;
   bool no_noise = false;
   bool stereo_check = false;
+  bool physics = false;
 };
+
+/// Wall-clock seconds to simulate 240 s (the paper's run) of physics: the rover circling at
+/// moderate speed in 1 ms steps, all five range sensors and the compass read every 100 ms.
+double physics_seconds(sim::Simulator& sim) {
+  sim.set_motor_inputs({180, false}, {120, false});
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < 2400; ++k) {
+    sim.advance(100'000'000);
+    for (int i = 0; i < 3; ++i) sim.sonar(i);
+    for (int i = 0; i < 2; ++i) sim.cliff(i);
+    sim.compass();
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 /// OpenCV's StereoBM (9x9 SAD, 192 disparities: the paper's matcher) on a rendered pair, scored
 /// against the ground truth on textured pixels visible in both images. Accumulates counts.
@@ -107,6 +122,10 @@ int run_render(const RenderOptions& o) {
   j["max_ms"] = ms.back();
   j["cpu_median_ms"] = cpu_ms[cpu_ms.size() / 2];
   j["goal_median_ms"] = 15.0;
+  if (o.physics) {
+    sim::Simulator fresh(sim.world(), params);
+    j["physics_240s_wall_s"] = physics_seconds(fresh);
+  }
   if (o.stereo_check) {
     j["stereobm_density"] = evaluated ? static_cast<double>(matched) / evaluated : 0.0;
     j["stereobm_bad2"] = matched ? bad2_pixels / matched : 0.0;
@@ -137,6 +156,8 @@ Runner add_render(CLI::App& root) {
   cmd->add_flag("--distortion", o->distortion,
                 "Render with lens distortion and a misaligned right camera");
   cmd->add_flag("--no-noise", o->no_noise, "Render without sensor noise");
+  cmd->add_flag("--physics", o->physics,
+                "Also time 240 s of simulated physics (1 ms steps, sensors read at 10 Hz)");
   cmd->add_flag("--stereo-check", o->stereo_check,
                 "Also match each pair with OpenCV StereoBM (9x9, 192 disparities) and report its "
                 "density and bad2 (> 2 px) on textured pixels visible in both images");
