@@ -19,6 +19,7 @@ add_library(svnav_sim STATIC
   params.cpp
   renderer.cpp
   scene.cpp
+  simulated_boards.cpp
   simulator.cpp
   stereo_source.cpp
   surfaces.cpp
@@ -36,4 +37,11 @@ target_include_directories(svnav_sim
   PRIVATE
     ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(svnav_sim PUBLIC svnav::svnav)
+# The host-side board model (SimulatedBoards) runs the boards' own portable logic, compiled in
+# here; its headers stay private (robot_backend.hpp does not expose them).
+if(NOT SVNAV_FWLOGIC_SOURCES)
+  message(FATAL_ERROR "svnav_sim needs the firmware logic (firmware/common/host.cmake)")
+endif()
+target_sources(svnav_sim PRIVATE ${SVNAV_FWLOGIC_SOURCES})
+target_include_directories(svnav_sim PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR})
 svnav_target_defaults(svnav_sim)
