@@ -1,0 +1,792 @@
+// SIMD kernels of the block matcher and the Q reprojection, written once with Google Highway and
+// compiled for every target (this file includes itself once per target via foreach_target.h).
+// See kernels.hpp for the data layout.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "matcher/kernels.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+
+#include <hwy/highway.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <type_traits>
+
+#include "matcher/kernels.hpp"
+
+HWY_BEFORE_NAMESPACE();
+namespace svnav::detail::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+namespace {
+
+inline int clamp_int(int v, int lo, int hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Prefilters
+
+// clamp(v, -cap, cap) + cap for one pixel.
+inline uint8_t cap_response(int v, int cap) {
+  return static_cast<uint8_t>(clamp_int(v, -cap, cap) + cap);
+}
+
+void PrefilterXSobel(const PrefilterJob& j) {
+  const hn::ScalableTag<int16_t> di;
+  const hn::Rebind<uint8_t, decltype(di)> d8;
+  const int n = static_cast<int>(hn::Lanes(di));
+  const int w = j.width;
+  const auto vcap = hn::Set(di, static_cast<int16_t>(j.cap));
+  const auto vncap = hn::Set(di, static_cast<int16_t>(-j.cap));
+  for (int y = j.y0; y < j.y1; ++y) {
+    const uint8_t* r0 = j.src + std::max(y - 1, 0) * j.src_stride;
+    const uint8_t* r1 = j.src + y * j.src_stride;
+    const uint8_t* r2 = j.src + std::min(y + 1, j.height - 1) * j.src_stride;
+    uint8_t* out = j.dst + y * j.dst_stride;
+    // Border columns replicate the edge pixel.
+    auto scalar = [&](int x) {
+      const int xm = std::max(x - 1, 0), xp = std::min(x + 1, w - 1);
+      const int v = (r0[xp] - r0[xm]) + 2 * (r1[xp] - r1[xm]) + (r2[xp] - r2[xm]);
+      out[x] = cap_response(v, j.cap);
+    };
+    int x = 1;
+    for (; x + n <= w - 1; x += n) {
+      const auto a = hn::Sub(hn::PromoteTo(di, hn::LoadU(d8, r0 + x + 1)),
+                             hn::PromoteTo(di, hn::LoadU(d8, r0 + x - 1)));
+      const auto b = hn::Sub(hn::PromoteTo(di, hn::LoadU(d8, r1 + x + 1)),
+                             hn::PromoteTo(di, hn::LoadU(d8, r1 + x - 1)));
+      const auto c = hn::Sub(hn::PromoteTo(di, hn::LoadU(d8, r2 + x + 1)),
+                             hn::PromoteTo(di, hn::LoadU(d8, r2 + x - 1)));
+      auto v = hn::Add(hn::Add(a, c), hn::Add(b, b));
+      v = hn::Add(hn::Min(hn::Max(v, vncap), vcap), vcap);
+      hn::StoreU(hn::DemoteTo(d8, v), d8, out + x);
+    }
+    for (; x < w - 1; ++x) scalar(x);
+    scalar(0);
+    scalar(w - 1);
+  }
+}
+
+// OpenCV StereoBM's normalized response, same integer arithmetic: 4 * (cross-smoothed pixel -
+// window mean), clamped. Window sums replicate the border.
+void PrefilterNormalized(const PrefilterJob& j) {
+  const hn::ScalableTag<uint16_t> du;
+  const hn::Rebind<uint8_t, decltype(du)> d8;
+  const int n = static_cast<int>(hn::Lanes(du));
+  const int w = j.width, h = j.height, half = j.size / 2;
+  const int scale_g0 = j.size * j.size / 8;
+  const int scale_s = (1024 + scale_g0) / (scale_g0 * 2);
+  const int scale_g = scale_g0 * scale_s;
+  auto row = [&](int y) { return j.src + clamp_int(y, 0, h - 1) * j.src_stride; };
+  uint16_t* colsum = j.colsum;
+  // Vertical window sums for row y0 (u16: at most 255 rows * 255).
+  std::fill(colsum, colsum + w, uint16_t{0});
+  for (int t = j.y0 - half; t <= j.y0 + half; ++t) {
+    const uint8_t* s = row(t);
+    for (int x = 0; x < w; ++x) colsum[x] = static_cast<uint16_t>(colsum[x] + s[x]);
+  }
+  for (int y = j.y0; y < j.y1; ++y) {
+    if (y > j.y0) {
+      const uint8_t* add = row(y + half);
+      const uint8_t* sub = row(y - half - 1);
+      int x = 0;
+      for (; x + n <= w; x += n) {
+        auto c = hn::LoadU(du, colsum + x);
+        c = hn::Add(c, hn::PromoteTo(du, hn::LoadU(d8, add + x)));
+        c = hn::Sub(c, hn::PromoteTo(du, hn::LoadU(d8, sub + x)));
+        hn::StoreU(c, du, colsum + x);
+      }
+      for (; x < w; ++x) colsum[x] = static_cast<uint16_t>(colsum[x] + add[x] - sub[x]);
+    }
+    // Horizontal window sums, replicating the border columns.
+    int32_t sum = 0;
+    for (int k = -half; k <= half; ++k) sum += colsum[clamp_int(k, 0, w - 1)];
+    j.boxsum[0] = sum;
+    for (int x = 1; x < w; ++x) {
+      sum += colsum[std::min(x + half, w - 1)] - colsum[std::max(x - half - 1, 0)];
+      j.boxsum[x] = sum;
+    }
+    const uint8_t* up = row(y - 1);
+    const uint8_t* mid = row(y);
+    const uint8_t* down = row(y + 1);
+    uint8_t* out = j.dst + y * j.dst_stride;
+    for (int x = 0; x < w; ++x) {
+      const int cross =
+          4 * mid[x] + mid[std::max(x - 1, 0)] + mid[std::min(x + 1, w - 1)] + up[x] + down[x];
+      // Arithmetic shift (floor), as OpenCV.
+      const int v = (cross * scale_g - j.boxsum[x] * scale_s) >> 10;
+      out[x] = cap_response(v, j.cap);
+    }
+  }
+}
+
+void Prefilter(const PrefilterJob& j) {
+  if (j.xsobel) {
+    PrefilterXSobel(j);
+  } else {
+    PrefilterNormalized(j);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Block matching
+
+using DU16 = hn::ScalableTag<uint16_t>;
+using VU16 = hn::Vec<DU16>;
+constexpr int kMaxCost = std::numeric_limits<uint16_t>::max();
+
+// Smallest lane of a u16 vector. On x86 the vector is folded to 128 bits first, where SSE4's
+// PHMINPOSUW finds the minimum in one instruction (Highway's generic reduction goes through
+// 32-bit lanes).
+HWY_INLINE uint16_t ReduceMin(DU16 du, VU16 v) {
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  (void)du;
+  const __m256i h =
+      _mm256_min_epu16(_mm512_castsi512_si256(v.raw), _mm512_extracti64x4_epi64(v.raw, 1));
+  const __m128i q = _mm_min_epu16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
+  return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(q)));
+#elif HWY_TARGET == HWY_AVX2
+  (void)du;
+  const __m128i q =
+      _mm_min_epu16(_mm256_castsi256_si128(v.raw), _mm256_extracti128_si256(v.raw, 1));
+  return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(q)));
+#elif HWY_TARGET == HWY_SSE4
+  (void)du;
+  return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(v.raw)));
+#else
+  return hn::GetLane(hn::MinOfLanes(du, v));
+#endif
+}
+
+// a <= b for u16 lanes (Highway 1.0 has no unsigned ordered comparisons on x86).
+HWY_INLINE hn::Mask<DU16> LessEqual(VU16 a, VU16 b) {
+  return hn::Eq(hn::Min(a, b), a);
+}
+
+// Geometry and parameters shared by both matching paths.
+struct MatchGeometry {
+  int n, dp, nv, r, w, x_offset, pad_lanes, top;
+  // Lanes [lo, hi) are real candidates at column x: not padding, right column inside the image.
+  int lane_lo(int x) const { return std::max(pad_lanes, -x - x_offset); }
+  int lane_hi(int x) const { return std::min(dp, w - x - x_offset); }
+  explicit MatchGeometry(const MatchJob& j)
+      : n(static_cast<int>(hn::Lanes(DU16()))),
+        dp(j.padded_disparities),
+        nv(dp / n),
+        r(j.radius),
+        w(j.width),
+        x_offset(-j.min_disparity - dp + 1),
+        pad_lanes(dp - j.num_disparities),
+        top(j.min_disparity + dp - 1) {}
+};
+
+// Lanes of vector v outside [lo, hi) as all-ones, the rest zero: OR-ing it into window sums
+// makes the lanes that are no candidates never win.
+HWY_INLINE VU16 Penalty(DU16 du, int v, int n, int lo, int hi) {
+  const int first = v * n;
+  const auto below = hn::FirstN(du, static_cast<size_t>(clamp_int(lo - first, 0, n)));
+  const auto upto = hn::FirstN(du, static_cast<size_t>(clamp_int(hi - first, 0, n)));
+  return hn::VecFromMask(du, hn::Not(hn::AndNot(below, upto)));
+}
+
+// Column sums for row y0: rows y0-r-1 .. y0+r-1, so that each row step adds row y+r and
+// subtracts row y-r-1. Column x' (from -r-1 to w-1+r) lives at colsum + (x'+r+1)*dp; column
+// -r-1 stays zero so the first window sums need no special case.
+void InitColumnSums(const MatchJob& j, const MatchGeometry& g) {
+  const DU16 du;
+  const hn::RebindToSigned<DU16> di;
+  const hn::Rebind<uint8_t, decltype(di)> d8;
+  std::fill(j.colsum, j.colsum + static_cast<std::ptrdiff_t>(g.w + 2 * g.r + 1) * g.dp,
+            uint16_t{0});
+  std::fill(j.texture, j.texture + g.w + 2 * g.r + 1, uint16_t{0});
+  uint16_t* texture = j.texture + g.r + 1;
+  for (int t = j.y0 - g.r - 1; t <= j.y0 + g.r - 1; ++t) {
+    const uint8_t* lrow = j.left + t * j.stride;
+    const uint8_t* rrow = j.right + t * j.stride;
+    for (int xp = -g.r; xp <= g.w - 1 + g.r; ++xp) {
+      const auto vl = hn::Set(di, static_cast<int16_t>(lrow[xp]));
+      const uint8_t* rp = rrow + xp + g.x_offset;
+      uint16_t* c = j.colsum + static_cast<std::ptrdiff_t>(xp + g.r + 1) * g.dp;
+      for (int v = 0; v < g.nv; ++v) {
+        const auto ad = hn::Abs(hn::Sub(vl, hn::PromoteTo(di, hn::LoadU(d8, rp + v * g.n))));
+        hn::Store(hn::Add(hn::Load(du, c + v * g.n), hn::BitCast(du, ad)), du, c + v * g.n);
+      }
+      texture[xp] = static_cast<uint16_t>(texture[xp] + std::abs(lrow[xp] - j.cap));
+    }
+  }
+}
+
+// Texture column sums slide down to row y.
+void SlideTexture(const MatchJob& j, const MatchGeometry& g, int y) {
+  const uint8_t* lnew = j.left + (y + g.r) * j.stride;
+  const uint8_t* lold = j.left + (y - g.r - 1) * j.stride;
+  uint16_t* texture = j.texture + g.r + 1;
+  for (int xp = -g.r; xp <= g.w - 1 + g.r; ++xp) {
+    texture[xp] = static_cast<uint16_t>(texture[xp] + std::abs(lnew[xp] - j.cap) -
+                                        std::abs(lold[xp] - j.cap));
+  }
+}
+
+// Moves the window down one row and right one column: column x' of the column sums gains the
+// absolute differences of row y+r and loses those of row y-r-1; delta() is what the window sum
+// of the pixel x' - r gains (the new column minus the one leaving the window).
+class ColumnSlider {
+ public:
+  // Plain values (no vectors: sizeless SVE vectors cannot be members).
+  struct At {
+    int16_t left_new, left_old;
+    const uint8_t* right_new;
+    const uint8_t* right_old;
+    uint16_t* column;
+    const uint16_t* leaving;
+  };
+
+  ColumnSlider(const MatchJob& j, const MatchGeometry& g, int y)
+      : g_(g),
+        left_new_(j.left + (y + g.r) * j.stride),
+        left_old_(j.left + (y - g.r - 1) * j.stride),
+        right_new_(j.right + (y + g.r) * j.stride + g.x_offset),
+        right_old_(j.right + (y - g.r - 1) * j.stride + g.x_offset),
+        colsum_(j.colsum) {}
+
+  At at(int xp) const {
+    return {static_cast<int16_t>(left_new_[xp]),
+            static_cast<int16_t>(left_old_[xp]),
+            right_new_ + xp,
+            right_old_ + xp,
+            colsum_ + static_cast<std::ptrdiff_t>(xp + g_.r + 1) * g_.dp,
+            colsum_ + static_cast<std::ptrdiff_t>(std::max(xp - g_.r, 0)) * g_.dp};
+  }
+
+  HWY_INLINE VU16 delta(const At& a, int v) const {
+    const DU16 du;
+    const hn::RebindToSigned<DU16> di;
+    const hn::Rebind<uint8_t, decltype(di)> d8;
+    const int o = v * g_.n;
+    const auto an = hn::Abs(
+        hn::Sub(hn::Set(di, a.left_new), hn::PromoteTo(di, hn::LoadU(d8, a.right_new + o))));
+    const auto ao = hn::Abs(
+        hn::Sub(hn::Set(di, a.left_old), hn::PromoteTo(di, hn::LoadU(d8, a.right_old + o))));
+    const auto cn = hn::Add(hn::Load(du, a.column + o), hn::BitCast(du, hn::Sub(an, ao)));
+    hn::Store(cn, du, a.column + o);
+    return hn::Sub(cn, hn::Load(du, a.leaving + o));
+  }
+
+ private:
+  const MatchGeometry& g_;
+  const uint8_t* left_new_;
+  const uint8_t* left_old_;
+  const uint8_t* right_new_;
+  const uint8_t* right_old_;
+  uint16_t* colsum_;
+};
+
+HWY_INLINE int UniquenessThreshold(int cost, int ratio) {
+  return std::min(cost + cost * ratio / 100, kMaxCost - 1);
+}
+
+// Pass 2: texture, uniqueness, left-right check, sub-pixel refinement and output of row y,
+// vectorised over the pixels of the row (32-bit lanes; the neighbouring costs and the right
+// image's best are gathered).
+void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
+  const hn::ScalableTag<int32_t> d32;
+  const hn::ScalableTag<float> df;
+  const hn::Rebind<int16_t, decltype(d32)> d16;
+  const hn::Rebind<uint16_t, decltype(d32)> du16;
+  const int m = static_cast<int>(hn::Lanes(d32));
+  const bool use_texture = j.texture_threshold > 0;
+  const bool use_unique = j.uniqueness_ratio > 0;
+  const bool use_lr = j.lr_max_diff >= 0;
+  const int w = g.w, dp = g.dp;
+
+  // Window texture sums (a running sum; cheap and sequential).
+  const uint16_t* texture = j.texture + g.r + 1;
+  int32_t* texture_sum = j.texture_sum;
+  int sum = 0;
+  for (int k = -g.r - 1; k < g.r; ++k) sum += texture[k];
+  for (int x = 0; x < w; ++x) {
+    sum += texture[x + g.r] - texture[x - g.r - 1];
+    texture_sum[x] = sum;
+  }
+
+  // One pixel, in exactly the arithmetic of the vector loop below.
+  auto scalar = [&](int x) -> int16_t {
+    const int b = j.left_lane[x];
+    const int c0 = j.row_cost[x];
+    const uint16_t* pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+    const int c_plus = b > 0 ? pc[b - 1] : kMaxCost;  // cost at disparity + 1
+    const int c_minus = b < dp - 1 ? pc[b + 1] : kMaxCost;
+    bool ok = g.lane_lo(x) < g.lane_hi(x);
+    if (use_texture) ok = ok && texture_sum[x] >= j.texture_threshold;
+    if (use_unique) {
+      const int t = j.row_thresh[x];
+      ok = ok && j.row_count[x] <= 1 + (c_plus <= t) + (c_minus <= t);
+    }
+    if (use_lr) ok = ok && std::abs(j.right_lane[x + b] - b) <= j.lr_max_diff;
+    int value = (g.top - b) * 16;
+    if (j.subpixel && c_minus != kMaxCost && c_plus != kMaxCost) {
+      const int den = std::max(c_minus, c_plus) - c0;
+      const float q =
+          den > 0 ? 8.0f * static_cast<float>(c_minus - c_plus) / static_cast<float>(den) : 0.0f;
+      value += static_cast<int>(std::floor(q + 0.5f));
+    }
+    return ok ? static_cast<int16_t>(value) : kInvalidDisparity16Value;
+  };
+
+  int16_t* out = j.disparity + y * j.disparity_stride;
+  const auto vmax = hn::Set(d32, kMaxCost);
+  const auto vlow16 = hn::Set(d32, 0xFFFF);
+  const auto vzero = hn::Zero(d32);
+  const auto vone = hn::Set(d32, 1);
+  const auto vdp = hn::Set(d32, dp);
+  const int32_t* costs_base = reinterpret_cast<const int32_t*>(j.row_costs);
+  const int32_t* right_base = reinterpret_cast<const int32_t*>(j.right_lane);
+  int x = 0;
+  for (; x + m <= w; x += m) {
+    const auto xs = hn::Iota(d32, x);
+    const auto b = hn::PromoteTo(d32, hn::LoadU(d16, j.left_lane + x));
+    const auto c0 = hn::PromoteTo(d32, hn::LoadU(du16, j.row_cost + x));
+    // Byte offsets of the neighbouring lanes; a 32-bit gather whose low half is the cost.
+    const auto at = hn::Add(hn::Mul(xs, vdp), b);
+    const auto has_plus = hn::Gt(b, vzero);
+    const auto has_minus = hn::Lt(b, hn::Set(d32, dp - 1));
+    const auto off_plus = hn::ShiftLeft<1>(hn::Sub(at, hn::IfThenElse(has_plus, vone, vzero)));
+    const auto off_minus = hn::ShiftLeft<1>(hn::Add(at, hn::IfThenElse(has_minus, vone, vzero)));
+    const auto c_plus = hn::IfThenElse(
+        has_plus, hn::And(hn::GatherOffset(d32, costs_base, off_plus), vlow16), vmax);
+    const auto c_minus = hn::IfThenElse(
+        has_minus, hn::And(hn::GatherOffset(d32, costs_base, off_minus), vlow16), vmax);
+    const auto lo = hn::Max(hn::Set(d32, g.pad_lanes), hn::Sub(hn::Set(d32, -g.x_offset), xs));
+    const auto hi = hn::Min(vdp, hn::Sub(hn::Set(d32, w - g.x_offset), xs));
+    auto ok = hn::Lt(lo, hi);
+    if (use_texture) {
+      ok = hn::And(
+          ok, hn::Not(hn::Lt(hn::LoadU(d32, texture_sum + x), hn::Set(d32, j.texture_threshold))));
+    }
+    if (use_unique) {
+      const auto t = hn::PromoteTo(d32, hn::LoadU(du16, j.row_thresh + x));
+      const auto count = hn::PromoteTo(d32, hn::LoadU(du16, j.row_count + x));
+      auto allowed = hn::Add(vone, hn::IfThenElseZero(hn::Not(hn::Gt(c_plus, t)), vone));
+      allowed = hn::Add(allowed, hn::IfThenElseZero(hn::Not(hn::Gt(c_minus, t)), vone));
+      ok = hn::And(ok, hn::Not(hn::Gt(count, allowed)));
+    }
+    if (use_lr) {
+      const auto rl =
+          hn::And(hn::GatherOffset(d32, right_base, hn::ShiftLeft<1>(hn::Add(xs, b))), vlow16);
+      ok = hn::And(ok, hn::Not(hn::Gt(hn::Abs(hn::Sub(rl, b)), hn::Set(d32, j.lr_max_diff))));
+    }
+    auto value = hn::ShiftLeft<4>(hn::Sub(hn::Set(d32, g.top), b));
+    if (j.subpixel) {
+      const auto refine = hn::And(hn::Ne(c_minus, vmax), hn::Ne(c_plus, vmax));
+      const auto den = hn::Sub(hn::Max(c_minus, c_plus), c0);
+      const auto use = hn::And(refine, hn::Gt(den, vzero));
+      const auto num = hn::Mul(hn::Set(df, 8.0f), hn::ConvertTo(df, hn::Sub(c_minus, c_plus)));
+      const auto q = hn::Div(num, hn::ConvertTo(df, hn::Max(den, vone)));
+      const auto rounded = hn::ConvertTo(d32, hn::Floor(hn::Add(q, hn::Set(df, 0.5f))));
+      value = hn::Add(value, hn::IfThenElseZero(use, rounded));
+    }
+    value = hn::IfThenElse(ok, value, hn::Set(d32, kInvalidDisparity16Value));
+    hn::StoreU(hn::DemoteTo(d16, value), d16, out + x);
+  }
+  for (; x < w; ++x) out[x] = scalar(x);
+}
+
+#if !HWY_HAVE_SCALABLE && HWY_TARGET != HWY_SCALAR
+#define SVNAV_FIXED_MATCH 1
+#else
+#define SVNAV_FIXED_MATCH 0
+#endif
+
+#if SVNAV_FIXED_MATCH
+// Lanes 1..N-1 of lo followed by lane 0 of hi (a one-lane shift across a vector pair).
+HWY_INLINE VU16 ShiftDownOneLane(DU16 du, VU16 lo, VU16 hi) {
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  alignas(64) static constexpr uint16_t kIndex[32] = {1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11,
+                                                      12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+                                                      23, 24, 25, 26, 27, 28, 29, 30, 31, 32};
+  return VU16{_mm512_permutex2var_epi16(lo.raw, hn::Load(du, kIndex).raw, hi.raw)};
+#elif HWY_TARGET == HWY_AVX2
+  return hn::CombineShiftRightBytes<2>(du, hn::ConcatLowerUpper(du, hi, lo), lo);
+#else
+  return hn::CombineShiftRightBytes<2>(du, hi, lo);
+#endif
+}
+
+// Fast path: the NV window-sum vectors of a pixel (and the right image's best-so-far window for
+// the left-right check) stay in registers.
+template <int NV>
+void MatchFixed(const MatchJob& j) {
+  const DU16 du;
+  const MatchGeometry g(j);
+  const int n = g.n, dp = g.dp, r = g.r, w = g.w;
+  const bool use_lr = j.lr_max_diff >= 0;
+  const bool use_unique = j.uniqueness_ratio > 0;
+  const int ratio = j.uniqueness_ratio;
+  const auto vmax = hn::Set(du, static_cast<uint16_t>(kMaxCost));
+  uint16_t* HWY_RESTRICT colsum = j.colsum;
+  uint16_t* HWY_RESTRICT row_costs = j.row_costs;
+  uint16_t* HWY_RESTRICT right_lane = j.right_lane;
+  int16_t* HWY_RESTRICT left_lane = j.left_lane;
+  uint16_t* HWY_RESTRICT row_cost = j.row_cost;
+  uint16_t* HWY_RESTRICT row_count = j.row_count;
+  uint16_t* HWY_RESTRICT row_thresh = j.row_thresh;
+  // Interior columns: only the padding lanes are no candidates.
+  const int x_in0 = clamp_int(-g.x_offset - g.pad_lanes, 0, w);
+  const int x_in1 = clamp_int(w - g.x_offset - dp + 1, x_in0, w);
+  VU16 pad_penalty[NV];
+  VU16 lane_index[NV];
+  for (int v = 0; v < NV; ++v) {
+    pad_penalty[v] = Penalty(du, v, n, g.pad_lanes, dp);
+    lane_index[v] = hn::Iota(du, static_cast<uint16_t>(v * n));
+  }
+
+  InitColumnSums(j, g);
+  for (int y = j.y0; y < j.y1; ++y) {
+    SlideTexture(j, g, y);
+    VU16 sums[NV], right_cost[NV], right_best[NV];
+    for (int v = 0; v < NV; ++v) {
+      sums[v] = hn::Zero(du);
+      right_cost[v] = vmax;
+      right_best[v] = hn::Zero(du);
+    }
+    const ColumnSlider slide(j, g, y);
+    for (int xp = -r; xp <= w - 1 + r; ++xp) {
+      const ColumnSlider::At at = slide.at(xp);
+      for (int v = 0; v < NV; ++v) sums[v] = hn::Add(sums[v], slide.delta(at, v));
+      const int x = xp - r;
+      if (x < 0) continue;
+
+      VU16 m[NV];
+      if (x >= x_in0 && x < x_in1) {
+        for (int v = 0; v < NV; ++v) m[v] = hn::Or(sums[v], pad_penalty[v]);
+      } else {
+        const int lo = g.lane_lo(x), hi = g.lane_hi(x);
+        for (int v = 0; v < NV; ++v) m[v] = hn::Or(sums[v], Penalty(du, v, n, lo, hi));
+      }
+      uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+      auto vmin = m[0];
+      hn::Store(m[0], du, pc);
+      for (int v = 1; v < NV; ++v) {
+        hn::Store(m[v], du, pc + v * n);
+        vmin = hn::Min(vmin, m[v]);
+      }
+      const int cost = ReduceMin(du, vmin);
+      const auto vcost = hn::Set(du, static_cast<uint16_t>(cost));
+      // First lane holding the minimum: the largest disparity among ties.
+      int best = kMaxCost;
+      for (int v = NV - 1; v >= 0; --v) {
+        uint64_t bits = 0;
+        hn::StoreMaskBits(du, hn::Eq(m[v], vcost), reinterpret_cast<uint8_t*>(&bits));
+        const int first = v * n + hwy::Num0BitsBelowLS1Bit_Nonzero64(bits | (uint64_t{1} << 63));
+        best = bits != 0 ? first : best;
+      }
+      int count = 0;
+      const int thresh = UniquenessThreshold(cost, ratio);
+      if (use_unique) {
+        const auto vt = hn::Set(du, static_cast<uint16_t>(thresh));
+        for (int v = 0; v < NV; ++v) {
+          count += static_cast<int>(hn::CountTrue(du, LessEqual(m[v], vt)));
+        }
+      }
+      left_lane[x] = static_cast<int16_t>(best);
+      row_cost[x] = static_cast<uint16_t>(cost);
+      row_count[x] = static_cast<uint16_t>(count);
+      row_thresh[x] = static_cast<uint16_t>(thresh);
+
+      if (use_lr) {
+        // Align the right window with column x (lane i <-> right column x + x_offset + i); the
+        // column leaving it is final.
+        if (x > 0) right_lane[x - 1] = hn::GetLane(right_best[0]);
+        for (int v = 0; v < NV; ++v) {
+          const auto next_cost = v + 1 < NV ? right_cost[v + 1] : vmax;
+          const auto next_best = v + 1 < NV ? right_best[v + 1] : hn::Zero(du);
+          right_cost[v] = ShiftDownOneLane(du, right_cost[v], next_cost);
+          right_best[v] = ShiftDownOneLane(du, right_best[v], next_best);
+        }
+        // Ties go to the larger left column, i.e. the larger disparity, as on the left side.
+        for (int v = 0; v < NV; ++v) {
+          const auto take = LessEqual(m[v], right_cost[v]);
+          right_cost[v] = hn::Min(m[v], right_cost[v]);
+          right_best[v] = hn::IfThenElse(take, lane_index[v], right_best[v]);
+        }
+      }
+    }
+    if (use_lr) {
+      for (int v = 0; v < NV; ++v) hn::StoreU(right_best[v], du, right_lane + (w - 1) + v * n);
+    }
+    FinishRow(j, g, y);
+  }
+}
+#endif  // SVNAV_FIXED_MATCH
+
+// General path (scalable vectors, or more lanes than MatchFixed is instantiated for): the window
+// sums and the right image's best-so-far live in memory.
+void MatchGeneric(const MatchJob& j) {
+  const DU16 du;
+  const MatchGeometry g(j);
+  const int n = g.n, dp = g.dp, nv = g.nv, r = g.r, w = g.w;
+  const bool use_lr = j.lr_max_diff >= 0;
+  const auto vmax = hn::Set(du, static_cast<uint16_t>(kMaxCost));
+  uint16_t* const costs = j.costs;
+
+  InitColumnSums(j, g);
+  for (int y = j.y0; y < j.y1; ++y) {
+    SlideTexture(j, g, y);
+    if (use_lr) std::fill(j.right_cost, j.right_cost + w + dp, static_cast<uint16_t>(kMaxCost));
+    std::fill(costs, costs + dp, uint16_t{0});
+    const ColumnSlider slide(j, g, y);
+    for (int xp = -r; xp <= w - 1 + r; ++xp) {
+      const ColumnSlider::At at = slide.at(xp);
+      for (int v = 0; v < nv; ++v) {
+        hn::Store(hn::Add(hn::Load(du, costs + v * n), slide.delta(at, v)), du, costs + v * n);
+      }
+      const int x = xp - r;
+      if (x < 0) continue;
+
+      const int lo = g.lane_lo(x), hi = g.lane_hi(x);
+      uint16_t* pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+      auto vmin = vmax;
+      for (int v = 0; v < nv; ++v) {
+        const auto m = hn::Or(hn::Load(du, costs + v * n), Penalty(du, v, n, lo, hi));
+        hn::Store(m, du, pc + v * n);
+        vmin = hn::Min(vmin, m);
+        if (use_lr) {
+          uint16_t* rc = j.right_cost + x + v * n;
+          uint16_t* rl = j.right_lane + x + v * n;
+          const auto old = hn::LoadU(du, rc);
+          const auto take = LessEqual(m, old);
+          hn::StoreU(hn::Min(m, old), du, rc);
+          hn::StoreU(
+              hn::IfThenElse(take, hn::Iota(du, static_cast<uint16_t>(v * n)), hn::LoadU(du, rl)),
+              du, rl);
+        }
+      }
+      const int cost = ReduceMin(du, vmin);
+      const auto vcost = hn::Set(du, static_cast<uint16_t>(cost));
+      auto vlane = vmax;
+      int count = 0;
+      const auto vt =
+          hn::Set(du, static_cast<uint16_t>(UniquenessThreshold(cost, j.uniqueness_ratio)));
+      for (int v = 0; v < nv; ++v) {
+        const auto m = hn::Load(du, pc + v * n);
+        vlane = hn::Min(vlane, hn::IfThenElse(hn::Eq(m, vcost),
+                                              hn::Iota(du, static_cast<uint16_t>(v * n)), vmax));
+        if (j.uniqueness_ratio > 0) count += static_cast<int>(hn::CountTrue(du, LessEqual(m, vt)));
+      }
+      j.left_lane[x] = static_cast<int16_t>(ReduceMin(du, vlane));
+      j.row_cost[x] = static_cast<uint16_t>(cost);
+      j.row_count[x] = static_cast<uint16_t>(count);
+      j.row_thresh[x] = static_cast<uint16_t>(UniquenessThreshold(cost, j.uniqueness_ratio));
+    }
+    FinishRow(j, g, y);
+  }
+}
+
+void Match(const MatchJob& j) {
+#if SVNAV_FIXED_MATCH
+  switch (j.padded_disparities / static_cast<int>(hn::Lanes(DU16()))) {
+    case 1:
+      return MatchFixed<1>(j);
+    case 2:
+      return MatchFixed<2>(j);
+    case 3:
+      return MatchFixed<3>(j);
+    case 4:
+      return MatchFixed<4>(j);
+    case 5:
+      return MatchFixed<5>(j);
+    case 6:
+      return MatchFixed<6>(j);
+    case 7:
+      return MatchFixed<7>(j);
+    case 8:
+      return MatchFixed<8>(j);
+    default:
+      break;
+  }
+#endif
+  MatchGeneric(j);
+}
+#undef SVNAV_FIXED_MATCH
+
+// ---------------------------------------------------------------------------------------------
+// Q reprojection
+
+// W, the homogeneous coordinate, is computed in double precision: for far points it is a small
+// difference of large terms, and its relative error is the relative error of the whole point.
+// Everything else is single precision, in lanes as wide as a double vector.
+void Reproject(const ReprojectJob& j) {
+  const hn::ScalableTag<double> dd;
+  const hn::Rebind<float, decltype(dd)> df;
+  const hn::Rebind<int32_t, decltype(dd)> di;
+  const hn::Rebind<int16_t, decltype(dd)> d16;
+  const int n = static_cast<int>(hn::Lanes(dd));
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // Largest depth kept; the largest finite float when there is no limit (drops infinities).
+  const float max_z = j.max_depth_m > 0.0f ? j.max_depth_m : std::numeric_limits<float>::max();
+  const auto vnan = hn::Set(df, nan);
+  const auto vzero = hn::Zero(df);
+  const auto vmaxz = hn::Set(df, max_z);
+  const auto vinvalid = hn::Set(di, static_cast<int32_t>(kInvalidDisparity16Value));
+  const auto vone = hn::Set(df, 1.0f);
+  float qx[3], qd[3];
+  for (int i = 0; i < 3; ++i) {
+    qx[i] = static_cast<float>(j.q[i][0]);
+    qd[i] = static_cast<float>(j.q[i][2]);
+  }
+  const double wx = j.q[3][0], wd = j.q[3][2];
+  for (int y = j.y0; y < j.y1; ++y) {
+    const int16_t* disp = j.disparity + y * j.disparity_stride;
+    float* out = j.xyz + y * j.xyz_stride;
+    float qc[3];
+    for (int i = 0; i < 3; ++i) qc[i] = static_cast<float>(j.q[i][1] * y + j.q[i][3]);
+    const double wc = j.q[3][1] * y + j.q[3][3];
+    auto scalar = [&](int x) {
+      float* p = out + 3 * x;
+      const int v = disp[x];
+      const float fx = static_cast<float>(x), fd = static_cast<float>(v);
+      const float iw = 1.0f / static_cast<float>(wx * x + (wd * v + wc));
+      const float px = (qx[0] * fx + (qd[0] * fd + qc[0])) * iw;
+      const float py = (qx[1] * fx + (qd[1] * fd + qc[1])) * iw;
+      const float pz = (qx[2] * fx + (qd[2] * fd + qc[2])) * iw;
+      const bool ok = v != kInvalidDisparity16Value && pz > 0.0f && pz <= max_z;
+      p[0] = ok ? px : nan;
+      p[1] = ok ? py : nan;
+      p[2] = ok ? pz : nan;
+    };
+    int x = 0;
+    for (; x + n <= j.width; x += n) {
+      const auto vi = hn::PromoteTo(di, hn::LoadU(d16, disp + x));
+      const auto fd = hn::ConvertTo(df, vi);
+      const auto fx = hn::Iota(df, static_cast<float>(x));
+      const auto w =
+          hn::MulAdd(hn::Set(dd, wx), hn::Iota(dd, static_cast<double>(x)),
+                     hn::MulAdd(hn::Set(dd, wd), hn::PromoteTo(dd, vi), hn::Set(dd, wc)));
+      const auto iw = hn::Div(vone, hn::DemoteTo(df, w));
+      auto px = hn::Mul(hn::MulAdd(hn::Set(df, qx[0]), fx,
+                                   hn::MulAdd(hn::Set(df, qd[0]), fd, hn::Set(df, qc[0]))),
+                        iw);
+      auto py = hn::Mul(hn::MulAdd(hn::Set(df, qx[1]), fx,
+                                   hn::MulAdd(hn::Set(df, qd[1]), fd, hn::Set(df, qc[1]))),
+                        iw);
+      auto pz = hn::Mul(hn::MulAdd(hn::Set(df, qx[2]), fx,
+                                   hn::MulAdd(hn::Set(df, qd[2]), fd, hn::Set(df, qc[2]))),
+                        iw);
+      const auto ok = hn::And(hn::RebindMask(df, hn::Ne(vi, vinvalid)),
+                              hn::And(hn::Gt(pz, vzero), hn::Le(pz, vmaxz)));
+      px = hn::IfThenElse(ok, px, vnan);
+      py = hn::IfThenElse(ok, py, vnan);
+      pz = hn::IfThenElse(ok, pz, vnan);
+      hn::StoreInterleaved3(px, py, pz, df, out + 3 * x);
+    }
+    for (; x < j.width; ++x) scalar(x);
+  }
+}
+
+}  // namespace
+
+Kernels GetKernels() {
+  Kernels k;
+  k.target = HWY_TARGET;
+  k.name = hwy::TargetName(HWY_TARGET);
+  k.u16_lanes = static_cast<int>(hn::Lanes(hn::ScalableTag<uint16_t>()));
+  k.prefilter = &Prefilter;
+  k.match = &Match;
+  k.reproject = &Reproject;
+  return k;
+}
+
+}  // namespace svnav::detail::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+#include "svnav/error.hpp"
+
+namespace svnav::detail {
+
+HWY_EXPORT(GetKernels);
+
+namespace {
+
+// Index of `target` in a Highway dispatch table, computed as hwy::ChosenTarget::GetIndex() does
+// for a CPU whose best target is `target`.
+std::size_t dispatch_index(int64_t target) {
+  const int64_t mask = (HWY_CHOSEN_TARGET_SHIFT(target) | HWY_CHOSEN_TARGET_MASK_SCALAR) &
+                       HWY_CHOSEN_TARGET_MASK_TARGETS;
+  return hwy::Num0BitsBelowLS1Bit_Nonzero64(static_cast<uint64_t>(mask));
+}
+
+}  // namespace
+
+std::vector<std::string> available_target_names() {
+  std::vector<std::string> names;
+  for (int64_t t : hwy::SupportedAndGeneratedTargets()) names.emplace_back(hwy::TargetName(t));
+  return names;
+}
+
+Kernels kernels_for(const std::string& name) {
+  if (name.empty()) return HWY_DYNAMIC_DISPATCH(GetKernels)();
+  for (int64_t t : hwy::SupportedAndGeneratedTargets()) {
+    if (name != hwy::TargetName(t)) continue;
+    const Kernels k = HWY_DISPATCH_TABLE(GetKernels)[dispatch_index(t)]();
+    if (k.target != t) break;  // table layout not as expected: refuse rather than mislabel
+    return k;
+  }
+  std::string known;
+  for (const auto& n : available_target_names()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("SIMD target '" + name + "' is not available on this CPU (available: " + known + ")");
+}
+
+namespace {
+
+// Calls f(pointer member, element count) for every scratch array of a MatchJob, in layout order.
+template <class F>
+void for_each_scratch(MatchJob& job, F f) {
+  const auto w = static_cast<std::size_t>(job.width);
+  const auto cols = w + 2 * static_cast<std::size_t>(job.radius) + 1;
+  const auto dp = static_cast<std::size_t>(job.padded_disparities);
+  f(job.colsum, cols * dp);
+  f(job.costs, dp);
+  f(job.texture, cols);
+  f(job.row_costs, w * dp + 2);  // + 2: 32-bit gathers of the last 16-bit element
+  f(job.right_cost, w + dp + 2);
+  f(job.right_lane, w + dp + 2);
+  f(job.left_lane, w);
+  f(job.row_cost, w);
+  f(job.row_count, w);
+  f(job.row_thresh, w);
+  f(job.texture_sum, w);
+}
+
+// Pieces start on 64-element (128-byte) boundaries.
+std::size_t aligned_elements(std::size_t bytes) {
+  return (bytes / sizeof(uint16_t) + 63) / 64 * 64;
+}
+
+}  // namespace
+
+std::size_t match_scratch_elements(int width, int radius, int padded_disparities) {
+  MatchJob job;
+  job.width = width;
+  job.radius = radius;
+  job.padded_disparities = padded_disparities;
+  std::size_t total = 0;
+  for_each_scratch(job, [&](auto*, std::size_t count) {
+    total += aligned_elements(count * sizeof(uint32_t));  // bound for every element type
+  });
+  return total;
+}
+
+void assign_match_scratch(MatchJob& job, uint16_t* scratch) {
+  for_each_scratch(job, [&](auto*& member, std::size_t count) {
+    using T = std::remove_reference_t<decltype(*member)>;
+    member = reinterpret_cast<T*>(scratch);
+    scratch += aligned_elements(count * sizeof(T));
+  });
+}
+
+}  // namespace svnav::detail
+#endif  // HWY_ONCE
