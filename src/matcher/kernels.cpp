@@ -161,9 +161,26 @@ HWY_INLINE uint16_t ReduceMin(DU16 du, VU16 v) {
 #endif
 }
 
-// a <= b for u16 lanes (Highway 1.0 has no unsigned ordered comparisons on x86).
+// a <= b for u16 lanes (Highway 1.0 has no unsigned ordered comparisons on x86; AVX-512 has
+// the instruction).
 HWY_INLINE hn::Mask<DU16> LessEqual(VU16 a, VU16 b) {
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  return hn::Mask<DU16>{_mm512_cmple_epu16_mask(a.raw, b.raw)};
+#else
   return hn::Eq(hn::Min(a, b), a);
+#endif
+}
+
+// One bit per lane, lane 0 in bit 0 (vectors have at most 64 u16 lanes where this is used).
+HWY_INLINE uint64_t MaskBits(DU16 du, hn::Mask<DU16> m) {
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  (void)du;
+  return m.raw;
+#else
+  uint64_t bits = 0;
+  hn::StoreMaskBits(du, m, reinterpret_cast<uint8_t*>(&bits));
+  return bits;
+#endif
 }
 
 // Geometry and parameters shared by both matching paths.
@@ -288,11 +305,12 @@ HWY_INLINE int UniquenessThreshold(int cost, int ratio) {
   return std::min(cost + cost * ratio / 100, kMaxCost - 1);
 }
 
-// Pass 2: texture, uniqueness, left-right check, sub-pixel refinement and output of row y,
-// vectorised over the pixels of the row (32-bit lanes; the neighbouring costs and the right
-// image's best are gathered).
+// Pass 2: texture, uniqueness, left-right check, sub-pixel refinement and output of row y. The
+// lookups that depend on each pixel's best lane are scalar loads (faster than vector gathers);
+// the decisions are vectorised over the pixels of the row in 32-bit lanes.
 void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
   const hn::ScalableTag<int32_t> d32;
+  const hn::RebindToUnsigned<decltype(d32)> du32;
   const hn::ScalableTag<float> df;
   const hn::Rebind<int16_t, decltype(d32)> d16;
   const hn::Rebind<uint16_t, decltype(d32)> du16;
@@ -302,32 +320,59 @@ void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
   const bool use_lr = j.lr_max_diff >= 0;
   const int w = g.w, dp = g.dp;
 
-  // Window texture sums (a running sum; cheap and sequential).
-  const uint16_t* texture = j.texture + g.r + 1;
-  int32_t* texture_sum = j.texture_sum;
-  int sum = 0;
-  for (int k = -g.r - 1; k < g.r; ++k) sum += texture[k];
+  // Window texture sums: 2r+1 shifted loads per vector (u16: at most 21 * 21 * 63).
+  {
+    const DU16 du;
+    const int nu = static_cast<int>(hn::Lanes(du));
+    const uint16_t* HWY_RESTRICT texture = j.texture + g.r + 1;
+    uint16_t* HWY_RESTRICT texture_sum = j.texture_sum;
+    const int r = g.r;
+    int x = 0;
+    for (; x + nu <= w; x += nu) {
+      auto sum = hn::LoadU(du, texture + x - r);
+      for (int k = -r + 1; k <= r; ++k) sum = hn::Add(sum, hn::LoadU(du, texture + x + k));
+      hn::StoreU(sum, du, texture_sum + x);
+    }
+    for (; x < w; ++x) {
+      int sum = 0;
+      for (int k = -r; k <= r; ++k) sum += texture[x + k];
+      texture_sum[x] = static_cast<uint16_t>(sum);
+    }
+  }
+  const uint16_t* texture_sum = j.texture_sum;
+  // Costs at disparity + 1 (low half) and - 1 (high half) next to the best; kMaxCost where that
+  // lane is no candidate (scalar loads: faster than vector gathers).
+  uint32_t* neighbours = j.neighbours;
   for (int x = 0; x < w; ++x) {
-    sum += texture[x + g.r] - texture[x - g.r - 1];
-    texture_sum[x] = sum;
+    const int b = j.left_lane[x];
+    const uint16_t* pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+    const uint32_t c_plus = b > 0 ? pc[b - 1] : kMaxCost;
+    const uint32_t c_minus = b < dp - 1 ? pc[b + 1] : kMaxCost;
+    neighbours[x] = c_plus | c_minus << 16;
+  }
+  // The right image's best lane at each pixel's match.
+  uint16_t* right_at = j.right_at;
+  if (use_lr) {
+    for (int x = 0; x < w; ++x) right_at[x] = j.right_lane[x + j.left_lane[x]];
   }
 
   // One pixel, in exactly the arithmetic of the vector loop below.
   auto scalar = [&](int x) -> int16_t {
     const int b = j.left_lane[x];
     const int c0 = j.row_cost[x];
-    const uint16_t* pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
-    const int c_plus = b > 0 ? pc[b - 1] : kMaxCost;  // cost at disparity + 1
-    const int c_minus = b < dp - 1 ? pc[b + 1] : kMaxCost;
+    const int c_plus = static_cast<int>(neighbours[x] & 0xFFFF);
+    const int c_minus = static_cast<int>(neighbours[x] >> 16);
     bool ok = g.lane_lo(x) < g.lane_hi(x);
     if (use_texture) ok = ok && texture_sum[x] >= j.texture_threshold;
     if (use_unique) {
+      // Only the best and its two neighbours may come within the threshold.
       const int t = j.row_thresh[x];
       ok = ok && j.row_count[x] <= 1 + (c_plus <= t) + (c_minus <= t);
     }
-    if (use_lr) ok = ok && std::abs(j.right_lane[x + b] - b) <= j.lr_max_diff;
+    if (use_lr) ok = ok && std::abs(right_at[x] - b) <= j.lr_max_diff;
     int value = (g.top - b) * 16;
     if (j.subpixel && c_minus != kMaxCost && c_plus != kMaxCost) {
+      // Equiangular (V) fit, the better model for SAD costs than a parabola.
       const int den = std::max(c_minus, c_plus) - c0;
       const float q =
           den > 0 ? 8.0f * static_cast<float>(c_minus - c_plus) / static_cast<float>(den) : 0.0f;
@@ -338,33 +383,22 @@ void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
 
   int16_t* out = j.disparity + y * j.disparity_stride;
   const auto vmax = hn::Set(d32, kMaxCost);
-  const auto vlow16 = hn::Set(d32, 0xFFFF);
   const auto vzero = hn::Zero(d32);
   const auto vone = hn::Set(d32, 1);
-  const auto vdp = hn::Set(d32, dp);
-  const int32_t* costs_base = reinterpret_cast<const int32_t*>(j.row_costs);
-  const int32_t* right_base = reinterpret_cast<const int32_t*>(j.right_lane);
   int x = 0;
   for (; x + m <= w; x += m) {
     const auto xs = hn::Iota(d32, x);
     const auto b = hn::PromoteTo(d32, hn::LoadU(d16, j.left_lane + x));
     const auto c0 = hn::PromoteTo(d32, hn::LoadU(du16, j.row_cost + x));
-    // Byte offsets of the neighbouring lanes; a 32-bit gather whose low half is the cost.
-    const auto at = hn::Add(hn::Mul(xs, vdp), b);
-    const auto has_plus = hn::Gt(b, vzero);
-    const auto has_minus = hn::Lt(b, hn::Set(d32, dp - 1));
-    const auto off_plus = hn::ShiftLeft<1>(hn::Sub(at, hn::IfThenElse(has_plus, vone, vzero)));
-    const auto off_minus = hn::ShiftLeft<1>(hn::Add(at, hn::IfThenElse(has_minus, vone, vzero)));
-    const auto c_plus = hn::IfThenElse(
-        has_plus, hn::And(hn::GatherOffset(d32, costs_base, off_plus), vlow16), vmax);
-    const auto c_minus = hn::IfThenElse(
-        has_minus, hn::And(hn::GatherOffset(d32, costs_base, off_minus), vlow16), vmax);
+    const auto pairs = hn::LoadU(du32, neighbours + x);
+    const auto c_plus = hn::BitCast(d32, hn::And(pairs, hn::Set(du32, 0xFFFF)));
+    const auto c_minus = hn::BitCast(d32, hn::ShiftRight<16>(pairs));
     const auto lo = hn::Max(hn::Set(d32, g.pad_lanes), hn::Sub(hn::Set(d32, -g.x_offset), xs));
-    const auto hi = hn::Min(vdp, hn::Sub(hn::Set(d32, w - g.x_offset), xs));
+    const auto hi = hn::Min(hn::Set(d32, dp), hn::Sub(hn::Set(d32, w - g.x_offset), xs));
     auto ok = hn::Lt(lo, hi);
     if (use_texture) {
-      ok = hn::And(
-          ok, hn::Not(hn::Lt(hn::LoadU(d32, texture_sum + x), hn::Set(d32, j.texture_threshold))));
+      ok = hn::And(ok, hn::Not(hn::Lt(hn::PromoteTo(d32, hn::LoadU(du16, texture_sum + x)),
+                                      hn::Set(d32, j.texture_threshold))));
     }
     if (use_unique) {
       const auto t = hn::PromoteTo(d32, hn::LoadU(du16, j.row_thresh + x));
@@ -374,8 +408,7 @@ void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
       ok = hn::And(ok, hn::Not(hn::Gt(count, allowed)));
     }
     if (use_lr) {
-      const auto rl =
-          hn::And(hn::GatherOffset(d32, right_base, hn::ShiftLeft<1>(hn::Add(xs, b))), vlow16);
+      const auto rl = hn::PromoteTo(d32, hn::LoadU(du16, right_at + x));
       ok = hn::And(ok, hn::Not(hn::Gt(hn::Abs(hn::Sub(rl, b)), hn::Set(d32, j.lr_max_diff))));
     }
     auto value = hn::ShiftLeft<4>(hn::Sub(hn::Set(d32, g.top), b));
@@ -423,8 +456,6 @@ void MatchFixed(const MatchJob& j) {
   const MatchGeometry g(j);
   const int n = g.n, dp = g.dp, r = g.r, w = g.w;
   const bool use_lr = j.lr_max_diff >= 0;
-  const bool use_unique = j.uniqueness_ratio > 0;
-  const int ratio = j.uniqueness_ratio;
   const auto vmax = hn::Set(du, static_cast<uint16_t>(kMaxCost));
   uint16_t* HWY_RESTRICT colsum = j.colsum;
   uint16_t* HWY_RESTRICT row_costs = j.row_costs;
@@ -433,9 +464,12 @@ void MatchFixed(const MatchJob& j) {
   uint16_t* HWY_RESTRICT row_cost = j.row_cost;
   uint16_t* HWY_RESTRICT row_count = j.row_count;
   uint16_t* HWY_RESTRICT row_thresh = j.row_thresh;
+  const bool use_unique = j.uniqueness_ratio > 0;
+  const int ratio = j.uniqueness_ratio;
   // Interior columns: only the padding lanes are no candidates.
   const int x_in0 = clamp_int(-g.x_offset - g.pad_lanes, 0, w);
   const int x_in1 = clamp_int(w - g.x_offset - dp + 1, x_in0, w);
+  const bool padded = g.pad_lanes > 0;
   VU16 pad_penalty[NV];
   VU16 lane_index[NV];
   for (int v = 0; v < NV; ++v) {
@@ -461,7 +495,7 @@ void MatchFixed(const MatchJob& j) {
 
       VU16 m[NV];
       if (x >= x_in0 && x < x_in1) {
-        for (int v = 0; v < NV; ++v) m[v] = hn::Or(sums[v], pad_penalty[v]);
+        for (int v = 0; v < NV; ++v) m[v] = padded ? hn::Or(sums[v], pad_penalty[v]) : sums[v];
       } else {
         const int lo = g.lane_lo(x), hi = g.lane_hi(x);
         for (int v = 0; v < NV; ++v) m[v] = hn::Or(sums[v], Penalty(du, v, n, lo, hi));
@@ -475,20 +509,30 @@ void MatchFixed(const MatchJob& j) {
       }
       const int cost = ReduceMin(du, vmin);
       const auto vcost = hn::Set(du, static_cast<uint16_t>(cost));
-      // First lane holding the minimum: the largest disparity among ties.
+      // First lane holding the minimum (the largest disparity among ties), from the lane bits
+      // gathered 64 at a time.
       int best = kMaxCost;
-      for (int v = NV - 1; v >= 0; --v) {
-        uint64_t bits = 0;
-        hn::StoreMaskBits(du, hn::Eq(m[v], vcost), reinterpret_cast<uint8_t*>(&bits));
-        const int first = v * n + hwy::Num0BitsBelowLS1Bit_Nonzero64(bits | (uint64_t{1} << 63));
-        best = bits != 0 ? first : best;
+      {
+        uint64_t word = 0;
+        int filled = 0, base = 0;
+        for (int v = 0; v < NV; ++v) {
+          word |= MaskBits(du, hn::Eq(m[v], vcost)) << filled;
+          filled += n;
+          if (filled == 64 || v == NV - 1) {
+            const int first = base + hwy::Num0BitsBelowLS1Bit_Nonzero64(word | (uint64_t{1} << 63));
+            best = best == kMaxCost && word != 0 ? first : best;
+            word = 0;
+            filled = 0;
+            base += 64;
+          }
+        }
       }
       int count = 0;
       const int thresh = UniquenessThreshold(cost, ratio);
       if (use_unique) {
         const auto vt = hn::Set(du, static_cast<uint16_t>(thresh));
         for (int v = 0; v < NV; ++v) {
-          count += static_cast<int>(hn::CountTrue(du, LessEqual(m[v], vt)));
+          count += static_cast<int>(hwy::PopCount(MaskBits(du, LessEqual(m[v], vt))));
         }
       }
       left_lane[x] = static_cast<int16_t>(best);
@@ -568,8 +612,8 @@ void MatchGeneric(const MatchJob& j) {
       const auto vcost = hn::Set(du, static_cast<uint16_t>(cost));
       auto vlane = vmax;
       int count = 0;
-      const auto vt =
-          hn::Set(du, static_cast<uint16_t>(UniquenessThreshold(cost, j.uniqueness_ratio)));
+      const int thresh = UniquenessThreshold(cost, j.uniqueness_ratio);
+      const auto vt = hn::Set(du, static_cast<uint16_t>(thresh));
       for (int v = 0; v < nv; ++v) {
         const auto m = hn::Load(du, pc + v * n);
         vlane = hn::Min(vlane, hn::IfThenElse(hn::Eq(m, vcost),
@@ -579,7 +623,7 @@ void MatchGeneric(const MatchJob& j) {
       j.left_lane[x] = static_cast<int16_t>(ReduceMin(du, vlane));
       j.row_cost[x] = static_cast<uint16_t>(cost);
       j.row_count[x] = static_cast<uint16_t>(count);
-      j.row_thresh[x] = static_cast<uint16_t>(UniquenessThreshold(cost, j.uniqueness_ratio));
+      j.row_thresh[x] = static_cast<uint16_t>(thresh);
     }
     FinishRow(j, g, y);
   }
@@ -751,14 +795,16 @@ void for_each_scratch(MatchJob& job, F f) {
   f(job.colsum, cols * dp);
   f(job.costs, dp);
   f(job.texture, cols);
-  f(job.row_costs, w * dp + 2);  // + 2: 32-bit gathers of the last 16-bit element
-  f(job.right_cost, w + dp + 2);
-  f(job.right_lane, w + dp + 2);
+  f(job.row_costs, w * dp);
+  f(job.right_cost, w + dp);
+  f(job.right_lane, w + dp);
   f(job.left_lane, w);
   f(job.row_cost, w);
   f(job.row_count, w);
   f(job.row_thresh, w);
-  f(job.texture_sum, w);
+  f(job.texture_sum, w);  // u16
+  f(job.neighbours, w);
+  f(job.right_at, w);
 }
 
 // Pieces start on 64-element (128-byte) boundaries.

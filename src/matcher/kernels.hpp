@@ -59,18 +59,20 @@ struct MatchJob {
   int lr_max_diff = -1;
   bool subpixel = true;
   // Scratch (see assign_match_scratch()).
-  uint16_t* colsum = nullptr;      ///< (width + 2 radius + 1) * Dp column sums
-  uint16_t* costs = nullptr;       ///< Dp window sums of the current pixel (general path)
-  uint16_t* texture = nullptr;     ///< width + 2 radius + 1 texture column sums
-  uint16_t* row_costs = nullptr;   ///< width * Dp + 2 window sums of the row (65535: no candidate)
-  uint16_t* right_cost = nullptr;  ///< width + Dp: best cost per right column (general path)
-  uint16_t* right_lane = nullptr;  ///< width + Dp: lane of the right column's best
-  int16_t* left_lane = nullptr;    ///< width: best lane per left pixel
-  uint16_t* row_cost = nullptr;    ///< width: best cost per pixel of the row
-  uint16_t* row_count = nullptr;   ///< width: lanes within the uniqueness threshold
-  uint16_t* row_thresh = nullptr;  ///< width: that threshold
-  int32_t* texture_sum = nullptr;  ///< width: window texture sums of the row
-  int16_t* disparity = nullptr;    ///< output map row 0 (rows y0..y1-1 are written), 1/16 px
+  uint16_t* colsum = nullptr;           ///< (width + 2 radius + 1) * Dp column sums
+  uint16_t* costs = nullptr;            ///< Dp window sums of the current pixel (general path)
+  uint16_t* texture = nullptr;          ///< width + 2 radius + 1 texture column sums
+  uint16_t* row_costs = nullptr;        ///< width * Dp window sums of the row (65535: no candidate)
+  uint16_t* right_cost = nullptr;       ///< width + Dp: best cost per right column (general path)
+  uint16_t* right_lane = nullptr;       ///< width + Dp: lane of the right column's best
+  int16_t* left_lane = nullptr;         ///< width: best lane per left pixel
+  uint16_t* row_cost = nullptr;         ///< width: best cost per pixel of the row
+  uint16_t* row_count = nullptr;        ///< width: lanes within the uniqueness threshold
+  uint16_t* row_thresh = nullptr;       ///< width: that threshold
+  uint16_t* texture_sum = nullptr;      ///< width: window texture sums of the row
+  uint32_t* neighbours = nullptr;       ///< width: costs next to the best (+1 | -1 << 16)
+  uint16_t* right_at = nullptr;         ///< width: right image's best lane at each pixel's match
+  int16_t* disparity = nullptr;         ///< output map row 0 (rows y0..y1-1 are written), 1/16 px
   std::ptrdiff_t disparity_stride = 0;  ///< elements
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cstdlib>
+#include <cstring>
 
 namespace svnav::detail {
 
@@ -32,12 +33,6 @@ void unite(Run* runs, int32_t a, int32_t b) {
   runs[a].area += runs[b].area;
 }
 
-// Records the end of run `id` and adds its pixels to its region.
-void close_run(Run* runs, int32_t id, int end) {
-  runs[id].span |= end << 16;
-  runs[find_root(runs, id)].area += end - (runs[id].span & 0xFFFF);
-}
-
 }  // namespace
 
 void SpeckleFilter::apply(cv::Mat& disparity, int16_t invalid, int max_size, int max_diff) {
@@ -51,35 +46,57 @@ void SpeckleFilter::apply(cv::Mat& disparity, int16_t invalid, int max_size, int
     runs_.create(1, max_runs, CV_32SC4);
   }
   labels_.create(2, w, CV_32S);
+  links_.create(3, w, CV_8U);
   Run* runs = reinterpret_cast<Run*>(runs_.data);
+  uint8_t* joins_left = links_.ptr<uint8_t>(0);
+  uint8_t* joins_up = links_.ptr<uint8_t>(1);
+  uint8_t* join_here = links_.ptr<uint8_t>(2);
   int32_t count = 0;
 
   for (int y = 0; y < h; ++y) {
     const int16_t* d = disparity.ptr<int16_t>(y);
-    const int16_t* up = y > 0 ? disparity.ptr<int16_t>(y - 1) : nullptr;
+    const int16_t* up = disparity.ptr<int16_t>(std::max(y - 1, 0));
     int32_t* label = labels_.ptr<int32_t>(y & 1);
     const int32_t* label_up = labels_.ptr<int32_t>((y + 1) & 1);
-    int32_t current = -1;
-    int32_t last_up = -1;  // region most recently joined to `current`
+    // Which neighbours each pixel joins, in loops the compiler vectorises. |a - b| <= max_diff is
+    // tested in 16-bit wrap-around arithmetic; where it wraps, one side is invalid anyway.
+    const auto range = static_cast<uint16_t>(2 * max_diff);
+    auto close = [&](int16_t a, int16_t b) {
+      return static_cast<uint16_t>(a - b + max_diff) <= range;
+    };
+    joins_left[0] = 0;
+    for (int x = 1; x < w; ++x) {
+      joins_left[x] =
+          static_cast<uint8_t>((d[x] != invalid) & (d[x - 1] != invalid) & close(d[x], d[x - 1]));
+    }
+    // Pixels where a run must be joined to the run above: joined upwards, and not already joined
+    // to the same run above through its left neighbour.
     for (int x = 0; x < w; ++x) {
-      const int v = d[x];
-      if (v == invalid) {
-        current = -1;
+      joins_up[x] = static_cast<uint8_t>((y > 0) & (d[x] != invalid) & (up[x] != invalid) &
+                                         close(d[x], up[x]));
+    }
+    join_here[0] = joins_up[0];
+    for (int x = 1; x < w; ++x) {
+      const int same = joins_left[x] & joins_up[x - 1] & (label_up[x] == label_up[x - 1]);
+      join_here[x] = static_cast<uint8_t>(joins_up[x] & (same ^ 1));
+    }
+    // Runs of pixels joined to their left neighbour, each joined to the runs above it.
+    int x = 0;
+    while (x < w) {
+      if (d[x] == invalid) {
+        ++x;
         continue;
       }
-      if (current < 0 || std::abs(v - d[x - 1]) > max_diff) {
-        if (current >= 0) close_run(runs, current, x);
-        current = count++;
-        runs[current] = {current, 0, y, x};
-        last_up = -1;
+      const int begin = x;
+      const void* end = std::memchr(joins_left + x + 1, 0, static_cast<std::size_t>(w - x - 1));
+      x = end != nullptr ? static_cast<int>(static_cast<const uint8_t*>(end) - joins_left) : w;
+      const int32_t id = count++;
+      runs[id] = {id, 0, y, begin | x << 16};
+      std::fill(label + begin, label + x, id);
+      for (int k = begin; k < x; ++k) {
+        if (join_here[k]) unite(runs, id, label_up[k]);
       }
-      label[x] = current;
-      if (up != nullptr && up[x] != invalid && std::abs(v - up[x]) <= max_diff &&
-          label_up[x] != last_up) {
-        last_up = label_up[x];
-        unite(runs, current, last_up);
-      }
-      if (x + 1 == w || d[x + 1] == invalid) close_run(runs, current, x + 1);
+      runs[find_root(runs, id)].area += x - begin;
     }
   }
 

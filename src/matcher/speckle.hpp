@@ -20,6 +20,7 @@ class SpeckleFilter {
  private:
   cv::Mat runs_;    // int32 per run: parent, area, row, begin | end << 16 (scratch)
   cv::Mat labels_;  // int32, two rows of run ids
+  cv::Mat links_;   // uint8 flags of the current row: joins left, joins up, joins up here
 };
 
 }  // namespace svnav::detail
