@@ -348,12 +348,18 @@ int run_reproject(const ReprojectArgs& a) {
     cv::resize(c, colour_image, pair.left.size(), 0, 0, cv::INTER_AREA);
   }
 
+  // OpenCV takes the CV_16S map with Q's disparity column divided by 16, or a float map in px
+  // (converted outside the timing); the faster of the two is compared against.
+  cv::Mat disparity_px;
+  disparity.convertTo(disparity_px, CV_32F, 1.0 / kDisparityScale);
   OrganizedCloud cloud;
-  cv::Mat xyz_cv;
+  cv::Mat xyz_cv, xyz_cv_float;
   const std::vector<double> ms = time_interleaved(
       {[&] { reproject_to_cloud(disparity, rig.Q, cloud, a.max_depth_m, colour_image); },
-       [&] { cv::reprojectImageTo3D(disparity, xyz_cv, q16, false, CV_32F); }},
+       [&] { cv::reprojectImageTo3D(disparity, xyz_cv, q16, false, CV_32F); },
+       [&] { cv::reprojectImageTo3D(disparity_px, xyz_cv_float, rig.Q, false, CV_32F); }},
       a.repeat);
+  const double opencv_ms = std::min(ms[1], ms[2]);
 
   // Agreement on the points svnav keeps: |p - p_cv| / |p_cv|.
   double max_rel = 0.0;
@@ -374,8 +380,10 @@ int run_reproject(const ReprojectArgs& a) {
       .add("colour", a.colour ? "yes" : "no")
       .add("repeat", a.repeat)
       .add("svnav_ms", ms[0], 4)
-      .add("opencv_ms", ms[1], 4)
-      .add("speed_ratio", ms[1] / ms[0], 3)
+      .add("opencv_ms", opencv_ms, 4)
+      .add("opencv_int16_ms", ms[1], 4)
+      .add("opencv_float_ms", ms[2], 4)
+      .add("speed_ratio", opencv_ms / ms[0], 3)
       .add("max_rel_error", max_rel, 9);
   std::cout << j.str() << std::endl;
   return 0;

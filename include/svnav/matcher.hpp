@@ -56,7 +56,7 @@ struct MatcherParams {
   int texture_threshold = 10;
   /// Percent. Invalid when a disparity other than the best and its two neighbours costs
   /// <= best_cost * (1 + uniqueness_ratio / 100). 0 disables.
-  int uniqueness_ratio = 15;
+  int uniqueness_ratio = 10;
   /// Left-right consistency: invalid when the right image's own best disparity at the matched
   /// pixel differs by more than this, px. Negative disables. (OpenCV: disp12MaxDiff.)
   int lr_max_diff = 1;

@@ -4,6 +4,7 @@
 #include "svnav/camera.hpp"
 #include "svnav/error.hpp"
 #include "svnav/geometry.hpp"
+#include "svnav/matcher.hpp"
 #include "svnav/stereo_rig.hpp"
 #include "svnav/triangulation.hpp"
 #include "svnav/version.hpp"

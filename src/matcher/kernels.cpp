@@ -648,6 +648,10 @@ void Match(const MatchJob& j) {
       return MatchFixed<7>(j);
     case 8:
       return MatchFixed<8>(j);
+    case 12:
+      return MatchFixed<12>(j);
+    case 16:
+      return MatchFixed<16>(j);
     default:
       break;
   }

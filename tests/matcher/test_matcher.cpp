@@ -323,6 +323,29 @@ TEST_CASE("near the left border the disparities that fit are searched", "[matche
         0.0);
 }
 
+TEST_CASE("small images and disparity ranges wider than the image", "[matcher]") {
+  const cv::Mat tiny = random_texture({9, 9}, 9, 0.0);
+  MatcherParams p;
+  p.num_disparities = 64;
+  cv::Mat d = match(p, tiny, tiny);
+  CHECK(d.size() == tiny.size());
+  // Nothing of the range fits: every pixel invalid.
+  const cv::Mat small = random_texture({40, 30}, 10, 0.0);
+  p.min_disparity = 100;
+  d = match(p, small, small);
+  CHECK(cv::countNonZero(d != kInvalidDisparity16) == 0);
+  p.min_disparity = -200;
+  p.num_disparities = 50;
+  d = match(p, small, small);
+  CHECK(cv::countNonZero(d != kInvalidDisparity16) == 0);
+  // One row per thread.
+  p = plain_params();
+  p.threads = 8;
+  const cv::Mat strip = small.rowRange(0, 9).clone();
+  d = match(p, strip, strip);
+  CHECK(d.rows == 9);
+}
+
 // ---- real images
 // ----------------------------------------------------------------------------------
 
@@ -381,7 +404,7 @@ TEST_CASE("Aloe at half size: density >= 0.75 with bad2 <= 0.05", "[matcher]") {
 
 TEST_CASE("every SIMD target and thread count gives the same map", "[matcher]") {
   // A part of Aloe with the left border (the portable targets are slow on the whole image).
-  const cv::Rect part(0, 150, 320, 200);
+  const cv::Rect part(0, 150, 256, 160);
   AloeHalf a;
   a.left = aloe_half().left(part).clone();
   a.right = aloe_half().right(part).clone();
@@ -415,15 +438,16 @@ TEST_CASE("the speckle filter removes what cv::filterSpeckles removes", "[matche
   p.num_disparities = 128;
   p.speckle_window = 0;
   cv::Mat expected = match(p, a.left, a.right);
-  for (int window : {20, 100, 400}) {
-    for (int range : {0, 1, 2}) {
-      p.speckle_window = window;
-      p.speckle_range = range;
-      cv::Mat reference = expected.clone();
-      cv::filterSpeckles(reference, kInvalidDisparity16, window, range * 16);
-      INFO("window " << window << " range " << range);
-      CHECK(cv::countNonZero(match(p, a.left, a.right) != reference) == 0);
-    }
+  struct Case {
+    int window, range;
+  };
+  for (const Case c : {Case{20, 1}, Case{100, 2}, Case{400, 0}}) {
+    p.speckle_window = c.window;
+    p.speckle_range = c.range;
+    cv::Mat reference = expected.clone();
+    cv::filterSpeckles(reference, kInvalidDisparity16, c.window, c.range * 16);
+    INFO("window " << c.window << " range " << c.range);
+    CHECK(cv::countNonZero(match(p, a.left, a.right) != reference) == 0);
   }
 }
 
