@@ -324,7 +324,12 @@ struct BlockMatcher::Impl {
     run_tasks(bands, match);
 
     if (p.speckle_window > 0) {
-      speckle.apply(out, kInvalidDisparity16, p.speckle_window, p.speckle_range * kDisparityScale);
+      speckle.apply(
+          out, kInvalidDisparity16, p.speckle_window, p.speckle_range * kDisparityScale, bands,
+          [](void* self, int count, detail::TaskRef task) {
+            static_cast<Impl*>(self)->run_tasks(count, task);
+          },
+          this);
     }
   }
 };

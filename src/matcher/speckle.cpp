@@ -33,48 +33,40 @@ void unite(Run* runs, int32_t a, int32_t b) {
   runs[a].area += runs[b].area;
 }
 
-}  // namespace
-
-void SpeckleFilter::apply(cv::Mat& disparity, int16_t invalid, int max_size, int max_diff) {
-  assert(disparity.type() == CV_16SC1);
-  const int w = disparity.cols, h = disparity.rows;
-  if (w == 0 || h == 0 || max_size <= 0) return;
-  // Worst case one run per pixel; widths fit the 16-bit halves of Run::span.
-  assert(w < 32768);
-  const int max_runs = w * h;
-  if (runs_.empty() || runs_.total() < static_cast<std::size_t>(max_runs)) {
-    runs_.create(1, max_runs, CV_32SC4);
-  }
-  labels_.create(2, w, CV_32S);
-  links_.create(3, w, CV_8U);
-  Run* runs = reinterpret_cast<Run*>(runs_.data);
-  uint8_t* joins_left = links_.ptr<uint8_t>(0);
-  uint8_t* joins_up = links_.ptr<uint8_t>(1);
-  uint8_t* join_here = links_.ptr<uint8_t>(2);
+// Labels the runs of rows [y0, y1) (ids from y0 * w, so bands never share one) and joins them
+// within those rows. `labels` holds three rows: two rolling ones and a copy of the first row's;
+// `links` three rows of flags. Returns the number of runs. Everything the inner loops read is a
+// local value: stores through uint8_t pointers would otherwise force reloads.
+int32_t label_rows(const cv::Mat& disparity, int y0, int y1, int16_t invalid, int max_diff,
+                   Run* runs, int32_t* labels, uint8_t* links) {
+  const int w = disparity.cols;
+  uint8_t* const joins_left = links;
+  uint8_t* const joins_up = links + w;
+  uint8_t* const join_here = links + 2 * w;
+  // |a - b| <= max_diff in 16-bit wrap-around arithmetic; where it wraps, one side is invalid.
+  const auto range = static_cast<uint16_t>(2 * max_diff);
+  const auto offset = static_cast<uint16_t>(max_diff);
   int32_t count = 0;
-
-  for (int y = 0; y < h; ++y) {
+  for (int y = y0; y < y1; ++y) {
     const int16_t* d = disparity.ptr<int16_t>(y);
     const int16_t* up = disparity.ptr<int16_t>(std::max(y - 1, 0));
-    int32_t* label = labels_.ptr<int32_t>(y & 1);
-    const int32_t* label_up = labels_.ptr<int32_t>((y + 1) & 1);
-    // Which neighbours each pixel joins, in loops the compiler vectorises. |a - b| <= max_diff is
-    // tested in 16-bit wrap-around arithmetic; where it wraps, one side is invalid anyway.
-    const auto range = static_cast<uint16_t>(2 * max_diff);
-    auto close = [&](int16_t a, int16_t b) {
-      return static_cast<uint16_t>(a - b + max_diff) <= range;
-    };
+    int32_t* label = labels + ((y - y0) & 1) * w;
+    const int32_t* label_up = labels + ((y - y0 + 1) & 1) * w;
+    const int not_first = y != y0;
+    // Which neighbours each pixel joins, in loops the compiler vectorises.
     joins_left[0] = 0;
     for (int x = 1; x < w; ++x) {
-      joins_left[x] =
-          static_cast<uint8_t>((d[x] != invalid) & (d[x - 1] != invalid) & close(d[x], d[x - 1]));
+      joins_left[x] = static_cast<uint8_t>(
+          (d[x] != invalid) & (d[x - 1] != invalid) &
+          (static_cast<uint16_t>(static_cast<uint16_t>(d[x] - d[x - 1]) + offset) <= range));
     }
-    // Pixels where a run must be joined to the run above: joined upwards, and not already joined
-    // to the same run above through its left neighbour.
     for (int x = 0; x < w; ++x) {
-      joins_up[x] = static_cast<uint8_t>((y > 0) & (d[x] != invalid) & (up[x] != invalid) &
-                                         close(d[x], up[x]));
+      joins_up[x] = static_cast<uint8_t>(
+          not_first & (d[x] != invalid) & (up[x] != invalid) &
+          (static_cast<uint16_t>(static_cast<uint16_t>(d[x] - up[x]) + offset) <= range));
     }
+    // Where a run must be joined to the run above: joined upwards, and not already joined to
+    // the same run above through its left neighbour.
     join_here[0] = joins_up[0];
     for (int x = 1; x < w; ++x) {
       const int same = joins_left[x] & joins_up[x - 1] & (label_up[x] == label_up[x - 1]);
@@ -90,7 +82,7 @@ void SpeckleFilter::apply(cv::Mat& disparity, int16_t invalid, int max_size, int
       const int begin = x;
       const void* end = std::memchr(joins_left + x + 1, 0, static_cast<std::size_t>(w - x - 1));
       x = end != nullptr ? static_cast<int>(static_cast<const uint8_t*>(end) - joins_left) : w;
-      const int32_t id = count++;
+      const int32_t id = y0 * w + count++;
       runs[id] = {id, 0, y, begin | x << 16};
       std::fill(label + begin, label + x, id);
       for (int k = begin; k < x; ++k) {
@@ -98,16 +90,82 @@ void SpeckleFilter::apply(cv::Mat& disparity, int16_t invalid, int max_size, int
       }
       runs[find_root(runs, id)].area += x - begin;
     }
+    if (y == y0) std::copy(label, label + w, labels + 2 * w);
+  }
+  return count;
+}
+
+}  // namespace
+
+void SpeckleFilter::apply(cv::Mat& disparity, int16_t invalid, int max_size, int max_diff,
+                          int bands, Runner runner, void* context) {
+  assert(disparity.type() == CV_16SC1);
+  const int w = disparity.cols, h = disparity.rows;
+  if (w == 0 || h == 0 || max_size <= 0) return;
+  // Worst case one run per pixel; widths fit the 16-bit halves of Run::span.
+  assert(w < 32768);
+  bands = std::max(1, std::min(bands, h));
+  if (runs_.empty() || runs_.total() < static_cast<std::size_t>(w) * h) {
+    runs_.create(1, w * h, CV_32SC4);
+  }
+  labels_.create(3 * bands, w, CV_32S);
+  links_.create(3 * bands, w, CV_8U);
+  counts_.create(1, bands, CV_32S);
+  Run* runs = reinterpret_cast<Run*>(runs_.data);
+  auto band_rows = [&](int b) { return std::make_pair(h * b / bands, h * (b + 1) / bands); };
+  // |a - b| <= max_diff in 16-bit wrap-around arithmetic; where it wraps, one side is invalid.
+  const auto range = static_cast<uint16_t>(2 * max_diff);
+  auto close = [&](int16_t a, int16_t b) {
+    return static_cast<uint16_t>(a - b + max_diff) <= range;
+  };
+
+  auto label_band = [&](int band) {
+    const auto [y0, y1] = band_rows(band);
+    counts_.at<int32_t>(band) =
+        label_rows(disparity, y0, y1, invalid, max_diff, runs, labels_.ptr<int32_t>(3 * band),
+                   links_.ptr<uint8_t>(3 * band));
+  };
+  auto run = [&](int count, auto&& task) {
+    if (runner != nullptr) {
+      runner(context, count, TaskRef(task));
+    } else {
+      for (int i = 0; i < count; ++i) task(i);
+    }
+  };
+  run(bands, label_band);
+
+  // Join the bands across their borders.
+  for (int band = 1; band < bands; ++band) {
+    const int y0 = band_rows(band).first;
+    const int16_t* d = disparity.ptr<int16_t>(y0);
+    const int16_t* up = disparity.ptr<int16_t>(y0 - 1);
+    const auto [up0, up1] = band_rows(band - 1);
+    const int32_t* label = labels_.ptr<int32_t>(3 * band + 2);
+    const int32_t* label_up = labels_.ptr<int32_t>(3 * (band - 1) + ((up1 - 1 - up0) & 1));
+    for (int x = 0; x < w; ++x) {
+      if (d[x] != invalid && up[x] != invalid && close(d[x], up[x])) {
+        unite(runs, label[x], label_up[x]);
+      }
+    }
   }
 
-  // Parents precede children, so one forward pass resolves every run to its root; regions of
-  // at most max_size pixels are cleared run by run.
-  for (int32_t id = 0; id < count; ++id) runs[id].parent = runs[runs[id].parent].parent;
-  for (int32_t id = 0; id < count; ++id) {
-    if (runs[runs[id].parent].area > max_size) continue;
-    int16_t* d = disparity.ptr<int16_t>(runs[id].row);
-    std::fill(d + (runs[id].span & 0xFFFF), d + (runs[id].span >> 16), invalid);
+  // Parents precede children (bands in order), so one forward pass resolves every run to its
+  // root; then regions of at most max_size pixels are cleared run by run.
+  for (int band = 0; band < bands; ++band) {
+    const int32_t base = band_rows(band).first * w;
+    const int32_t end = base + counts_.at<int32_t>(band);
+    for (int32_t id = base; id < end; ++id) runs[id].parent = runs[runs[id].parent].parent;
   }
+  auto clear_band = [&](int band) {
+    const int32_t base = band_rows(band).first * w;
+    const int32_t end = base + counts_.at<int32_t>(band);
+    for (int32_t id = base; id < end; ++id) {
+      if (runs[runs[id].parent].area > max_size) continue;
+      int16_t* d = disparity.ptr<int16_t>(runs[id].row);
+      std::fill(d + (runs[id].span & 0xFFFF), d + (runs[id].span >> 16), invalid);
+    }
+  };
+  run(bands, clear_band);
 }
 
 }  // namespace svnav::detail

@@ -444,9 +444,10 @@ TEST_CASE("the speckle filter removes what cv::filterSpeckles removes", "[matche
   for (const Case c : {Case{20, 1}, Case{100, 2}, Case{400, 0}}) {
     p.speckle_window = c.window;
     p.speckle_range = c.range;
+    p.threads = c.window == 100 ? 3 : 1;  // bands are filtered in parallel and joined
     cv::Mat reference = expected.clone();
     cv::filterSpeckles(reference, kInvalidDisparity16, c.window, c.range * 16);
-    INFO("window " << c.window << " range " << c.range);
+    INFO("window " << c.window << " range " << c.range << " threads " << p.threads);
     CHECK(cv::countNonZero(match(p, a.left, a.right) != reference) == 0);
   }
 }
