@@ -183,6 +183,49 @@ HWY_INLINE uint64_t MaskBits(DU16 du, hn::Mask<DU16> m) {
 #endif
 }
 
+// Cost comparisons of the per-pixel decision. SSSE3 (old Atoms) has no unsigned 16-bit min or
+// compare, which Highway emulates with three or four instructions each; there the costs are
+// compared as signed values after flipping their sign bit, which keeps their order. Elsewhere
+// these are the plain unsigned operations.
+struct Decide {
+#if HWY_TARGET == HWY_SSSE3
+  static constexpr bool kFlip = true;
+#else
+  static constexpr bool kFlip = false;
+#endif
+  using DI = hn::RebindToSigned<DU16>;
+  // Cost (0..65535) into the compared domain and back.
+  static HWY_INLINE VU16 Enter(VU16 v) {
+    return kFlip ? hn::Xor(v, hn::Set(DU16(), 0x8000)) : v;
+  }
+  static HWY_INLINE VU16 Set(int cost) {
+    return hn::Set(DU16(), static_cast<uint16_t>(kFlip ? cost ^ 0x8000 : cost));
+  }
+  static HWY_INLINE VU16 Min(VU16 a, VU16 b) {
+    if constexpr (kFlip) {
+      return hn::BitCast(DU16(), hn::Min(hn::BitCast(DI(), a), hn::BitCast(DI(), b)));
+    } else {
+      return hn::Min(a, b);
+    }
+  }
+  static HWY_INLINE hn::Mask<DU16> LessEqual(VU16 a, VU16 b) {
+    if constexpr (kFlip) {
+      return hn::RebindMask(DU16(), hn::Not(hn::Gt(hn::BitCast(DI(), a), hn::BitCast(DI(), b))));
+    } else {
+      return svnav::detail::HWY_NAMESPACE::LessEqual(a, b);
+    }
+  }
+  // Smallest cost of a vector in the compared domain, as a plain cost.
+  static HWY_INLINE int Reduce(VU16 v) {
+    if constexpr (kFlip) {
+      return static_cast<uint16_t>(hn::GetLane(hn::MinOfLanes(DI(), hn::BitCast(DI(), v)))) ^
+             0x8000;
+    } else {
+      return ReduceMin(DU16(), v);
+    }
+  }
+};
+
 // Geometry and parameters shared by both matching paths.
 struct MatchGeometry {
   int n, dp, nv, r, w, x_offset, pad_lanes, top;
@@ -457,6 +500,7 @@ void MatchFixed(const MatchJob& j) {
   const int n = g.n, dp = g.dp, r = g.r, w = g.w;
   const bool use_lr = j.lr_max_diff >= 0;
   const auto vmax = hn::Set(du, static_cast<uint16_t>(kMaxCost));
+  const auto entered_max = Decide::Enter(vmax);
   uint16_t* HWY_RESTRICT colsum = j.colsum;
   uint16_t* HWY_RESTRICT row_costs = j.row_costs;
   uint16_t* HWY_RESTRICT right_lane = j.right_lane;
@@ -483,7 +527,7 @@ void MatchFixed(const MatchJob& j) {
     VU16 sums[NV], right_cost[NV], right_best[NV];
     for (int v = 0; v < NV; ++v) {
       sums[v] = hn::Zero(du);
-      right_cost[v] = vmax;
+      right_cost[v] = entered_max;
       right_best[v] = hn::Zero(du);
     }
     const ColumnSlider slide(j, g, y);
@@ -501,14 +545,14 @@ void MatchFixed(const MatchJob& j) {
         for (int v = 0; v < NV; ++v) m[v] = hn::Or(sums[v], Penalty(du, v, n, lo, hi));
       }
       uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
-      auto vmin = m[0];
-      hn::Store(m[0], du, pc);
-      for (int v = 1; v < NV; ++v) {
+      for (int v = 0; v < NV; ++v) {
         hn::Store(m[v], du, pc + v * n);
-        vmin = hn::Min(vmin, m[v]);
+        m[v] = Decide::Enter(m[v]);
       }
-      const int cost = ReduceMin(du, vmin);
-      const auto vcost = hn::Set(du, static_cast<uint16_t>(cost));
+      auto vmin = m[0];
+      for (int v = 1; v < NV; ++v) vmin = Decide::Min(vmin, m[v]);
+      const int cost = Decide::Reduce(vmin);
+      const auto vcost = Decide::Set(cost);
       // First lane holding the minimum (the largest disparity among ties), from the lane bits
       // gathered 64 at a time.
       int best = kMaxCost;
@@ -530,9 +574,9 @@ void MatchFixed(const MatchJob& j) {
       int count = 0;
       const int thresh = UniquenessThreshold(cost, ratio);
       if (use_unique) {
-        const auto vt = hn::Set(du, static_cast<uint16_t>(thresh));
+        const auto vt = Decide::Set(thresh);
         for (int v = 0; v < NV; ++v) {
-          count += static_cast<int>(hwy::PopCount(MaskBits(du, LessEqual(m[v], vt))));
+          count += static_cast<int>(hwy::PopCount(MaskBits(du, Decide::LessEqual(m[v], vt))));
         }
       }
       left_lane[x] = static_cast<int16_t>(best);
@@ -545,15 +589,15 @@ void MatchFixed(const MatchJob& j) {
         // column leaving it is final.
         if (x > 0) right_lane[x - 1] = hn::GetLane(right_best[0]);
         for (int v = 0; v < NV; ++v) {
-          const auto next_cost = v + 1 < NV ? right_cost[v + 1] : vmax;
+          const auto next_cost = v + 1 < NV ? right_cost[v + 1] : entered_max;
           const auto next_best = v + 1 < NV ? right_best[v + 1] : hn::Zero(du);
           right_cost[v] = ShiftDownOneLane(du, right_cost[v], next_cost);
           right_best[v] = ShiftDownOneLane(du, right_best[v], next_best);
         }
         // Ties go to the larger left column, i.e. the larger disparity, as on the left side.
         for (int v = 0; v < NV; ++v) {
-          const auto take = LessEqual(m[v], right_cost[v]);
-          right_cost[v] = hn::Min(m[v], right_cost[v]);
+          const auto take = Decide::LessEqual(m[v], right_cost[v]);
+          right_cost[v] = Decide::Min(m[v], right_cost[v]);
           right_best[v] = hn::IfThenElse(take, lane_index[v], right_best[v]);
         }
       }
