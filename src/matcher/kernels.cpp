@@ -226,6 +226,31 @@ struct Decide {
   }
 };
 
+// Lane bits of the vectors v .. v + kVectorsPerWord - 1 (fewer at the end), lane 0 of vector v
+// in bit 0: a 64-lane word. mask(k) gives the mask of vector k. AVX-512 joins two 32-lane mask
+// registers in one instruction.
+constexpr int kVectorsPerWord = 64 / static_cast<int>(hn::MaxLanes(DU16())) > 0
+                                    ? 64 / static_cast<int>(hn::MaxLanes(DU16()))
+                                    : 1;
+template <int NV, class MaskOf>
+HWY_INLINE uint64_t WordBits(int v, MaskOf mask) {
+  const DU16 du;
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  if (v + 1 < NV) {
+    return _cvtmask64_u64(_mm512_kunpackd(static_cast<__mmask64>(mask(v + 1).raw),
+                                          static_cast<__mmask64>(mask(v).raw)));
+  }
+  return MaskBits(du, mask(v));
+#else
+  const int n = static_cast<int>(hn::Lanes(du));
+  uint64_t word = 0;
+  for (int k = 0; k < kVectorsPerWord && v + k < NV; ++k) {
+    word |= MaskBits(du, mask(v + k)) << (k * n);
+  }
+  return word;
+#endif
+}
+
 // Geometry and parameters shared by both matching paths.
 struct MatchGeometry {
   int n, dp, nv, r, w, x_offset, pad_lanes, top;
@@ -553,30 +578,19 @@ void MatchFixed(const MatchJob& j) {
       for (int v = 1; v < NV; ++v) vmin = Decide::Min(vmin, m[v]);
       const int cost = Decide::Reduce(vmin);
       const auto vcost = Decide::Set(cost);
-      // First lane holding the minimum (the largest disparity among ties), from the lane bits
-      // gathered 64 at a time.
-      int best = kMaxCost;
-      {
-        uint64_t word = 0;
-        int filled = 0, base = 0;
-        for (int v = 0; v < NV; ++v) {
-          word |= MaskBits(du, hn::Eq(m[v], vcost)) << filled;
-          filled += n;
-          if (filled == 64 || v == NV - 1) {
-            const int first = base + hwy::Num0BitsBelowLS1Bit_Nonzero64(word | (uint64_t{1} << 63));
-            best = best == kMaxCost && word != 0 ? first : best;
-            word = 0;
-            filled = 0;
-            base += 64;
-          }
-        }
-      }
-      int count = 0;
+      // First lane holding the minimum (the largest disparity among ties), and the number of
+      // lanes within the uniqueness threshold, from the lane bits gathered 64 at a time.
       const int thresh = UniquenessThreshold(cost, ratio);
-      if (use_unique) {
-        const auto vt = Decide::Set(thresh);
-        for (int v = 0; v < NV; ++v) {
-          count += static_cast<int>(hwy::PopCount(MaskBits(du, Decide::LessEqual(m[v], vt))));
+      const auto vt = Decide::Set(thresh);
+      int best = kMaxCost;
+      int count = 0;
+      for (int v = 0; v < NV; v += kVectorsPerWord) {
+        const uint64_t equal = WordBits<NV>(v, [&](int k) { return hn::Eq(m[k], vcost); });
+        const int first = v * n + hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63));
+        best = best == kMaxCost && equal != 0 ? first : best;
+        if (use_unique) {
+          count += static_cast<int>(
+              hwy::PopCount(WordBits<NV>(v, [&](int k) { return Decide::LessEqual(m[k], vt); })));
         }
       }
       left_lane[x] = static_cast<int16_t>(best);
