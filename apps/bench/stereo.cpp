@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -65,23 +66,41 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-double elapsed_ms(const std::function<void()>& f) {
+/// Wall-clock and process CPU time of one call, ms. CPU time (all threads of the process) leaves
+/// out the time the process waits while others run, which inflates wall-clock times on a shared
+/// machine.
+struct Elapsed {
+  double wall_ms = 0.0, cpu_ms = 0.0;
+};
+
+double cpu_now_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
+Elapsed elapsed(const std::function<void()>& f) {
+  const double c0 = cpu_now_ms();
   const auto t0 = std::chrono::steady_clock::now();
   f();
   const auto t1 = std::chrono::steady_clock::now();
-  return std::chrono::duration<double, std::milli>(t1 - t0).count();
+  return {std::chrono::duration<double, std::milli>(t1 - t0).count(), cpu_now_ms() - c0};
 }
 
 /// Runs every function once to warm up, then `repeat` rounds in which each runs once (so noise
-/// from other processes hits all alike); returns the median time of each, ms.
-std::vector<double> time_interleaved(const std::vector<std::function<void()>>& fns, int repeat) {
+/// from other processes hits all alike); returns the median times of each.
+std::vector<Elapsed> time_interleaved(const std::vector<std::function<void()>>& fns, int repeat) {
   for (const auto& f : fns) f();
-  std::vector<std::vector<double>> times(fns.size());
+  std::vector<std::vector<double>> wall(fns.size()), cpu(fns.size());
   for (int i = 0; i < repeat; ++i) {
-    for (std::size_t k = 0; k < fns.size(); ++k) times[k].push_back(elapsed_ms(fns[k]));
+    for (std::size_t k = 0; k < fns.size(); ++k) {
+      const Elapsed e = elapsed(fns[k]);
+      wall[k].push_back(e.wall_ms);
+      cpu[k].push_back(e.cpu_ms);
+    }
   }
-  std::vector<double> medians;
-  for (auto& t : times) medians.push_back(median(t));
+  std::vector<Elapsed> medians;
+  for (std::size_t k = 0; k < fns.size(); ++k) medians.push_back({median(wall[k]), median(cpu[k])});
   return medians;
 }
 
@@ -275,7 +294,7 @@ int run_stereo(const StereoArgs& a) {
   // Timed raw, without BlockMatcher's conversion of invalid values, so OpenCV is not charged.
   cv::Ptr<cv::StereoBM> raw_bm = make_opencv_stereo_bm(bm_params);
   cv::Mat d_svnav, d_bm, d_raw;
-  const std::vector<double> ms =
+  const std::vector<Elapsed> ms =
       time_interleaved({[&] { svnav.compute(pair.left, pair.right, d_svnav); },
                         [&] { raw_bm->compute(pair.left, pair.right, d_raw); }},
                        a.repeat);
@@ -289,9 +308,12 @@ int run_stereo(const StereoArgs& a) {
       .add("threads", svnav_params.threads)
       .add("repeat", a.repeat)
       .add("simd", svnav.simd_target())
-      .add("svnav_ms", ms[0], 3)
-      .add("opencv_bm_ms", ms[1], 3)
-      .add("speed_ratio", ms[1] / ms[0], 3);
+      .add("svnav_ms", ms[0].wall_ms, 3)
+      .add("opencv_bm_ms", ms[1].wall_ms, 3)
+      .add("speed_ratio", ms[1].wall_ms / ms[0].wall_ms, 3)
+      .add("svnav_cpu_ms", ms[0].cpu_ms, 3)
+      .add("opencv_bm_cpu_ms", ms[1].cpu_ms, 3)
+      .add("cpu_speed_ratio", ms[1].cpu_ms / ms[0].cpu_ms, 3);
 
   cv::Mat gt;
   if (!a.gt.empty()) {
@@ -308,7 +330,8 @@ int run_stereo(const StereoArgs& a) {
     JsonLine s;
     s.add("ms",
           time_interleaved({[&] { sgbm.compute(pair.left, pair.right, d_sgbm); }},
-                           std::max(1, a.repeat / 5))[0],
+                           std::max(1, a.repeat / 5))[0]
+              .wall_ms,
           3);
     if (!gt.empty()) score(d_sgbm, gt).add_to(s);
     j.add("opencv_sgbm", s);
@@ -354,12 +377,12 @@ int run_reproject(const ReprojectArgs& a) {
   disparity.convertTo(disparity_px, CV_32F, 1.0 / kDisparityScale);
   OrganizedCloud cloud;
   cv::Mat xyz_cv, xyz_cv_float;
-  const std::vector<double> ms = time_interleaved(
+  const std::vector<Elapsed> ms = time_interleaved(
       {[&] { reproject_to_cloud(disparity, rig.Q, cloud, a.max_depth_m, colour_image); },
        [&] { cv::reprojectImageTo3D(disparity, xyz_cv, q16, false, CV_32F); },
        [&] { cv::reprojectImageTo3D(disparity_px, xyz_cv_float, rig.Q, false, CV_32F); }},
       a.repeat);
-  const double opencv_ms = std::min(ms[1], ms[2]);
+  const double opencv_ms = std::min(ms[1].wall_ms, ms[2].wall_ms);
 
   // Agreement on the points svnav keeps: |p - p_cv| / |p_cv|.
   double max_rel = 0.0;
@@ -379,11 +402,11 @@ int run_reproject(const ReprojectArgs& a) {
       .add("points", cloud.count_points())
       .add("colour", a.colour ? "yes" : "no")
       .add("repeat", a.repeat)
-      .add("svnav_ms", ms[0], 4)
+      .add("svnav_ms", ms[0].wall_ms, 4)
       .add("opencv_ms", opencv_ms, 4)
-      .add("opencv_int16_ms", ms[1], 4)
-      .add("opencv_float_ms", ms[2], 4)
-      .add("speed_ratio", opencv_ms / ms[0], 3)
+      .add("opencv_int16_ms", ms[1].wall_ms, 4)
+      .add("opencv_float_ms", ms[2].wall_ms, 4)
+      .add("speed_ratio", opencv_ms / ms[0].wall_ms, 3)
       .add("max_rel_error", max_rel, 9);
   std::cout << j.str() << std::endl;
   return 0;

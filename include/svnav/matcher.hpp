@@ -60,7 +60,10 @@ struct MatcherParams {
   /// Left-right consistency: invalid when the right image's own best disparity at the matched
   /// pixel differs by more than this, px. Negative disables. (OpenCV: disp12MaxDiff.)
   int lr_max_diff = 1;
-  int speckle_window = 100;  ///< connected regions smaller than this many px are invalidated; 0 off
+  /// Speckle filter: 4-connected regions (neighbours within speckle_range) of at most this many
+  /// px are invalidated; 0 (default) disables. About 100 removes isolated false matches that
+  /// could pass for small obstacles, for 10-15 % more matching time.
+  int speckle_window = 0;
   int speckle_range = 2;     ///< max disparity step between neighbours of one region, px; >= 0
   /// Sub-pixel refinement (equiangular fit of the SAD costs around the best disparity). false:
   /// integer disparities (OpenCV backends' output is rounded).

@@ -10,7 +10,7 @@ if(TARGET svnav-bench)
                    --num-disparities 48 --repeat 2 --sgbm)
   set_tests_properties("matcher/svnav-bench stereo prints one JSON line" PROPERTIES
     LABELS "apps;unit"
-    PASS_REGULAR_EXPRESSION "^{\"width\":321,\"height\":278,\"num_disparities\":48,\"window\":9,\"threads\":1,\"repeat\":2,\"simd\":\"[A-Z0-9_]+\",\"svnav_ms\":${_number},\"opencv_bm_ms\":${_number},\"speed_ratio\":${_number},\"density\":${_number},\"bad1\":${_number},\"bad2\":${_number},\"bad2_all\":${_number},\"opencv_bm\":{\"density\":${_number},\"bad1\":${_number},\"bad2\":${_number},\"bad2_all\":${_number}},\"opencv_sgbm\":{\"ms\":${_number},\"density\":${_number},\"bad1\":${_number},\"bad2\":${_number},\"bad2_all\":${_number}}}\n$")
+    PASS_REGULAR_EXPRESSION "^{\"width\":321,\"height\":278,\"num_disparities\":48,\"window\":9,\"threads\":1,\"repeat\":2,\"simd\":\"[A-Z0-9_]+\",\"svnav_ms\":${_number},\"opencv_bm_ms\":${_number},\"speed_ratio\":${_number},\"svnav_cpu_ms\":${_number},\"opencv_bm_cpu_ms\":${_number},\"cpu_speed_ratio\":${_number},\"density\":${_number},\"bad1\":${_number},\"bad2\":${_number},\"bad2_all\":${_number},\"opencv_bm\":{\"density\":${_number},\"bad1\":${_number},\"bad2\":${_number},\"bad2_all\":${_number}},\"opencv_sgbm\":{\"ms\":${_number},\"density\":${_number},\"bad1\":${_number},\"bad2\":${_number},\"bad2_all\":${_number}}}\n$")
   add_test(NAME "matcher/svnav-bench reproject prints one JSON line"
            COMMAND ${_bench} reproject ${_aloe} --resize 160x120 --num-disparities 16 --repeat 2)
   set_tests_properties("matcher/svnav-bench reproject prints one JSON line" PROPERTIES

@@ -413,6 +413,7 @@ TEST_CASE("every SIMD target and thread count gives the same map", "[matcher]") 
   for (int disparities : {64, 128, 50}) {
     MatcherParams p;
     p.num_disparities = disparities;
+    p.speckle_window = 100;
     p.min_disparity = disparities == 50 ? -3 : 0;
     BlockMatcher reference_matcher(p);
     cv::Mat reference;
@@ -544,6 +545,7 @@ TEST_CASE("no buffer is allocated after the first frame", "[matcher]") {
   for (int threads : {1, 2}) {
     MatcherParams p;
     p.threads = threads;
+    p.speckle_window = 100;
     BlockMatcher m(p);
     cv::Mat d;
     m.compute(lc, a.right, d);
