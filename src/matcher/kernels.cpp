@@ -171,18 +171,6 @@ HWY_INLINE hn::Mask<DU16> LessEqual(VU16 a, VU16 b) {
 #endif
 }
 
-// One bit per lane, lane 0 in bit 0 (vectors have at most 64 u16 lanes where this is used).
-HWY_INLINE uint64_t MaskBits(DU16 du, hn::Mask<DU16> m) {
-#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
-  (void)du;
-  return m.raw;
-#else
-  uint64_t bits = 0;
-  hn::StoreMaskBits(du, m, reinterpret_cast<uint8_t*>(&bits));
-  return bits;
-#endif
-}
-
 // Cost comparisons of the per-pixel decision. SSSE3 (old Atoms) has no unsigned 16-bit min or
 // compare, which Highway emulates with three or four instructions each; there the costs are
 // compared as signed values after flipping their sign bit, which keeps their order. Elsewhere
@@ -226,6 +214,27 @@ struct Decide {
   }
 };
 
+// The register-resident matching path (MatchFixed) needs vectors that can live in arrays: not the
+// scalable SVE/RVV ones, and not Highway's one-lane scalar fallback.
+#if !HWY_HAVE_SCALABLE && HWY_TARGET != HWY_SCALAR
+#define SVNAV_FIXED_MATCH 1
+#else
+#define SVNAV_FIXED_MATCH 0
+#endif
+
+#if SVNAV_FIXED_MATCH
+// One bit per lane, lane 0 in bit 0 (vectors have at most 64 u16 lanes where this is used).
+HWY_INLINE uint64_t MaskBits(DU16 du, hn::Mask<DU16> m) {
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  (void)du;
+  return m.raw;
+#else
+  uint64_t bits = 0;
+  hn::StoreMaskBits(du, m, reinterpret_cast<uint8_t*>(&bits));
+  return bits;
+#endif
+}
+
 // Lane bits of the vectors v .. v + kVectorsPerWord - 1 (fewer at the end), lane 0 of vector v
 // in bit 0: a 64-lane word. mask(k) gives the mask of vector k. AVX-512 joins two 32-lane mask
 // registers in one instruction.
@@ -250,6 +259,8 @@ HWY_INLINE uint64_t WordBits(int v, MaskOf mask) {
   return word;
 #endif
 }
+
+#endif  // SVNAV_FIXED_MATCH
 
 // Geometry and parameters shared by both matching paths.
 struct MatchGeometry {
@@ -494,12 +505,6 @@ void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
   }
   for (; x < w; ++x) out[x] = scalar(x);
 }
-
-#if !HWY_HAVE_SCALABLE && HWY_TARGET != HWY_SCALAR
-#define SVNAV_FIXED_MATCH 1
-#else
-#define SVNAV_FIXED_MATCH 0
-#endif
 
 #if SVNAV_FIXED_MATCH
 // Lanes 1..N-1 of lo followed by lane 0 of hi (a one-lane shift across a vector pair).
