@@ -551,9 +551,36 @@ void MatchFixed(const MatchJob& j) {
     lane_index[v] = hn::Iota(du, static_cast<uint16_t>(v * n));
   }
 
+  // First lane holding the minimum (the largest disparity among ties), and the number of lanes
+  // within the uniqueness threshold, from the lane bits gathered 64 at a time.
+  auto finish = [&](int x, int cost) {
+    const uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+    VU16 m[NV];
+    for (int v = 0; v < NV; ++v) m[v] = Decide::Enter(hn::Load(du, pc + v * n));
+    const auto vcost = Decide::Set(cost);
+    const int thresh = UniquenessThreshold(cost, ratio);
+    const auto vt = Decide::Set(thresh);
+    int best = kMaxCost;
+    int count = 0;
+    for (int v = 0; v < NV; v += kVectorsPerWord) {
+      const uint64_t equal = WordBits<NV>(v, [&](int k) { return hn::Eq(m[k], vcost); });
+      const int first = v * n + hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63));
+      best = best == kMaxCost && equal != 0 ? first : best;
+      if (use_unique) {
+        count += static_cast<int>(
+            hwy::PopCount(WordBits<NV>(v, [&](int k) { return Decide::LessEqual(m[k], vt); })));
+      }
+    }
+    left_lane[x] = static_cast<int16_t>(best);
+    row_cost[x] = static_cast<uint16_t>(cost);
+    row_count[x] = static_cast<uint16_t>(count);
+    row_thresh[x] = static_cast<uint16_t>(thresh);
+  };
+
   InitColumnSums(j, g);
   for (int y = j.y0; y < j.y1; ++y) {
     SlideTexture(j, g, y);
+    int pending_cost = 0;
     VU16 sums[NV], right_cost[NV], right_best[NV];
     for (int v = 0; v < NV; ++v) {
       sums[v] = hn::Zero(du);
@@ -582,26 +609,10 @@ void MatchFixed(const MatchJob& j) {
       auto vmin = m[0];
       for (int v = 1; v < NV; ++v) vmin = Decide::Min(vmin, m[v]);
       const int cost = Decide::Reduce(vmin);
-      const auto vcost = Decide::Set(cost);
-      // First lane holding the minimum (the largest disparity among ties), and the number of
-      // lanes within the uniqueness threshold, from the lane bits gathered 64 at a time.
-      const int thresh = UniquenessThreshold(cost, ratio);
-      const auto vt = Decide::Set(thresh);
-      int best = kMaxCost;
-      int count = 0;
-      for (int v = 0; v < NV; v += kVectorsPerWord) {
-        const uint64_t equal = WordBits<NV>(v, [&](int k) { return hn::Eq(m[k], vcost); });
-        const int first = v * n + hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63));
-        best = best == kMaxCost && equal != 0 ? first : best;
-        if (use_unique) {
-          count += static_cast<int>(
-              hwy::PopCount(WordBits<NV>(v, [&](int k) { return Decide::LessEqual(m[k], vt); })));
-        }
-      }
-      left_lane[x] = static_cast<int16_t>(best);
-      row_cost[x] = static_cast<uint16_t>(cost);
-      row_count[x] = static_cast<uint16_t>(count);
-      row_thresh[x] = static_cast<uint16_t>(thresh);
+      // The index and uniqueness of the previous pixel, from its stored costs: two shorter
+      // dependency chains interleave better than one long one.
+      if (x > 0) finish(x - 1, pending_cost);
+      pending_cost = cost;
 
       if (use_lr) {
         // Align the right window with column x (lane i <-> right column x + x_offset + i); the
@@ -621,6 +632,7 @@ void MatchFixed(const MatchJob& j) {
         }
       }
     }
+    finish(w - 1, pending_cost);
     if (use_lr) {
       for (int v = 0; v < NV; ++v) hn::StoreU(right_best[v], du, right_lane + (w - 1) + v * n);
     }
