@@ -62,7 +62,7 @@ struct MatcherParams {
   int lr_max_diff = 1;
   /// Speckle filter: 4-connected regions (neighbours within speckle_range) of at most this many
   /// px are invalidated; 0 (default) disables. About 100 removes isolated false matches that
-  /// could pass for small obstacles, for 10-15 % more matching time.
+  /// could pass for small obstacles, for about 15 % more matching time.
   int speckle_window = 0;
   int speckle_range = 2;     ///< max disparity step between neighbours of one region, px; >= 0
   /// Sub-pixel refinement (equiangular fit of the SAD costs around the best disparity). false:
