@@ -64,7 +64,7 @@ struct MatcherParams {
   /// px are invalidated; 0 (default) disables. About 100 removes isolated false matches that
   /// could pass for small obstacles, for about 15 % more matching time.
   int speckle_window = 0;
-  int speckle_range = 2;     ///< max disparity step between neighbours of one region, px; >= 0
+  int speckle_range = 2;  ///< max disparity step between neighbours of one region, px; >= 0
   /// Sub-pixel refinement (equiangular fit of the SAD costs around the best disparity). false:
   /// integer disparities (OpenCV backends' output is rounded).
   bool subpixel = true;
@@ -125,7 +125,7 @@ cv::Ptr<cv::StereoBM> make_opencv_stereo_bm(const MatcherParams& params);
 cv::Ptr<cv::StereoSGBM> make_opencv_stereo_sgbm(const MatcherParams& params);
 
 /// SIMD instruction sets the svnav backend was compiled for and this CPU supports, best first
-/// (e.g. {"AVX3", "AVX2", "SSE4", "SSSE3", "EMU128"}; EMU128 is portable scalar code).
+/// (here: {"AVX3", "AVX2", "SSE4", "SSSE3", "SCALAR"}; SCALAR or EMU128 is portable fallback code).
 std::vector<std::string> available_simd_targets();
 
 }  // namespace svnav

@@ -351,27 +351,30 @@ TEST_CASE("small images and disparity ranges wider than the image", "[matcher]")
 
 TEST_CASE("agrees with OpenCV StereoBM on Aloe where both are valid", "[matcher]") {
   const AloeHalf& a = aloe_half();
-  MatcherParams p;
-  p.num_disparities = 128;
-  p.lr_max_diff = -1;
-  p.speckle_window = 0;
-  const cv::Mat ours = match(p, a.left, a.right);
-  p.backend = MatcherBackend::kOpenCvBM;
-  const cv::Mat bm = match(p, a.left, a.right);
-  std::vector<double> diff;
-  for (int y = 0; y < ours.rows; ++y) {
-    for (int x = 0; x < ours.cols; ++x) {
-      const int16_t u = ours.at<int16_t>(y, x), v = bm.at<int16_t>(y, x);
-      if (valid(u) && valid(v)) diff.push_back(std::abs(u - v) / 16.0);
+  for (const Prefilter prefilter : {Prefilter::kXSobel, Prefilter::kNormalizedResponse}) {
+    MatcherParams p;
+    p.num_disparities = 128;
+    p.prefilter = prefilter;
+    p.lr_max_diff = -1;
+    const cv::Mat ours = match(p, a.left, a.right);
+    p.backend = MatcherBackend::kOpenCvBM;
+    const cv::Mat bm = match(p, a.left, a.right);
+    std::vector<double> diff;
+    for (int y = 0; y < ours.rows; ++y) {
+      for (int x = 0; x < ours.cols; ++x) {
+        const int16_t u = ours.at<int16_t>(y, x), v = bm.at<int16_t>(y, x);
+        if (valid(u) && valid(v)) diff.push_back(std::abs(u - v) / 16.0);
+      }
     }
+    REQUIRE(diff.size() > 100000u);
+    std::sort(diff.begin(), diff.end());
+    const double median = diff[diff.size() / 2];
+    const double p90 = diff[diff.size() * 9 / 10];
+    INFO((prefilter == Prefilter::kXSobel ? "x-Sobel" : "normalized response")
+         << ": median |difference| " << median << " px, 90th percentile " << p90 << " px");
+    CHECK(median <= 0.25);
+    CHECK(p90 <= 1.0);
   }
-  REQUIRE(diff.size() > 100000u);
-  std::sort(diff.begin(), diff.end());
-  const double median = diff[diff.size() / 2];
-  const double p90 = diff[diff.size() * 9 / 10];
-  INFO("median |difference| " << median << " px, 90th percentile " << p90 << " px");
-  CHECK(median <= 0.25);
-  CHECK(p90 <= 1.0);
 }
 
 TEST_CASE("Aloe at half size: density >= 0.75 with bad2 <= 0.05", "[matcher]") {
