@@ -1,14 +1,14 @@
 // SIMD kernels of the block matcher and the Q reprojection (private).
 //
 // The kernels are written once with Google Highway and compiled for every instruction set Highway
-// targets on the build architecture (x86: SSSE3, SSE4, AVX2, AVX-512, plus portable EMU128; Arm:
-// NEON, SVE). kernels_for() picks one table of function pointers at run time, so one binary runs
-// the best code a robot's CPU supports.
+// targets on the build architecture (x86: SSSE3, SSE4, AVX2, AVX-512 and a portable fallback;
+// Arm: NEON, SVE). kernels_for() picks one table of function pointers at run time, so one binary
+// runs the best code a robot's CPU supports.
 //
 // Why Highway rather than compiler multiversioning: GCC 12's target_clones exists on x86 only
 // (not on the Arm robots), and the matcher's inner loops (per-pixel argmin over lanes, masked
-// uniqueness counts, lane-reversed loads) do not auto-vectorise reliably; explicit portable SIMD
-// keeps the speed predictable on every target.
+// uniqueness counts, a window of right-image costs shifted one lane per pixel) do not
+// auto-vectorise; explicit portable SIMD keeps the speed predictable on every target.
 #pragma once
 
 #include <cstddef>
