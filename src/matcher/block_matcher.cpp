@@ -204,6 +204,9 @@ struct BlockMatcher::Impl {
                                              std::to_string(left.rows) + ") and right (" +
                                              std::to_string(right.cols) + "x" +
                                              std::to_string(right.rows) + ") differ in size");
+    require(left.cols < 32768 && left.rows < 32768,
+            f + "images must be smaller than 32768 px on each side, got " +
+                std::to_string(left.cols) + "x" + std::to_string(left.rows));
     require(left.cols >= params.window && left.rows >= params.window,
             f + "images must be at least window (" + std::to_string(params.window) +
                 ") px on each side, got " + std::to_string(left.cols) + "x" +

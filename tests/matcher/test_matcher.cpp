@@ -635,5 +635,7 @@ TEST_CASE("compute rejects bad images", "[matcher][badarg]") {
                     Catch::Contains("differ in size"));
   CHECK_THROWS_WITH(m.compute(cv::Mat(8, 120, CV_8U), cv::Mat(8, 120, CV_8U), d),
                     Catch::Contains("at least window"));
+  CHECK_THROWS_WITH(m.compute(cv::Mat(10, 40000, CV_8U), cv::Mat(10, 40000, CV_8U), d),
+                    Catch::Contains("smaller than 32768"));
   CHECK(d.empty());
 }
