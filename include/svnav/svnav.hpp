@@ -7,6 +7,7 @@
 #include "svnav/geometry.hpp"
 #include "svnav/link.hpp"
 #include "svnav/map2d.hpp"
+#include "svnav/matcher.hpp"
 #include "svnav/navigation.hpp"
 #include "svnav/odometry.hpp"
 #include "svnav/protocol.h"
