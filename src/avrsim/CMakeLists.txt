@@ -15,11 +15,12 @@ endif()
 add_library(svnav_avrsim STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/mcu.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/boards.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/pty.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/pty.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/firmware_in_loop.cpp)
 target_include_directories(svnav_avrsim
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR})
-target_link_libraries(svnav_avrsim PUBLIC svnav::svnav PRIVATE PkgConfig::SIMAVR PkgConfig::LIBELF)
+target_link_libraries(svnav_avrsim PUBLIC svnav::svnav svnav::sim PRIVATE PkgConfig::SIMAVR PkgConfig::LIBELF)
 # Same formula as cmake/SvnavFirmware.cmake (included after src/): where the ELFs are built.
 target_compile_definitions(svnav_avrsim PRIVATE
   SVNAV_AVRSIM_FIRMWARE_DIR="${PROJECT_BINARY_DIR}/firmware")

@@ -171,6 +171,14 @@ class EncoderBoardSim {
   std::int64_t pulses_emitted(Side side) const;
   /// True while an emit_pulses() burst is still running.
   bool busy(Side side) const;
+  /// Drives encoder channel `channel` (0 = A, 1 = B) of a wheel to `level` at simulated time
+  /// `t_ns` (at once if in the past): edges of a wheel model outside the harness, such as the
+  /// simulator's encoder edges. Rising edges of A count in pulses_emitted() (B low: forward).
+  /// Do not mix with set_wheel_rate()/emit_pulses() on the same wheel.
+  void schedule_edge(Side side, int channel, bool level, std::int64_t t_ns);
+  /// Sets both channels of a wheel now, without counting a pulse: the initial state of a wheel
+  /// model driven by schedule_edge().
+  void set_levels(Side side, bool a, bool b);
 
  private:
   struct Wheel {
@@ -181,6 +189,7 @@ class EncoderBoardSim {
     std::int64_t emitted = 0;
     std::uint64_t generation = 0;  // invalidates pending steps after a rate change
     bool stepping = false;
+    bool level_a = false, level_b = false;  // levels set by schedule_edge()
   };
   void schedule_step(Side side);
   void step(Side side, std::uint64_t generation);
@@ -223,6 +232,13 @@ class MotionBoardSim {
   void set_sonar_range_mm(int index, double range_mm);
   /// Makes a sonar unplugged (never answers) or present.
   void set_sonar_present(int index, bool present);
+  /// Echo pulse width (us) of sonar `index` for a trigger at simulated time `t_ns`; <= 0: the
+  /// sensor does not answer.
+  using EchoSource = std::function<double(int index, std::int64_t t_ns)>;
+  /// When set, every trigger asks `source` for its echo pulse instead of using the scripted
+  /// range and presence (a sensor model outside the harness, e.g. the simulator's sonars);
+  /// an empty function restores the scripted models.
+  void set_echo_source(EchoSource source);
   const SonarModel& sonar(int index) const;
 
   /// Cliff sensor state: true = no floor (pin high).
@@ -245,6 +261,7 @@ class MotionBoardSim {
 
   Mcu mcu_;
   SonarModel sonars_[3];
+  EchoSource echo_source_;
   std::int64_t trigger_rise_ns_[3] = {-1, -1, -1};
   std::uint64_t sonar_generation_[3] = {0, 0, 0};
   CompassModel compass_;

@@ -86,6 +86,31 @@ bool EncoderBoardSim::busy(Side side) const {
   return w.remaining > 0;
 }
 
+void EncoderBoardSim::schedule_edge(Side side, int channel, bool level, std::int64_t t_ns) {
+  require(channel == 0 || channel == 1,
+          "EncoderBoardSim::schedule_edge: channel must be 0 (A) or 1 (B), got " +
+              std::to_string(channel));
+  mcu_.schedule(t_ns, [this, side, channel, level] {
+    Wheel& w = wheels_[static_cast<int>(side)];
+    if (channel == 0) {
+      if (level && !w.level_a) w.emitted += w.level_b ? -1 : 1;
+      w.level_a = level;
+      mcu_.set_input(w.a, level);
+    } else {
+      w.level_b = level;
+      mcu_.set_input(w.b, level);
+    }
+  });
+}
+
+void EncoderBoardSim::set_levels(Side side, bool a, bool b) {
+  Wheel& w = wheels_[static_cast<int>(side)];
+  w.level_a = a;
+  w.level_b = b;
+  mcu_.set_input(w.b, b);
+  mcu_.set_input(w.a, a);
+}
+
 void EncoderBoardSim::schedule_step(Side side) {
   Wheel& w = wheels_[static_cast<int>(side)];
   // Four quadrature edges per pulse.
@@ -263,6 +288,10 @@ void MotionBoardSim::set_sonar_present(int index, bool present) {
   sonars_[index].present = present;
 }
 
+void MotionBoardSim::set_echo_source(EchoSource source) {
+  echo_source_ = std::move(source);
+}
+
 const SonarModel& MotionBoardSim::sonar(int index) const {
   check_index(index);
   return sonars_[index];
@@ -277,9 +306,15 @@ void MotionBoardSim::on_trigger(int i, bool level, std::int64_t t_ns) {
   SonarModel& s = sonars_[i];
   ++s.triggers;
   s.last_trigger_ns = t_ns;
-  if (!s.present) return;
+  double pulse_us;
+  if (echo_source_) {
+    pulse_us = echo_source_(i, t_ns);
+    if (!(pulse_us > 0.0)) return;
+  } else {
+    if (!s.present) return;
+    pulse_us = s.range_mm >= 0.0 ? s.range_mm * 5.8 : s.no_echo_pulse_us;
+  }
   const Pin echo = to_pin(fw::motion_pins::kSonarEcho[i]);
-  const double pulse_us = s.range_mm >= 0.0 ? s.range_mm * 5.8 : s.no_echo_pulse_us;
   const std::int64_t rise = t_ns + static_cast<std::int64_t>(s.echo_delay_us * 1000.0);
   const std::int64_t fall = rise + static_cast<std::int64_t>(pulse_us * 1000.0);
   const std::uint64_t gen = ++sonar_generation_[i];

@@ -22,8 +22,12 @@ foreach(board ${SVNAV_FIRMWARE_BOARDS})
 endforeach()
 
 if(TARGET svnav_avrsim)
-  svnav_add_test(firmware SOURCES test_firmware_sim.cpp LIBS svnav_avrsim LABELS firmware)
-  target_include_directories(test_firmware PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR})
+  # test_firmware_in_loop.cpp: the simulator drives the firmware (shares the closed-loop
+  # scenarios of tests/sim/robot_scenarios.hpp with the host-side board model).
+  svnav_add_test(firmware SOURCES test_firmware_sim.cpp test_firmware_in_loop.cpp
+                 LIBS svnav_avrsim svnav::sim LABELS firmware)
+  target_include_directories(test_firmware PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR}
+                                                   ${PROJECT_SOURCE_DIR}/tests/sim)
   target_compile_definitions(test_firmware PRIVATE SVNAV_FIRMWARE_DIR="${SVNAV_FIRMWARE_DIR}")
   add_dependencies(test_firmware svnav_firmware)
 endif()

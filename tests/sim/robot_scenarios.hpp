@@ -123,6 +123,13 @@ struct Rover {
     }
     return out;
   }
+  /// Every STATUS and ODOMETRY received, re-encoded (board id 0), for bit-exact comparisons.
+  std::vector<std::vector<uint8_t>> periodic_frames() const {
+    std::vector<std::vector<uint8_t>> frames;
+    for (const auto& s : received<proto::Status>()) frames.push_back(encode_frame(0, s.value));
+    for (const auto& o : received<proto::Odometry>()) frames.push_back(encode_frame(0, o.value));
+    return frames;
+  }
   const proto::Status& status() const {
     REQUIRE(link->last_status());
     return link->last_status()->value;

@@ -73,10 +73,7 @@ TEST_CASE("simulated boards: the same seed gives the same frames and the same ru
     r.run_for(3 * kS);
     r.command(proto::kActionTurn90Left, 200);
     r.run_for(3 * kS);
-    std::vector<std::vector<uint8_t>> frames;
-    for (const auto& s : r.received<proto::Status>()) frames.push_back(encode_frame(0, s.value));
-    for (const auto& o : r.received<proto::Odometry>()) frames.push_back(encode_frame(0, o.value));
-    return std::make_pair(r.sim.true_pose(), frames);
+    return std::make_pair(r.sim.true_pose(), r.periodic_frames());
   };
   const auto a = run(7), b = run(7), c = run(8);
   CHECK(a.first.x_m == b.first.x_m);
