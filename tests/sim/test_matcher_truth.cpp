@@ -3,9 +3,8 @@
 #include <catch2/catch.hpp>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
-#include <algorithm>
-#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -19,68 +18,17 @@ using namespace svnav::sim;
 
 namespace {
 
-/// Agreement of a matcher's disparity map with the ground truth on the evaluated pixels.
-struct Agreement {
-  int evaluated = 0;  ///< textured, visible in both cameras, inside the horopter
-  int matched = 0;    ///< of those, with a valid matcher disparity
-  int bad = 0;        ///< of the matched, more than 2 px from the truth
-  double density() const { return evaluated ? static_cast<double>(matched) / evaluated : 0.0; }
-  double bad2() const { return matched ? static_cast<double>(bad) / matched : 1.0; }
-  void add(const Agreement& o) {
-    evaluated += o.evaluated;
-    matched += o.matched;
-    bad += o.bad;
-  }
-};
-
-/// Pixels of the left image that the right camera sees too: a pixel is occluded when a nearer
-/// surface (larger disparity by more than 1 px) lands on the same right-image column of its row.
-cv::Mat visible_in_right(const cv::Mat& gt_px16) {
-  cv::Mat visible(gt_px16.size(), CV_8U, cv::Scalar(0));
-  std::vector<float> nearest(static_cast<std::size_t>(gt_px16.cols));
-  for (int y = 0; y < gt_px16.rows; ++y) {
-    const int16_t* g = gt_px16.ptr<int16_t>(y);
-    std::fill(nearest.begin(), nearest.end(), -1.0f);
-    for (int x = 0; x < gt_px16.cols; ++x) {
-      if (g[x] == kInvalidDisparity16) continue;
-      const float d = g[x] / 16.0f;
-      const int xr = static_cast<int>(std::lround(x - d));
-      if (xr < 0 || xr >= gt_px16.cols) continue;
-      float& n = nearest[static_cast<std::size_t>(xr)];
-      n = std::max(n, d);
-    }
-    uint8_t* v = visible.ptr<uint8_t>(y);
-    for (int x = 0; x < gt_px16.cols; ++x) {
-      if (g[x] == kInvalidDisparity16) continue;
-      const float d = g[x] / 16.0f;
-      const int xr = static_cast<int>(std::lround(x - d));
-      if (xr < 0 || xr >= gt_px16.cols) continue;
-      v[x] = d >= nearest[static_cast<std::size_t>(xr)] - 1.0f ? 255 : 0;
-    }
-  }
-  return visible;
-}
-
-Agreement compare(const cv::Mat& disparity_px16, const StereoRender& truth, const cv::Mat& textured,
-                  const Horopter& horopter) {
-  const cv::Mat visible = visible_in_right(truth.disparity_px16);
-  Agreement a;
-  for (int y = 0; y < disparity_px16.rows; ++y) {
-    const int16_t* d = disparity_px16.ptr<int16_t>(y);
-    const int16_t* g = truth.disparity_px16.ptr<int16_t>(y);
-    const uint8_t* t = textured.ptr<uint8_t>(y);
-    const uint8_t* v = visible.ptr<uint8_t>(y);
-    for (int x = 0; x < disparity_px16.cols; ++x) {
-      if (!t[x] || !v[x] || g[x] == kInvalidDisparity16) continue;
-      const double gt = g[x] / 16.0;
-      if (gt < horopter.min_disparity || gt > horopter.max_disparity()) continue;
-      ++a.evaluated;
-      if (d[x] == kInvalidDisparity16) continue;
-      ++a.matched;
-      if (std::abs(d[x] / 16.0 - gt) > 2.0) ++a.bad;
-    }
-  }
-  return a;
+/// Pixels a block matcher is expected to get right: on textured surfaces, visible in both
+/// cameras and with a true disparity inside the horopter searched.
+void evaluation_mask(const StereoRenderer& renderer, const StereoRender& truth,
+                     const Horopter& horopter, cv::Mat& mask) {
+  cv::Mat textured, visible;
+  renderer.textured_mask(truth, textured);
+  visible_in_right_mask(truth.disparity_px16, visible);
+  cv::Mat in_range;
+  cv::inRange(truth.disparity_px16, cv::Scalar(horopter.min_disparity * kDisparityScale),
+              cv::Scalar(horopter.max_disparity() * kDisparityScale), in_range);
+  mask = textured & visible & in_range;
 }
 
 /// The paper's matcher (9x9 SAD, x-Sobel prefilter) over the rig's whole useful range: from
@@ -109,26 +57,30 @@ void match_office(const SimCameraParams& camera, double min_density) {
   BlockMatcher matcher(params);
   Rectifier rectifier(rig);
   StereoRender r;
-  cv::Mat left, right, disparity, textured;
-  Agreement total;
+  cv::Mat left, right, disparity, mask;
+  int64_t evaluated = 0, matched = 0;
+  double bad = 0.0;
   for (const Pose2D& pose : kOfficeViews) {
     renderer.render(pose, {}, 0, r);
     rectifier.rectify(r.left_grey, r.right_grey, left, right);
     matcher.compute(rectifier.pass_through() ? r.left_grey : left,
                     rectifier.pass_through() ? r.right_grey : right, disparity);
-    renderer.textured_mask(r, textured);
-    const Agreement a = compare(disparity, r, textured, horopter);
+    evaluation_mask(renderer, r, horopter, mask);
+    const DisparityScore s = score_disparity(disparity, r.disparity_px16, mask);
     INFO("pose (" << pose.x_m << ", " << pose.y_m << ", " << rad_to_deg(pose.theta_rad)
-                  << " deg): evaluated " << a.evaluated << " px, density " << a.density()
-                  << ", bad2 " << a.bad2());
-    CHECK(a.evaluated > 50000);  // most of the image is textured and in range
-    CHECK(a.bad2() <= 0.05);
-    total.add(a);
+                  << " deg): evaluated " << s.evaluated_pixels << " px, density " << s.density
+                  << ", bad2 " << s.bad2 << ", mean error " << s.mean_abs_error_px << " px");
+    CHECK(s.evaluated_pixels > 50000);  // most of the image is textured and in range
+    CHECK(s.bad2 <= 0.05);
+    evaluated += s.evaluated_pixels;
+    matched += s.matched_pixels;
+    bad += s.bad2 * static_cast<double>(s.matched_pixels);
   }
-  INFO("all views: evaluated " << total.evaluated << " px, density " << total.density() << ", bad2 "
-                               << total.bad2());
-  CHECK(total.bad2() <= 0.05);
-  CHECK(total.density() >= min_density);
+  const double density = static_cast<double>(matched) / static_cast<double>(evaluated);
+  const double bad2 = bad / static_cast<double>(matched);
+  INFO("all views: evaluated " << evaluated << " px, density " << density << ", bad2 " << bad2);
+  CHECK(bad2 <= 0.05);
+  CHECK(density >= min_density);
 }
 
 }  // namespace
