@@ -1,7 +1,11 @@
 # svnav examples: small programs that use the installed library through find_package(svnav).
-# Build them against an install prefix:
-#   cmake -S examples -B build-examples -DCMAKE_PREFIX_PATH=/path/to/prefix && cmake --build build-examples
-# The test suite does exactly this (tests/package) and runs each example's self-check.
+# This folder is a standalone CMake project, the way your own robot's code would be. Build it
+# against an install prefix:
+#   cmake --install build --prefix /tmp/svnav-prefix
+#   cmake -S examples -B build-examples -DCMAKE_PREFIX_PATH=/tmp/svnav-prefix
+#   cmake --build build-examples
+# See README.md here for what each program does and its command line. The test suite does
+# exactly this (tests/package/consume.cmake) and runs the examples on real images and logs.
 cmake_minimum_required(VERSION 3.16...3.25)
 project(svnav_examples LANGUAGES CXX)
 
@@ -9,3 +13,7 @@ find_package(svnav 0.1 REQUIRED)
 enable_testing()
 
 add_subdirectory(rig_depth)
+add_subdirectory(disparity_from_two_images)
+add_subdirectory(obstacle_decision_from_a_pair)
+add_subdirectory(read_run_log)
+add_subdirectory(drive_a_robot_link)

@@ -1,0 +1,2 @@
+add_executable(disparity_from_two_images main.cpp)
+target_link_libraries(disparity_from_two_images PRIVATE svnav::svnav)

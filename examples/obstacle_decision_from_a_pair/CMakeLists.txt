@@ -1,0 +1,2 @@
+add_executable(obstacle_decision_from_a_pair main.cpp)
+target_link_libraries(obstacle_decision_from_a_pair PRIVATE svnav::svnav)
