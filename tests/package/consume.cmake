@@ -1,4 +1,5 @@
-# cmake -DSVNAV_BUILD_DIR=... -DEXAMPLES_DIR=... -DWORK_DIR=... -P consume.cmake
+# cmake -DSVNAV_BUILD_DIR=... -DEXAMPLES_DIR=... -DWORK_DIR=... [-DDATA_DIR=opencv-doc data]
+#       [-DMAKE_EXAMPLE_DATA=make_example_data] -P consume.cmake
 file(REMOVE_RECURSE ${WORK_DIR})
 set(prefix ${WORK_DIR}/prefix)
 
@@ -32,6 +33,8 @@ run(${CMAKE_COMMAND} -S ${EXAMPLES_DIR} -B ${WORK_DIR}/build -DCMAKE_PREFIX_PATH
 include(ProcessorCount)
 ProcessorCount(n)
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/build --parallel ${n})
-# Each example registers a self-check with CTest in the consumer project.
+# Examples that register a self-check with CTest in the consumer project (rig_depth).
 run(${CMAKE_COMMAND} -E chdir ${WORK_DIR}/build ${CMAKE_CTEST_COMMAND} --output-on-failure)
 message(STATUS "${last_output}")
+
+include(${CMAKE_CURRENT_LIST_DIR}/run_examples.cmake)
