@@ -142,10 +142,10 @@ Runner add_render(CLI::App& root) {
   auto o = std::make_shared<RenderOptions>();
   cmd->add_option("--world", o->world, "World file or built-in name (default: the default world)")
       ->capture_default_str();
-  cmd->add_option("--frames", o->frames, "Timed pairs (poses spread over the world)")
+  cmd->add_option("--frames", o->frames, "Timed pairs, count (poses spread over the world)")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  cmd->add_option("--warmup", o->warmup, "Untimed pairs first")
+  cmd->add_option("--warmup", o->warmup, "Untimed pairs first, count")
       ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "OpenCV worker threads (0: OpenCV's default)")
@@ -154,13 +154,15 @@ Runner add_render(CLI::App& root) {
   cmd->add_option("--seed", o->seed, "Seed of the poses and the sensor noise")
       ->capture_default_str();
   cmd->add_flag("--distortion", o->distortion,
-                "Render with lens distortion and a misaligned right camera");
-  cmd->add_flag("--no-noise", o->no_noise, "Render without sensor noise");
+                "Render with lens distortion and a misaligned right camera (off by default)");
+  cmd->add_flag("--no-noise", o->no_noise, "Render without sensor noise (off by default)");
   cmd->add_flag("--physics", o->physics,
-                "Also time 240 s of simulated physics (1 ms steps, sensors read at 10 Hz)");
-  cmd->add_flag("--stereo-check", o->stereo_check,
-                "Also match each pair with OpenCV StereoBM (9x9, 192 disparities) and report its "
-                "density and bad2 (> 2 px) on textured pixels visible in both images");
+                "Also time 240 s of simulated physics, 1 ms steps, sensors read at 10 Hz (off by "
+                "default)");
+  cmd->add_flag(
+      "--stereo-check", o->stereo_check,
+      "Also match each pair with OpenCV StereoBM (9x9, 192 disparities) and report its "
+      "density and bad2 (> 2 px) on textured pixels visible in both images (off by default)");
   return [o] { return run_render(*o); };
 }
 

@@ -116,8 +116,10 @@ struct SizeOptions {
   double scale = 0.0;
 
   void add_to(CLI::App* app) {
-    auto* r = app->add_option("--resize", resize, "Resize both images to WxH px before matching")
-                  ->capture_default_str();
+    auto* r =
+        app->add_option("--resize", resize,
+                        "Resize both images to WxH px before matching (default: keep the size)")
+            ->capture_default_str();
     auto* s = app->add_option("--scale", scale, "Scale both images by this factor (0 = keep)")
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 16.0));
@@ -227,22 +229,26 @@ struct MatchOptions {
 
   void add_to(CLI::App* app) {
     MatcherParams& p = params;
-    app->add_option("--num-disparities", p.num_disparities, "Disparities searched (px)")
+    app->add_option("--num-disparities", p.num_disparities,
+                    "Disparities searched, count of 1 px steps")
         ->capture_default_str();
     app->add_option("--min-disparity", p.min_disparity, "Smallest disparity searched (px)")
         ->capture_default_str();
     app->add_option("--window", p.window, "SAD window side (px, odd, 5..21)")
         ->capture_default_str();
-    app->add_option("--threads", p.threads, "Threads for svnav and OpenCV alike")
+    app->add_option("--threads", p.threads, "Threads for svnav and OpenCV alike (count)")
         ->capture_default_str();
     app->add_option("--prefilter", prefilter, "Prefilter: xsobel or normalized")
         ->capture_default_str()
         ->check(CLI::IsMember({"xsobel", "normalized"}));
-    app->add_option("--prefilter-size", p.prefilter_size, "Normalized prefilter window (px)")
+    app->add_option("--prefilter-size", p.prefilter_size,
+                    "Normalized prefilter window side (px, odd, 5..255)")
         ->capture_default_str();
-    app->add_option("--prefilter-cap", p.prefilter_cap, "Prefilter clamp (1..63)")
+    app->add_option("--prefilter-cap", p.prefilter_cap,
+                    "Prefilter clamp (grey levels of the response, 1..63)")
         ->capture_default_str();
-    app->add_option("--texture-threshold", p.texture_threshold, "Minimum window texture")
+    app->add_option("--texture-threshold", p.texture_threshold,
+                    "Minimum window texture: sum over the window of |response - cap| (0 disables)")
         ->capture_default_str();
     app->add_option("--uniqueness-ratio", p.uniqueness_ratio, "Uniqueness margin (percent)")
         ->capture_default_str();
@@ -255,7 +261,8 @@ struct MatchOptions {
     app->add_option("--speckle-range", p.speckle_range,
                     "Speckle filter: max step within a region (px)")
         ->capture_default_str();
-    app->add_flag("--no-subpixel", no_subpixel, "Integer disparities only")->capture_default_str();
+    app->add_flag("--no-subpixel", no_subpixel,
+                  "Integer disparities only (off by default: sub-pixel)");
     app->add_option("--simd", p.simd_target,
                     "Force svnav's SIMD target (e.g. SSSE3, AVX2; empty = best available)")
         ->capture_default_str();
@@ -420,17 +427,18 @@ Runner add_stereo(CLI::App& root) {
   auto args = std::make_shared<StereoArgs>();
   sub->add_option("--left", args->left, "Left image (rectified)")->required();
   sub->add_option("--right", args->right, "Right image (rectified)")->required();
-  sub->add_option("--gt", args->gt, "Ground-truth disparity image of the left view (0 = unknown)");
+  sub->add_option("--gt", args->gt,
+                  "Ground-truth disparity image of the left view, 0 = unknown (none by default)");
   sub->add_option("--gt-scale", args->gt_scale, "Ground truth: disparity px = pixel value / S")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   args->size.add_to(sub);
   args->match.add_to(sub);
-  sub->add_option("--repeat", args->repeat, "Timed runs of each matcher (median reported)")
+  sub->add_option("--repeat", args->repeat, "Timed runs of each matcher, count (median reported)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
-  sub->add_flag("--sgbm", args->sgbm, "Also run OpenCV StereoSGBM (key opencv_sgbm)")
-      ->capture_default_str();
+  sub->add_flag("--sgbm", args->sgbm,
+                "Also run OpenCV StereoSGBM, key opencv_sgbm (off by default)");
   return [args] { return run_stereo(*args); };
 }
 
@@ -452,9 +460,9 @@ Runner add_reproject(CLI::App& root) {
   sub->add_option("--max-depth", args->max_depth_m, "Drop points beyond this depth (m, 0 = keep)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  sub->add_flag("--colour", args->colour, "Also copy the left image's colour into the cloud")
-      ->capture_default_str();
-  sub->add_option("--repeat", args->repeat, "Timed runs of each (median reported)")
+  sub->add_flag("--colour", args->colour,
+                "Also copy the left image's colour into the cloud (off by default)");
+  sub->add_option("--repeat", args->repeat, "Timed runs of each, count (median reported)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
   return [args] { return run_reproject(*args); };

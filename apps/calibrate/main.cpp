@@ -147,14 +147,18 @@ int main(int argc, char** argv) {
 
   cli.add_option("--left", o.left,
                  "Left images: glob ('dir/left*.jpg', quoted), printf pattern ('left%02d.jpg'), "
-                 "directory or list file; several allowed");
-  cli.add_option("--right", o.right, "Right images, same forms, pair for pair with --left");
+                 "directory or list file; several allowed (none by default)");
+  cli.add_option("--right", o.right,
+                 "Right images, same forms, pair for pair with --left (none by default)");
   cli.add_option("--camera", o.camera,
-                 "Live mode: two UVC webcams 'LEFT,RIGHT' by index or device path (0,1)");
-  cli.add_option("--video", o.video,
-                 "Live mode from two recorded videos 'LEFT,RIGHT' instead of cameras");
+                 "Live mode: two UVC webcams 'LEFT,RIGHT' by index or device path, e.g. 0,1 "
+                 "(none by default)");
+  cli.add_option(
+      "--video", o.video,
+      "Live mode from two recorded videos 'LEFT,RIGHT' instead of cameras (none by default)");
   cli.add_option("--check", o.check,
-                 "Evaluate this rig file on --left/--right pairs without recalibrating");
+                 "Evaluate this rig file on --left/--right pairs without recalibrating (none by "
+                 "default)");
   cli.add_option("--board", board, "Chessboard inner corners, COLUMNSxROWS")->capture_default_str();
   cli.add_option("--square", o.board.square_m, "Chessboard square side, metres")
       ->capture_default_str();
@@ -169,12 +173,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cli.add_option("--output", o.output, "Rig calibration YAML to write")->capture_default_str();
   cli.add_option("--report", o.report, "Quality report JSON to write (none by default)");
-  cli.add_option("--ros-dir", o.ros_dir, "Also write ROS camera_info left.yaml/right.yaml here");
+  cli.add_option("--ros-dir", o.ros_dir,
+                 "Also write ROS camera_info left.yaml/right.yaml here (none by default)");
   cli.add_option("--ros-name", o.ros_name, "ROS camera_name prefix (NAME/left, NAME/right)")
       ->capture_default_str();
   cli.add_option("--alpha", o.calib.alpha,
-                 "Rectification scaling: 0 keeps only valid pixels, 1 keeps all source pixels, "
-                 "-1 OpenCV's choice")
+                 "Rectification scaling, 0..1 or -1: 0 keeps only valid pixels, 1 keeps all source "
+                 "pixels, -1 OpenCV's choice")
       ->capture_default_str();
   cli.add_option("--rectify", rectify,
                  "Rectification decision: auto (skip when aligned), always, never")
@@ -184,11 +189,13 @@ int main(int argc, char** argv) {
                  "auto skips rectification below this RMS vertical misalignment, px")
       ->capture_default_str();
   cli.add_option("--radial", o.calib.radial_coefficients,
-                 "Radial distortion coefficients: 1, 2, 3 or 6 (rational model)")
+                 "Number of radial distortion coefficients: 1, 2, 3 or 6 (rational model)")
       ->capture_default_str();
-  cli.add_flag("--no-tangential", no_tangential, "Fix the tangential distortion p1, p2 at 0");
+  cli.add_flag("--no-tangential", no_tangential,
+               "Fix the tangential distortion p1, p2 at 0 (off by default: estimated)");
   cli.add_option("--preview", o.preview,
-                 "Write the rectified first pair side by side with guide lines and corners (PNG)");
+                 "Write the rectified first pair side by side with guide lines and corners (PNG; "
+                 "none by default)");
   cli.add_option("--save-dir", o.save_dir, "Live mode: folder for the accepted pairs")
       ->capture_default_str();
   cli.add_option("--size", size, "Live mode: requested camera frame size, px")
@@ -205,10 +212,11 @@ int main(int argc, char** argv) {
                  "Live mode: reject pairs while the board moves more than this per frame "
                  "(mean corner motion), px; 0 disables")
       ->capture_default_str();
-  cli.add_flag("--show", o.show, "Live mode: show the cameras and detections in a window");
+  cli.add_flag("--show", o.show,
+               "Live mode: show the cameras and detections in a window (off by default)");
   cli.add_option("--make-board", make_board,
                  "Only write a printable PNG of the --board with --square squares at --dpi, "
-                 "then exit");
+                 "then exit (none by default)");
   cli.add_option("--dpi", dpi, "Resolution of the --make-board image, dots per inch")
       ->capture_default_str();
   cli.add_option("--mount-height", o.mount_height_m,
