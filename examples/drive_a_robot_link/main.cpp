@@ -125,6 +125,9 @@ int main(int argc, char** argv) {
   } catch (const svnav::Error& e) {  // bad port, link lost; the firmware watchdog stops motors
     std::cerr << "drive_a_robot_link: " << e.what() << '\n';
     return 1;
+  } catch (const std::exception& e) {  // anything else (out of memory, OpenCV)
+    std::cerr << "drive_a_robot_link: " << e.what() << '\n';
+    return 1;
   }
   return g_interrupted ? 130 : 0;
 }

@@ -76,7 +76,10 @@ int main(int argc, char** argv) {
     std::cout << "decision: " << svnav::to_string(decision.action) << " ("
               << svnav::to_string(decision.reason) << ")\n"
               << "  " << svnav::describe(decision) << '\n';
-  } catch (const std::exception& e) {  // svnav::Error for bad files/sizes; cv::Exception
+  } catch (const svnav::Error& e) {  // unreadable image, bad rig file, size mismatch
+    std::cerr << "obstacle_decision_from_a_pair: " << e.what() << '\n';
+    return 1;
+  } catch (const std::exception& e) {  // e.g. cv::Exception from OpenCV itself
     std::cerr << "obstacle_decision_from_a_pair: " << e.what() << '\n';
     return 1;
   }

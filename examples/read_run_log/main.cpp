@@ -105,6 +105,9 @@ int main(int argc, char** argv) {
   } catch (const svnav::Error& e) {  // not a run directory, garbled manifest, I/O error
     std::cerr << "read_run_log: " << e.what() << '\n';
     return 1;
+  } catch (const std::exception& e) {  // anything else (out of memory, OpenCV)
+    std::cerr << "read_run_log: " << e.what() << '\n';
+    return 1;
   }
   return 0;
 }
