@@ -1,12 +1,13 @@
 // firmware_loop: runs the real encoder and motion firmwares on simulated ATmega328Ps in real
 // time, each behind a pseudo-terminal, and runs a host program against them, so an example
 // that opens serial ports drives "a robot" without hardware.
-//   firmware_loop DIR PROGRAM
+//   firmware_loop DIR PROGRAM [--interrupt]
 // creates DIR/ttyMOTION and DIR/ttyENCODER (symlinks to the ptys), runs
 //   PROGRAM DIR/ttyMOTION DIR/ttyENCODER 1.5 150
 // (drive forward 1.5 s at PWM 150), feeds the encoder inputs from the motor outputs (300 pulses/s
 // at full PWM), and exits 0 when PROGRAM exited 0, both motors ran forward while it drove, the
-// encoder board counted, and the motors are off at the end.
+// encoder board counted, and the motors are off at the end. With --interrupt PROGRAM is asked
+// to drive 30 s and gets SIGINT after 0.5 s of driving: it must stop the motors and exit 130.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,8 +27,9 @@ namespace avrsim = svnav::avrsim;
 using avrsim::Side;
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: firmware_loop DIR PROGRAM\n");
+  const bool interrupt = argc == 4 && std::string(argv[3]) == "--interrupt";
+  if (argc != 3 && !interrupt) {
+    std::fprintf(stderr, "usage: firmware_loop DIR PROGRAM [--interrupt]\n");
     return 2;
   }
   try {
@@ -44,8 +46,8 @@ int main(int argc, char** argv) {
     std::fflush(nullptr);
     const pid_t child = fork();
     if (child == 0) {
-      execl(argv[2], argv[2], pty_mot.path().c_str(), pty_enc.path().c_str(), "1.5", "150",
-            static_cast<char*>(nullptr));
+      execl(argv[2], argv[2], pty_mot.path().c_str(), pty_enc.path().c_str(),
+            interrupt ? "30" : "1.5", "150", static_cast<char*>(nullptr));
       std::perror("exec");
       _exit(127);
     }
@@ -60,7 +62,8 @@ int main(int argc, char** argv) {
     };
     int status = 0, max_pwm[2] = {0, 0};
     bool exited = false;
-    int64_t exit_ns = 0;
+    int64_t exit_ns = 0, driving_since_ns = -1;
+    bool interrupted = false;
     while (!exited || elapsed_ns() < exit_ns + 200'000'000) {  // 200 ms more after the exit
       const int64_t t = elapsed_ns();
       enc.run_until(t);
@@ -69,6 +72,12 @@ int main(int argc, char** argv) {
         const int pwm = mot.motor(side).signed_pwm();
         max_pwm[int(side)] = std::max(max_pwm[int(side)], pwm);
         enc.set_wheel_rate(side, 300.0 * pwm / 255.0);
+      }
+      const bool driving = mot.motor(Side::kLeft).signed_pwm() > 0;
+      if (driving && driving_since_ns < 0) driving_since_ns = t;
+      if (interrupt && !interrupted && driving && t - driving_since_ns > 500'000'000) {
+        kill(child, SIGINT);
+        interrupted = true;
       }
       if (!exited && waitpid(child, &status, WNOHANG) == child) {
         exited = true;
@@ -86,7 +95,8 @@ int main(int argc, char** argv) {
     std::printf("program exit %d; max PWM left %d right %d; encoder pulses %lld; final PWM %d/%d\n",
                 WIFEXITED(status) ? WEXITSTATUS(status) : -1, max_pwm[0], max_pwm[1],
                 static_cast<long long>(pulses), final_left, final_right);
-    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && max_pwm[0] > 0 &&
+    const int expected_exit = interrupt ? 130 : 0;
+    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == expected_exit && max_pwm[0] > 0 &&
                     max_pwm[1] > 0 && pulses > 0 && final_left == 0 && final_right == 0;
     return ok ? 0 : 1;
   } catch (const std::exception& e) {

@@ -160,4 +160,12 @@ if(FIRMWARE_LOOP)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "drive_a_robot_link on the simulated boards failed (${rc})")
   endif()
+  # Ctrl-C while driving: STOP is sent and confirmed, exit code 130.
+  execute_process(COMMAND ${FIRMWARE_LOOP} ${data}/fil ${bin}/drive_a_robot_link/drive_a_robot_link
+                          --interrupt
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e TIMEOUT 120)
+  message(STATUS "$ firmware_loop drive_a_robot_link, SIGINT while driving\n${o}${e}")
+  if(NOT rc EQUAL 0 OR NOT o MATCHES "interrupted: stopped")
+    message(FATAL_ERROR "drive_a_robot_link did not stop on SIGINT (${rc})")
+  endif()
 endif()
