@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
           .count();
     };
     int status = 0, max_pwm[2] = {0, 0};
+    int applied_pwm[2] = {0, 0};  // set_wheel_rate restarts the pulse train: call it on change only
     bool exited = false;
     int64_t exit_ns = 0, driving_since_ns = -1;
     bool interrupted = false;
@@ -71,7 +72,10 @@ int main(int argc, char** argv) {
       for (const Side side : {Side::kLeft, Side::kRight}) {
         const int pwm = mot.motor(side).signed_pwm();
         max_pwm[int(side)] = std::max(max_pwm[int(side)], pwm);
-        enc.set_wheel_rate(side, 300.0 * pwm / 255.0);
+        if (pwm != applied_pwm[int(side)]) {
+          enc.set_wheel_rate(side, 300.0 * pwm / 255.0);
+          applied_pwm[int(side)] = pwm;
+        }
       }
       const bool driving = mot.motor(Side::kLeft).signed_pwm() > 0;
       if (driving && driving_since_ns < 0) driving_since_ns = t;
@@ -96,8 +100,10 @@ int main(int argc, char** argv) {
                 WIFEXITED(status) ? WEXITSTATUS(status) : -1, max_pwm[0], max_pwm[1],
                 static_cast<long long>(pulses), final_left, final_right);
     const int expected_exit = interrupt ? 130 : 0;
+    // 150/255 of 300 pulses/s is 176 pulses/s: 1.5 s of driving gives ~260, 0.5 s ~90.
+    const int64_t min_pulses = interrupt ? 60 : 200;
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == expected_exit && max_pwm[0] > 0 &&
-                    max_pwm[1] > 0 && pulses > 0 && final_left == 0 && final_right == 0;
+                    max_pwm[1] > 0 && pulses >= min_pulses && final_left == 0 && final_right == 0;
     return ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "firmware_loop: %s\n", e.what());
