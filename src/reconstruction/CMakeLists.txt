@@ -1,0 +1,32 @@
+# svnav::reconstruction: per-frame point clouds from disparity maps, PCL filtering (Euclidean
+# clusters, statistical outliers), voxel merge, PLY/PCD I/O and a rendered preview. PCL is a
+# PRIVATE dependency: include/svnav/reconstruction.hpp has no PCL types, so consumers need PCL
+# only to link (svnavConfig.cmake finds it when this component was built).
+find_package(PCL 1.10 QUIET COMPONENTS common io filters segmentation search kdtree)
+if(NOT PCL_FOUND)
+  message(STATUS "PCL not found: svnav::reconstruction and svnav-reconstruct are not built")
+  return()
+endif()
+
+add_library(svnav_reconstruction STATIC
+  cloud_io.cpp
+  cloud_reconstructor.cpp
+  cloud_render.cpp)
+add_library(svnav::reconstruction ALIAS svnav_reconstruction)
+set_target_properties(svnav_reconstruction PROPERTIES EXPORT_NAME reconstruction
+                                                      OUTPUT_NAME svnav_reconstruction
+                                                      POSITION_INDEPENDENT_CODE ON)
+target_include_directories(svnav_reconstruction
+  PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR})
+# PCL's include directories as SYSTEM: its headers are not warning-clean under -Wpedantic.
+target_include_directories(svnav_reconstruction SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(svnav_reconstruction PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(svnav_reconstruction
+  PUBLIC svnav::svnav
+  PRIVATE ${PCL_LIBRARIES})
+svnav_target_defaults(svnav_reconstruction)

@@ -1,0 +1,309 @@
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
+#include <variant>
+
+#include <unistd.h>
+
+#include "sim_run.hpp"
+#include "svnav/error.hpp"
+#include "svnav/reconstruction.hpp"
+#include "svnav/runlog.hpp"
+#include "svnav/sim/sim.hpp"
+#include "svnav/triangulation.hpp"
+
+namespace fs = std::filesystem;
+using namespace svnav;
+
+namespace {
+
+constexpr double kFocal = 550.0, kBaseline = 0.063;
+
+StereoRig test_rig() {
+  return StereoRig::ideal({640, 480}, kFocal, kBaseline);
+}
+
+int16_t disparity16_at(double depth_m) {
+  return static_cast<int16_t>(std::lround(kFocal * kBaseline / depth_m * kDisparityScale));
+}
+
+// A fresh empty directory under the system temp dir, removed at scope exit.
+struct TempDir {
+  fs::path path;
+  explicit TempDir(const std::string& name) {
+    path = fs::temp_directory_path() / ("svnav-recon-" + name + "-" + std::to_string(::getpid()));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+double median(std::vector<double> v) {
+  REQUIRE(!v.empty());
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+TEST_CASE("a fronto-parallel plane lands at its depth in front of the camera mount",
+          "[reconstruction]") {
+  const StereoRig rig = test_rig();
+  CloudReconstructor recon(rig);
+  cv::Mat disparity(480, 640, CV_16S, cv::Scalar(disparity16_at(1.0)));
+  cv::Mat left(480, 640, CV_8UC3, cv::Scalar(10, 20, 30));
+  const FrameCloudStats s = recon.add_frame(disparity, left, Pose2D{});
+  CHECK(s.valid_disparities == 320 * 240);  // stride 2
+  CHECK(s.in_range == 320 * 240);
+  CHECK(s.clusters == 1);
+  CHECK(s.after_clusters == 320 * 240);
+  CHECK(s.after_outliers == s.after_clusters);
+  const ColouredCloud& frame = recon.last_frame();
+  REQUIRE(frame.size() == static_cast<std::size_t>(s.after_outliers));
+  // Camera 0.10 m ahead of the robot origin, 0.20 m up, looking along robot x.
+  const Eigen::Vector3d cam = rig.T_robot_cam.translation();
+  for (std::size_t i = 0; i < frame.size(); i += 97) {
+    CHECK(frame.xyz_m[i].x() == Approx(cam.x() + 1.0).margin(0.003));
+    CHECK(frame.bgr[i] == cv::Vec3b(10, 20, 30));
+    CHECK(frame.range_m[i] >= 1.0 - 0.003);
+  }
+  // The plane spans the field of view: y from about -0.58 to +0.58 m, z 0.2 +- 0.44 m.
+  float y_min = 1e9f, y_max = -1e9f, z_min = 1e9f, z_max = -1e9f;
+  for (const auto& p : frame.xyz_m) {
+    y_min = std::min(y_min, p.y());
+    y_max = std::max(y_max, p.y());
+    z_min = std::min(z_min, p.z());
+    z_max = std::max(z_max, p.z());
+  }
+  CHECK(y_min == Approx(-320.0 / kFocal).margin(0.01));
+  CHECK(y_max == Approx(320.0 / kFocal).margin(0.01));
+  CHECK(z_min == Approx(cam.z() - 240.0 / kFocal).margin(0.01));
+  CHECK(z_max == Approx(cam.z() + 240.0 / kFocal).margin(0.01));
+  // 1 cm voxels over a 1.16 x 0.87 m plane: about 116 * 87 voxels.
+  CHECK(recon.voxel_count() == Approx(116.0 * 87.0).epsilon(0.05));
+  CHECK(s.new_voxels == static_cast<int64_t>(recon.voxel_count()));
+}
+
+TEST_CASE("the robot pose and the camera mount place the cloud in the world", "[reconstruction]") {
+  const StereoRig rig = test_rig();
+  CloudReconstructor recon(rig);
+  const cv::Mat disparity(480, 640, CV_16S, cv::Scalar(disparity16_at(1.5)));
+  const Pose2D pose{1.0, 2.0, kPi / 2};  // facing world +y
+  recon.add_frame(disparity, cv::Mat(), pose);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : recon.last_frame().xyz_m) mean += p.cast<double>();
+  mean /= static_cast<double>(recon.last_frame().size());
+  const Eigen::Vector3d expected =
+      pose.to_isometry() * rig.T_robot_cam * Eigen::Vector3d(0.0, 0.0, 1.5);
+  CHECK((mean - expected).norm() < 0.01);
+  // Grey points without a left image.
+  CHECK(recon.last_frame().bgr.front() == cv::Vec3b(160, 160, 160));
+  // The same frame again adds no voxel; clear() empties the map.
+  const FrameCloudStats again = recon.add_frame(disparity, cv::Mat(), pose);
+  CHECK(again.new_voxels == 0);
+  CHECK(again.map_voxels == static_cast<int64_t>(recon.voxel_count()));
+  recon.clear();
+  CHECK(recon.voxel_count() == 0);
+}
+
+TEST_CASE("points beyond the range and small clusters are dropped", "[reconstruction]") {
+  CloudReconstructor recon(test_rig());
+  cv::Mat disparity(480, 640, CV_16S, cv::Scalar(kInvalidDisparity16));
+  // Left half: a plane at 2.5 m, beyond the default 2 m.
+  disparity(cv::Rect(0, 0, 320, 480)).setTo(disparity16_at(2.5));
+  // Right half: isolated speckles at 0.5 m on the stride grid, and one 20 x 20 px patch.
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> col(170, 310), row(10, 230);
+  for (int i = 0; i < 40; ++i)
+    disparity.at<int16_t>(2 * row(rng), 2 * col(rng)) = disparity16_at(0.5);
+  disparity(cv::Rect(400, 300, 20, 20)).setTo(disparity16_at(0.8));
+  const FrameCloudStats s = recon.add_frame(disparity, cv::Mat(), Pose2D{});
+  CHECK(s.valid_disparities >= 160 * 240 + 100);
+  CHECK(s.in_range <= 40 + 100);  // the speckles (some may coincide) and the patch
+  CHECK(s.in_range >= 100);
+  CHECK(s.clusters_kept == 1);  // the 10 x 10 sampled patch has 100 >= 50 points
+  CHECK(s.after_clusters == 100);
+
+  ReconstructionParams keep_all;
+  keep_all.min_cluster_points = 1;
+  keep_all.max_range_m = 3.0;
+  CloudReconstructor everything(test_rig(), keep_all);
+  const FrameCloudStats e = everything.add_frame(disparity, cv::Mat(), Pose2D{});
+  CHECK(e.in_range == e.valid_disparities);
+  CHECK(e.after_clusters == e.in_range);
+
+  ReconstructionParams sor;
+  sor.remove_outliers = true;
+  sor.min_cluster_points = 1;
+  CloudReconstructor with_sor(test_rig(), sor);
+  const FrameCloudStats o = with_sor.add_frame(disparity, cv::Mat(), Pose2D{});
+  CHECK(o.after_outliers < o.after_clusters);  // the isolated speckles go
+  CHECK(o.after_outliers >= 90);               // the patch stays
+}
+
+TEST_CASE("PLY and PCD files round-trip through PCL's readers", "[reconstruction]") {
+  TempDir dir("io");
+  ColouredCloud cloud;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
+  for (int i = 0; i < 257; ++i) {
+    cloud.xyz_m.emplace_back(u(rng), u(rng), u(rng));
+    cloud.bgr.emplace_back(static_cast<uint8_t>(i), static_cast<uint8_t>(255 - i),
+                           static_cast<uint8_t>(i * 7));
+    cloud.range_m.push_back(0.5f + 0.01f * static_cast<float>(i));
+  }
+  const std::string ply = (dir.path / "cloud.ply").string();
+  const std::string pcd = (dir.path / "cloud.pcd").string();
+  save_cloud_ply(cloud, ply);
+  save_cloud_pcd(cloud, pcd);
+  for (const auto& entry : fs::directory_iterator(dir.path)) {
+    CHECK(entry.path().extension() != ".tmp");  // nothing left behind
+  }
+  for (const std::string& path : {ply, pcd}) {
+    INFO(path);
+    const ColouredCloud back = load_cloud(path);
+    REQUIRE(back.size() == cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      CHECK(back.xyz_m[i] == cloud.xyz_m[i]);
+      CHECK(back.bgr[i] == cloud.bgr[i]);
+    }
+  }
+  const ColouredCloud from_pcd = load_cloud(pcd);
+  REQUIRE(from_pcd.range_m.size() == cloud.size());
+  CHECK(from_pcd.range_m == cloud.range_m);
+  CHECK(load_cloud(ply).range_m.empty());
+  // The PLY header is binary with uchar colours, which every viewer reads.
+  std::ifstream in(ply, std::ios::binary);
+  std::string header((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  header = header.substr(0, header.find("end_header"));
+  CHECK(header.find("format binary_little_endian 1.0") != std::string::npos);
+  CHECK(header.find("property uchar red") != std::string::npos);
+  CHECK(header.find("element camera") == std::string::npos);
+
+  // An empty cloud is a valid file too.
+  save_cloud_pcd(ColouredCloud{}, pcd);
+  CHECK(load_cloud(pcd).empty());
+}
+
+TEST_CASE("the preview shows a top view and a perspective view", "[reconstruction]") {
+  ColouredCloud cloud;
+  for (int i = 0; i < 400; ++i) {
+    for (int k = 0; k < 10; ++k) {
+      cloud.xyz_m.emplace_back(0.01f * static_cast<float>(i), 1.0f, 0.05f * static_cast<float>(k));
+      cloud.bgr.emplace_back(0, 255, 0);
+    }
+  }
+  const std::vector<Pose2D> trajectory{{0, 0, 0}, {1, 0.5, 0.3}};
+  CloudRenderParams params;
+  const cv::Mat image = render_cloud_views(cloud, trajectory, params);
+  REQUIRE(image.type() == CV_8UC3);
+  CHECK(image.cols == 2 * params.view_width_px);
+  CHECK(image.rows == params.view_height_px);
+  cv::Mat green;
+  cv::inRange(image, cv::Scalar(0, 250, 0), cv::Scalar(0, 255, 0), green);
+  CHECK(cv::countNonZero(green(cv::Rect(0, 0, params.view_width_px, image.rows))) > 200);
+  CHECK(cv::countNonZero(
+            green(cv::Rect(params.view_width_px, 0, params.view_width_px, image.rows))) > 200);
+  // An empty cloud still renders (with a note).
+  CHECK(render_cloud_views(ColouredCloud{}, {}, params).size() == image.size());
+}
+
+TEST_CASE("reconstruction rejects bad parameters and inputs", "[reconstruction][badarg]") {
+  auto rejects = [](auto tweak, const char* text) {
+    ReconstructionParams p;
+    tweak(p);
+    CHECK_THROWS_WITH(p.validate(), Catch::Contains(text));
+  };
+  rejects([](auto& p) { p.max_range_m = 0.0; }, "ReconstructionParams.max_range_m");
+  rejects([](auto& p) { p.pixel_stride = 9; }, "ReconstructionParams.pixel_stride");
+  rejects([](auto& p) { p.cluster_tolerance_m = -1.0; }, "cluster_tolerance_m");
+  rejects([](auto& p) { p.min_cluster_points = 0; }, "min_cluster_points");
+  rejects([](auto& p) { p.outlier_neighbours = 1; }, "outlier_neighbours");
+  rejects([](auto& p) { p.outlier_stddev = 0.0; }, "outlier_stddev");
+  rejects([](auto& p) { p.voxel_size_m = 2.0; }, "voxel_size_m");
+  ReconstructionParams bad;
+  bad.voxel_size_m = 0.0;
+  CHECK_THROWS_AS(CloudReconstructor(test_rig(), bad), Error);
+  StereoRig no_q = test_rig();
+  no_q.Q.release();
+  CHECK_THROWS_AS(CloudReconstructor(no_q), Error);
+
+  CloudReconstructor recon(test_rig());
+  CHECK_THROWS_WITH(recon.add_frame(cv::Mat(480, 640, CV_32F, cv::Scalar(1)), cv::Mat(), Pose2D{}),
+                    Catch::Contains("CV_16S"));
+  CHECK_THROWS_WITH(recon.add_frame(cv::Mat(240, 320, CV_16S, cv::Scalar(0)), cv::Mat(), Pose2D{}),
+                    Catch::Contains("320x240"));
+  CHECK_THROWS_WITH(recon.add_frame(cv::Mat(480, 640, CV_16S, cv::Scalar(0)),
+                                    cv::Mat(480, 640, CV_16U), Pose2D{}),
+                    Catch::Contains("left image"));
+  CHECK_THROWS_WITH(load_cloud("/nonexistent/cloud.pcd"), Catch::Contains("no such file"));
+  TempDir dir("bad");
+  const std::string junk = (dir.path / "junk.pcd").string();
+  std::ofstream(junk) << "not a point cloud\n";
+  CHECK_THROWS_WITH(load_cloud(junk), Catch::Contains("not a PCD file"));
+  const std::string junk_ply = (dir.path / "junk.ply").string();
+  std::ofstream(junk_ply) << "ply\nformat ascii 1.0\n";
+  CHECK_THROWS_WITH(load_cloud(junk_ply), Catch::Contains("no end_header"));
+  CHECK_THROWS_WITH(load_cloud((dir.path / "x.xyz").string()), Catch::Contains("no such file"));
+  std::ofstream((dir.path / "x.xyz").string()) << "1 2 3\n";
+  CHECK_THROWS_WITH(load_cloud((dir.path / "x.xyz").string()), Catch::Contains("extension"));
+  CHECK_THROWS_WITH(save_cloud_ply(ColouredCloud{}, "/nonexistent/dir/cloud.ply"),
+                    Catch::Contains("cloud.ply"));
+  CloudRenderParams render;
+  render.view_width_px = 10;
+  CHECK_THROWS_WITH(render.validate(), Catch::Contains("CloudRenderParams.view_width_px"));
+}
+
+TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[reconstruction]") {
+  TempDir dir("simrun");
+  const std::string run = (dir.path / "run").string();
+  test::SimRunOptions options;
+  options.frames = 30;
+  options.forward_frames = 20;
+  const test::SimRunInfo info = test::write_sim_run(run, options);
+  REQUIRE(info.truth.size() == 30);
+
+  RunLogReader reader(run);
+  REQUIRE(reader.manifest().rig.has_value());
+  CloudReconstructor recon(*reader.manifest().rig);
+  RunLogRecord record;
+  int frames = 0;
+  std::vector<double> per_frame_ms;
+  while (reader.next(record)) {
+    if (const auto* f = std::get_if<FrameRecord>(&record)) {
+      const FrameCloudStats s = recon.add_frame(f->disparity_px16, f->left, f->T_world_robot);
+      CHECK(s.after_clusters <= s.in_range);
+      CHECK(s.in_range <= s.valid_disparities);
+      ++frames;
+    }
+  }
+  CHECK(frames == 30);
+  // Odometry drifts little over 30 frames.
+  CHECK(std::hypot(info.odometry.back().x_m - info.truth.back().x_m,
+                   info.odometry.back().y_m - info.truth.back().y_m) < 0.02);
+
+  const sim::GroundTruth truth(sim::resolve_world(options.world));
+  ColouredCloud map;
+  recon.merged_cloud(map);
+  REQUIRE(map.size() > 10000);
+  std::vector<double> near, all;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const double d = truth.distance_to_surface(map.xyz_m[i].cast<double>());
+    all.push_back(d);
+    if (map.range_m[i] <= 1.0) near.push_back(d);
+  }
+  const double median_near = median(near), median_all = median(all);
+  INFO("points " << map.size() << ", within 1 m " << near.size() << ": median distance "
+                 << median_near << " m; all points " << median_all << " m");
+  CHECK(near.size() > 1000);
+  CHECK(median_near <= 0.02);
+  CHECK(median_all <= 0.05);
+}
