@@ -209,6 +209,9 @@ struct MapServerParams {
   double free_thresh = 0.196;     ///< p below this -> free (254, white), in (0, occupied_thresh)
   /// Cells kept around the observed area; -1 keeps the whole grid. >= -1.
   int margin_cells = 10;
+  /// 0: the sonar log-odds alone. > 0: a fused map, where cells with at least this many points
+  /// of the second obstacle layer (e.g. stereo obstacles) are written occupied too. >= 0.
+  int overlay_min_points = 0;
 
   /// Throws Error naming the first field out of range.
   void validate() const;

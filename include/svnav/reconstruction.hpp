@@ -91,7 +91,10 @@ struct FrameCloudStats {
   double cluster_ms = 0.0;          ///< time of cluster extraction, ms
   double outlier_ms = 0.0;          ///< time of outlier removal, ms
   double transform_merge_ms = 0.0;  ///< time of the transform into the world and the merge, ms
-  double total_ms = 0.0;            ///< the whole add_frame call, ms
+  double total_ms = 0.0;            ///< the whole add_frame call (wall clock), ms
+  /// CPU time of the calling thread in add_frame, ms: unlike total_ms, not inflated by other
+  /// processes competing for the core.
+  double cpu_ms = 0.0;
 };
 
 /// Turns disparity maps into a merged, coloured world-frame point map. Keeps its scratch

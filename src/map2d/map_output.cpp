@@ -81,6 +81,8 @@ void MapServerParams::validate() const {
               std::to_string(occupied_thresh));
   require(margin_cells >= -1,
           "MapServerParams.margin_cells must be >= -1, got " + std::to_string(margin_cells));
+  require(overlay_min_points >= 0, "MapServerParams.overlay_min_points must be >= 0, got " +
+                                       std::to_string(overlay_min_points));
 }
 
 MapServerFiles save_map_server(const OccupancyGrid& grid, const std::string& yaml_path,
@@ -106,10 +108,12 @@ MapServerFiles save_map_server(const OccupancyGrid& grid, const std::string& yam
     const int row = rect.y + rect.height - 1 - i;
     const int16_t* L = grid.log_odds().ptr<int16_t>(row);
     const uint8_t* O = grid.observed().ptr<uint8_t>(row);
+    const uint16_t* V = grid.overlay_counts().ptr<uint16_t>(row);
     for (int col = rect.x; col < rect.x + rect.width; ++col) {
       uint8_t v = 205;  // unknown, as map_saver writes it
       if (O[col] && L[col] > occupied) v = 0;
       if (O[col] && L[col] < free) v = 254;
+      if (params.overlay_min_points > 0 && V[col] >= params.overlay_min_points) v = 0;
       *pixel++ = static_cast<char>(v);
     }
   }

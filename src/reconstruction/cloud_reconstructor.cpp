@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <sstream>
 
@@ -24,6 +25,13 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// CPU time of the calling thread, ms.
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 template <typename T>
@@ -152,6 +160,7 @@ void CloudReconstructor::Impl::cluster(FrameCloudStats& stats) {
 FrameCloudStats CloudReconstructor::Impl::add(const cv::Mat& disparity, const cv::Mat& left,
                                               const Eigen::Isometry3d& T_world_cam) {
   const Clock::time_point t0 = Clock::now();
+  const double cpu0 = thread_cpu_ms();
   FrameCloudStats stats;
   require(disparity.type() == CV_16SC1,
           "CloudReconstructor: disparity must be CV_16S (1/16 px), got type " +
@@ -206,6 +215,7 @@ FrameCloudStats CloudReconstructor::Impl::add(const cv::Mat& disparity, const cv
   stats.map_voxels = static_cast<int64_t>(map.size());
   stats.transform_merge_ms = ms_since(t3);
   stats.total_ms = ms_since(t0);
+  stats.cpu_ms = thread_cpu_ms() - cpu0;
   return stats;
 }
 

@@ -4,6 +4,13 @@
 // on every call, so re-filtering a growing map after each frame costs O(map) per frame; a hash
 // of voxel accumulators costs O(frame). PCL's octree centroid containers would work too but keep
 // every raw point alive and average the packed rgb float as a number.
+//
+// Layout: voxels live in 8x8x8 bricks (an open-addressing hash of brick coordinates -> a dense
+// table of voxel indices), the accumulators in one array in creation order. A frame's points
+// arrive in image order, so consecutive points share a brick and the accumulators they touch
+// were created together: memory access stays local. A plain hash per voxel (std::unordered_map,
+// or open addressing over voxel keys) spent most of its time in cache misses: 6-8 ms per frame
+// against about 1 ms for this.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -13,45 +20,78 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <unordered_map>
+#include <memory>
 #include <vector>
 
 #include "svnav/reconstruction.hpp"
 
 namespace svnav {
 
+/// An append-only array in fixed chunks: growing never copies or re-touches what is stored
+/// (a std::vector doubling its 10+ MB of voxels cost page faults and copies on every growth).
+template <typename T, int kChunkBits = 14>
+class ChunkedArray {
+ public:
+  std::size_t size() const { return size_; }
+  T& operator[](std::size_t i) { return chunks_[i >> kChunkBits][i & kMaskIndex]; }
+  const T& operator[](std::size_t i) const { return chunks_[i >> kChunkBits][i & kMaskIndex]; }
+  T& emplace_back() {
+    if ((size_ >> kChunkBits) == chunks_.size()) {
+      chunks_.push_back(std::make_unique<T[]>(std::size_t{1} << kChunkBits));
+    }
+    T& slot = (*this)[size_++];
+    slot = T{};
+    return slot;
+  }
+  /// Forgets the elements; keeps the chunks for reuse.
+  void clear() { size_ = 0; }
+
+ private:
+  static constexpr std::size_t kMaskIndex = (std::size_t{1} << kChunkBits) - 1;
+  std::vector<std::unique_ptr<T[]>> chunks_;
+  std::size_t size_ = 0;
+};
+
 class VoxelMap {
  public:
-  explicit VoxelMap(double voxel_size_m) : inv_size_(1.0 / voxel_size_m) {
-    voxels_.reserve(1 << 16);
-  }
+  explicit VoxelMap(double voxel_size_m) : inv_size_(1.0 / voxel_size_m) { rehash(1 << 12); }
 
   /// Adds a point with colour, observation range and weight (> 0) to its voxel.
   void add(const Eigen::Vector3f& p_m, const cv::Vec3b& bgr, float range_m, float weight) {
     if (!p_m.allFinite()) return;
-    Voxel& v = voxels_[key_of(p_m)];
+    int64_t i[3];
+    for (int a = 0; a < 3; ++a) {
+      i[a] = std::clamp<int64_t>(static_cast<int64_t>(std::floor(p_m[a] * inv_size_)) + kOffset, 0,
+                                 kMask);
+    }
+    Voxel& v = voxel(i);
     v.sum_w += weight;
-    v.sum_wp += weight * p_m.cast<double>();
+    v.sum_wp += static_cast<double>(weight) * p_m.cast<double>();
     for (int c = 0; c < 3; ++c) v.sum_bgr[c] += bgr[c];
     ++v.count;
     v.min_range_m = std::min(v.min_range_m, range_m);
   }
 
   std::size_t size() const { return voxels_.size(); }
-  void clear() { voxels_.clear(); }
+  void clear() {
+    voxels_.clear();
+    bricks_.clear();
+    std::fill(slots_.begin(), slots_.end(), kEmpty);
+    last_brick_key_ = kNoKey;
+  }
 
-  /// One point per voxel, sorted by key so the output does not depend on hash order.
+  /// One point per voxel, sorted by key so the output does not depend on insertion order.
   void extract(ColouredCloud& out) const {
-    std::vector<std::pair<uint64_t, const Voxel*>> order;
-    order.reserve(voxels_.size());
-    for (const auto& kv : voxels_) order.emplace_back(kv.first, &kv.second);
+    std::vector<const Voxel*> order(voxels_.size());
+    // (ChunkedArray elements never move, so pointers stay valid.)
+    for (std::size_t i = 0; i < voxels_.size(); ++i) order[i] = &voxels_[i];
     std::sort(order.begin(), order.end(),
-              [](const auto& a, const auto& b) { return a.first < b.first; });
+              [](const Voxel* a, const Voxel* b) { return a->key < b->key; });
     out.clear();
     out.xyz_m.reserve(order.size());
     out.bgr.reserve(order.size());
     out.range_m.reserve(order.size());
-    for (const auto& [key, v] : order) {
+    for (const Voxel* v : order) {
       out.xyz_m.push_back((v->sum_wp / v->sum_w).cast<float>());
       cv::Vec3b bgr;
       for (int c = 0; c < 3; ++c) {
@@ -63,28 +103,88 @@ class VoxelMap {
   }
 
  private:
+  static constexpr uint32_t kEmpty = 0xFFFFFFFFu;
+  static constexpr uint64_t kNoKey = ~uint64_t{0};
+  // 21 bits per axis (offset binary): +-10 km at 1 cm voxels.
+  static constexpr int64_t kOffset = int64_t{1} << 20;
+  static constexpr int64_t kMask = (int64_t{1} << 21) - 1;
+  static constexpr int kBrickBits = 3;  // 8 voxels per brick edge
+
   struct Voxel {
+    uint64_t key = 0;  // voxel coordinates, 21 bits each (x highest): the output order
     double sum_w = 0.0;
     Eigen::Vector3d sum_wp = Eigen::Vector3d::Zero();
     uint32_t sum_bgr[3] = {0, 0, 0};
     uint32_t count = 0;
     float min_range_m = 1e30f;
   };
-
-  // 21 bits per axis (offset binary): +-10 km at 1 cm voxels.
-  uint64_t key_of(const Eigen::Vector3f& p) const {
-    constexpr int64_t kOffset = int64_t{1} << 20;
-    constexpr int64_t kMask = (int64_t{1} << 21) - 1;
+  struct Brick {
     uint64_t key = 0;
-    for (int a = 0; a < 3; ++a) {
-      const int64_t i = static_cast<int64_t>(std::floor(p[a] * inv_size_)) + kOffset;
-      key = (key << 21) | static_cast<uint64_t>(std::clamp<int64_t>(i, 0, kMask));
+    uint32_t index[1 << (3 * kBrickBits)] = {};  // voxel index per cell, or kEmpty
+  };
+
+  static uint64_t pack(int64_t x, int64_t y, int64_t z) {
+    return (static_cast<uint64_t>(x) << 42) | (static_cast<uint64_t>(y) << 21) |
+           static_cast<uint64_t>(z);
+  }
+
+  std::size_t slot_of(uint64_t key) const {
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_);
+  }
+
+  Brick& brick(uint64_t key) {
+    if (key == last_brick_key_) return bricks_[last_brick_];
+    const std::size_t mask = slots_.size() - 1;
+    std::size_t s = slot_of(key);
+    for (; slots_[s] != kEmpty; s = (s + 1) & mask) {
+      if (bricks_[slots_[s]].key == key) break;
     }
-    return key;
+    if (slots_[s] == kEmpty) {
+      slots_[s] = static_cast<uint32_t>(bricks_.size());
+      Brick& b = bricks_.emplace_back();
+      b.key = key;
+      std::fill(std::begin(b.index), std::end(b.index), kEmpty);
+      const uint32_t created = slots_[s];
+      if (2 * bricks_.size() > slots_.size()) rehash(2 * slots_.size());
+      last_brick_ = created;
+    } else {
+      last_brick_ = slots_[s];
+    }
+    last_brick_key_ = key;
+    return bricks_[last_brick_];
+  }
+
+  Voxel& voxel(const int64_t* i) {
+    constexpr int64_t cell = (int64_t{1} << kBrickBits) - 1;
+    Brick& b = brick(pack(i[0] >> kBrickBits, i[1] >> kBrickBits, i[2] >> kBrickBits));
+    uint32_t& index = b.index[(i[0] & cell) | ((i[1] & cell) << kBrickBits) |
+                              ((i[2] & cell) << (2 * kBrickBits))];
+    if (index == kEmpty) {
+      index = static_cast<uint32_t>(voxels_.size());
+      voxels_.emplace_back().key = pack(i[0], i[1], i[2]);
+    }
+    return voxels_[index];
+  }
+
+  void rehash(std::size_t slots) {
+    slots_.assign(slots, kEmpty);
+    shift_ = 64;
+    for (std::size_t n = slots; n > 1; n >>= 1) --shift_;
+    const std::size_t mask = slots - 1;
+    for (std::size_t b = 0; b < bricks_.size(); ++b) {
+      std::size_t s = slot_of(bricks_[b].key);
+      while (slots_[s] != kEmpty) s = (s + 1) & mask;
+      slots_[s] = static_cast<uint32_t>(b);
+    }
   }
 
   double inv_size_;
-  std::unordered_map<uint64_t, Voxel> voxels_;
+  int shift_ = 48;
+  std::vector<uint32_t> slots_;  // brick hash: index into bricks_, or kEmpty
+  ChunkedArray<Brick, 8> bricks_;
+  ChunkedArray<Voxel> voxels_;
+  uint64_t last_brick_key_ = kNoKey;  // the brick the previous point fell into
+  uint32_t last_brick_ = 0;
 };
 
 }  // namespace svnav

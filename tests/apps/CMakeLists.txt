@@ -7,3 +7,28 @@ foreach(app svnav-calibrate svnav-drive svnav-reconstruct svnav-bench)
   set_tests_properties("apps/${app} --help" PROPERTIES LABELS "apps;unit"
                        PASS_REGULAR_EXPRESSION "Usage:")
 endforeach()
+
+# svnav-reconstruct and svnav-bench map on a short simulated run written by make_sim_run
+# (tests/reconstruction): outputs, report, scores against the ground truth, Open3D/PCL interop,
+# map_server keys, errors, truncated logs, Ctrl-C.
+if(TARGET svnav::reconstruction)
+  set(_recon_tools --reconstruct $<TARGET_FILE:svnav-reconstruct> --bench $<TARGET_FILE:svnav-bench>
+                   --make-run $<TARGET_FILE:make_sim_run> --work ${CMAKE_CURRENT_BINARY_DIR}/reconstruct)
+  set(_recon_script ${CMAKE_CURRENT_SOURCE_DIR}/reconstruct_cli.py)
+  foreach(case make-run reconstruct score interop map-yaml errors truncated interrupt)
+    set(name "apps/svnav-reconstruct ${case}")
+    add_test(NAME "${name}" COMMAND /usr/bin/python3 ${_recon_script} ${case} ${_recon_tools})
+    set_tests_properties("${name}" PROPERTIES LABELS "apps;sim" TIMEOUT 300)
+    if(case STREQUAL "make-run")
+      set_tests_properties("${name}" PROPERTIES FIXTURES_SETUP svnav_recon_run)
+    elseif(case STREQUAL "reconstruct")
+      set_tests_properties("${name}" PROPERTIES FIXTURES_SETUP svnav_recon_out
+                                                FIXTURES_REQUIRED svnav_recon_run)
+    elseif(case MATCHES "score|interop|map-yaml")
+      set_tests_properties("${name}" PROPERTIES FIXTURES_REQUIRED "svnav_recon_run;svnav_recon_out")
+    else()
+      set_tests_properties("${name}" PROPERTIES FIXTURES_REQUIRED svnav_recon_run)
+    endif()
+  endforeach()
+  set_tests_properties("apps/svnav-reconstruct interop" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+endif()

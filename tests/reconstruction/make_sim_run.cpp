@@ -1,5 +1,7 @@
-// make_sim_run RUN_DIR [FRAMES] [WORLD] [FORWARD_FRAMES]: writes a short simulated run directory
-// (sim_run.hpp) for the command-line tests and for measuring svnav-reconstruct by hand.
+// make_sim_run RUN_DIR [DURATION_S=6] [FRAME_HZ=10] [PATH=spin|wander] [WORLD=office]: writes a
+// simulated run directory (sim_run.hpp) for the command-line tests and for measuring
+// svnav-reconstruct by hand. STATUS records (sonar) at 20 Hz.
+#include <cmath>
 #include <cstdlib>
 #include <exception>
 #include <iostream>
@@ -8,17 +10,30 @@
 #include "sim_run.hpp"
 
 int main(int argc, char** argv) {
-  if (argc < 2 || argc > 5) {
-    std::cerr << "usage: make_sim_run RUN_DIR [FRAMES=60] [WORLD=office] [FORWARD_FRAMES=25]\n";
+  if (argc < 2 || argc > 6) {
+    std::cerr << "usage: make_sim_run RUN_DIR [DURATION_S=6] [FRAME_HZ=10] [spin|wander] "
+                 "[WORLD=office]\n";
     return 2;
   }
   svnav::test::SimRunOptions options;
-  if (argc > 2) options.frames = std::atoi(argv[2]);
-  if (argc > 3) options.world = argv[3];
-  if (argc > 4) options.forward_frames = std::atoi(argv[4]);
+  if (argc > 2) options.duration_s = std::atof(argv[2]);
+  if (argc > 3) options.frame_rate_hz = std::atof(argv[3]);
+  if (argc > 4) {
+    const std::string path = argv[4];
+    if (path != "spin" && path != "wander") {
+      std::cerr << "make_sim_run: path must be spin or wander\n";
+      return 2;
+    }
+    options.path =
+        path == "wander" ? svnav::test::SimPath::kWander : svnav::test::SimPath::kForwardThenSpin;
+  }
+  if (argc > 5) options.world = argv[5];
   try {
     const auto info = svnav::test::write_sim_run(argv[1], options);
-    std::cout << argv[1] << ": " << info.truth.size() << " frames\n";
+    const auto& a = info.odometry.back();
+    const auto& b = info.truth.back();
+    std::cout << argv[1] << ": " << info.truth.size() << " frames; final odometry error "
+              << std::hypot(a.x_m - b.x_m, a.y_m - b.y_m) << " m\n";
   } catch (const std::exception& e) {
     std::cerr << "make_sim_run: " << e.what() << '\n';
     return 1;

@@ -2,8 +2,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "svnav/error.hpp"
 #include "svnav/matcher.hpp"
@@ -14,11 +17,44 @@
 
 namespace svnav::test {
 
+namespace {
+
+// Sonar-driven wandering (SimPath::kWander): forward until something is near, then turn on the
+// spot away from the nearer side until the way ahead is clear.
+class Wander {
+ public:
+  std::pair<sim::MotorDriverInput, sim::MotorDriverInput> step(const std::array<double, 3>& r,
+                                                               int64_t t_ns) {
+    const double left = r[0], centre = r[1], right = r[2];
+    if (!turning_ && (centre < 0.45 || left < 0.35 || right < 0.35)) {
+      turning_ = true;
+      turn_left_ = right < left;
+      since_ns_ = t_ns;
+    } else if (turning_ && t_ns - since_ns_ > 600'000'000 && centre > 0.9 && left > 0.5 &&
+               right > 0.5) {
+      turning_ = false;
+    }
+    const sim::MotorDriverInput fwd{255, false}, back{255, true};
+    if (!turning_) return {fwd, fwd};
+    return turn_left_ ? std::make_pair(back, fwd) : std::make_pair(fwd, back);
+  }
+  bool turning() const { return turning_; }
+  bool turning_left() const { return turn_left_; }
+
+ private:
+  bool turning_ = false, turn_left_ = true;
+  int64_t since_ns_ = 0;
+};
+
+}  // namespace
+
 SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& options) {
+  require(options.duration_s > 0.0 && options.frame_rate_hz > 0.0 && options.status_rate_hz >= 0.0,
+          "SimRunOptions: duration and rates must be positive");
   sim::SimParams sim_params;
   sim_params.seed = options.seed;
   sim::Simulator sim(sim::resolve_world(options.world), sim_params);
-  sim::SimStereoSource camera(sim, {10.0, true, true, options.frames});
+  sim::SimStereoSource camera(sim, {options.frame_rate_hz, true, false, -1});
   const StereoRig rig = sim::true_rig(sim_params.camera);
 
   // Horopter over 0.3..2 m, as svnav-drive sets the matcher up.
@@ -47,7 +83,8 @@ SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& option
                                         {"right_gain", cam.right_gain}}},
                                       {"physics_step_ns", sim_params.physics_step_ns}};
   const nlohmann::json config = {{"mode", "sim"},
-                                 {"frame_rate_hz", 10.0},
+                                 {"frame_rate_hz", options.frame_rate_hz},
+                                 {"status_rate_hz", options.status_rate_hz},
                                  {"matcher",
                                   {{"min_disparity", matcher_params.min_disparity},
                                    {"num_disparities", matcher_params.num_disparities}}},
@@ -64,31 +101,66 @@ SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& option
   odometry_params.use_compass = false;
   Odometry odometry(odometry_params, sim.true_pose());
 
+  // Control ticks at the status rate (or the frame rate without status records); a frame is
+  // taken at the first tick at or after its time.
+  const double tick_hz = std::max(options.status_rate_hz, options.frame_rate_hz);
+  const int64_t tick_ns = static_cast<int64_t>(std::llround(1e9 / tick_hz));
+  const int64_t frame_ns = static_cast<int64_t>(std::llround(1e9 / options.frame_rate_hz));
+  const int64_t status_ns = options.status_rate_hz > 0
+                                ? static_cast<int64_t>(std::llround(1e9 / options.status_rate_hz))
+                                : 0;
+  const int64_t end_ns = static_cast<int64_t>(std::llround(options.duration_s * 1e9));
   SimRunInfo info;
   StereoFrame frame;
   FrameRecord record;
+  Wander wander;
+  std::array<double, 3> ranges{9, 9, 9};
+  std::array<int32_t, 3> sonar_mm{};
+  int64_t next_frame_ns = 0, next_status_ns = 0;
   const sim::MotorDriverInput full{255, false}, back{255, true};
-  for (int k = 0; k < options.frames; ++k) {
-    if (k == 0) sim.set_motor_inputs(full, full);
-    if (k == options.forward_frames) sim.set_motor_inputs(back, full);
-    if (!camera.read(frame)) break;
+  for (int64_t t = 0; t < end_ns; t += tick_ns) {
+    sim.advance_to(t);
     const sim::EncoderState& enc = sim.encoders();
-    odometry.update_ticks(frame.stamp_ns, static_cast<int32_t>(enc.ticks[0]),
+    odometry.update_ticks(sim.time_ns(), static_cast<int32_t>(enc.ticks[0]),
                           static_cast<int32_t>(enc.ticks[1]));
+    for (int i = 0; i < 3; ++i) {
+      const sim::SonarReading s = sim.sonar(i);
+      ranges[i] = s.echo ? s.range_m : 9.0;
+      sonar_mm[i] = s.echo ? static_cast<int32_t>(std::lround(s.range_m * 1000.0)) : kSonarNoEchoMm;
+    }
+    if (status_ns > 0 && t >= next_status_ns) {
+      next_status_ns += status_ns;
+      StatusRecord status;
+      status.host_stamp_ns = sim.time_ns();
+      status.board_time_ms = static_cast<uint32_t>(sim.time_ns() / 1'000'000);
+      status.board = 2;
+      status.sonar_mm = sonar_mm;
+      status.heading_rad = sim.true_pose().theta_rad;
+      log.append(status);
+    }
+    Action action;
+    if (options.path == SimPath::kWander) {
+      const auto motors = wander.step(ranges, t);
+      sim.set_motor_inputs(motors.first, motors.second);
+      action = !wander.turning() ? Action::Forward
+                                 : (wander.turning_left() ? Action::TurnLeft : Action::TurnRight);
+    } else {
+      const bool forward = static_cast<double>(t) * 1e-9 < options.forward_s;
+      sim.set_motor_inputs(forward ? full : back, full);
+      action = forward ? Action::Forward : Action::TurnLeft;
+    }
+    if (t < next_frame_ns) continue;
+    next_frame_ns += frame_ns;
+    if (!camera.read(frame)) break;
     matcher.compute(frame.left, frame.right, record.disparity_px16);
     record.stamp_ns = frame.stamp_ns;
     record.sequence = frame.sequence;
     record.T_world_robot = odometry.pose();
     record.pose_covariance = odometry.covariance();
-    const Action action = k < options.forward_frames ? Action::Forward : Action::TurnLeft;
     record.decision_code = static_cast<int>(action);
     record.decision_name = to_string(action);
     record.decision_reason = "fixture path";
-    for (int i = 0; i < 3; ++i) {
-      const sim::SonarReading s = sim.sonar(i);
-      record.sonar_mm[i] =
-          s.echo ? static_cast<int32_t>(std::lround(s.range_m * 1000.0)) : kSonarNoEchoMm;
-    }
+    record.sonar_mm = sonar_mm;
     record.cliff_flags = 0;
     record.left = frame.left;
     log.append(record);

@@ -12,12 +12,25 @@
 
 namespace svnav::test {
 
+/// How the rover moves.
+enum class SimPath {
+  /// Straight ahead at full duty for forward_s, then turning on the spot (counter-clockwise).
+  kForwardThenSpin,
+  /// Sonar-driven wandering: forward until the centre sonar reads < 0.45 m or a side sonar
+  /// < 0.35 m, then turn on the spot away from the nearer side until the way is clear (the
+  /// paper's behaviour without the stereo part), so the rover explores the room.
+  kWander,
+};
+
 struct SimRunOptions {
   std::string world = "office";  ///< built-in world name or world file
-  int frames = 60;               ///< frames at 10 Hz (simulated time)
-  /// Frames of driving straight ahead at full duty before the rover turns on the spot
-  /// (counter-clockwise) for the rest of the run.
-  int forward_frames = 25;
+  double duration_s = 6.0;       ///< simulated time, s
+  double frame_rate_hz = 10.0;   ///< camera frames (frame records), Hz
+  /// STATUS records (sonar) per second, as the motion board sends them (every 50 ms); 0 = none,
+  /// the sonar is then only in the frame records.
+  double status_rate_hz = 20.0;
+  SimPath path = SimPath::kForwardThenSpin;
+  double forward_s = 2.5;  ///< kForwardThenSpin: time driving straight, s
   uint64_t seed = 1;
 };
 

@@ -266,8 +266,8 @@ TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[
   TempDir dir("simrun");
   const std::string run = (dir.path / "run").string();
   test::SimRunOptions options;
-  options.frames = 30;
-  options.forward_frames = 20;
+  options.duration_s = 3.0;
+  options.forward_s = 2.0;
   const test::SimRunInfo info = test::write_sim_run(run, options);
   REQUIRE(info.truth.size() == 30);
 

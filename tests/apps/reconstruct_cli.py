@@ -1,0 +1,226 @@
+#!/usr/bin/python3
+"""Command-line tests of svnav-reconstruct and svnav-bench map on a short simulated run.
+
+reconstruct_cli.py CASE --reconstruct EXE --bench EXE --make-run EXE --work DIR
+CASE is one of: make-run, reconstruct, score, interop, map-yaml, errors, truncated, interrupt.
+"""
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+
+def run(cmd, **kw):
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, **kw)
+
+
+def check(cond, what):
+    if not cond:
+        print("FAILED:", what)
+        sys.exit(1)
+    print("ok:", what)
+
+
+def case_make_run(t):
+    run_dir = os.path.join(t["work"], "run")
+    shutil.rmtree(t["work"], ignore_errors=True)
+    os.makedirs(t["work"])
+    # 30 s of sonar-driven wandering in the office, frames at 2 Hz, STATUS (sonar) at 20 Hz.
+    p = run([t["make_run"], run_dir, "30", "2", "wander", "office"])
+    print(p.stdout, p.stderr)
+    check(p.returncode == 0, "make_sim_run wrote the run")
+
+
+def reconstruct(t, run_dir, out_dir, *extra):
+    return run([t["reconstruct"], run_dir, "-o", out_dir, *extra])
+
+
+def case_reconstruct(t):
+    run_dir, out_dir = os.path.join(t["work"], "run"), os.path.join(t["work"], "out")
+    shutil.rmtree(out_dir, ignore_errors=True)
+    p = reconstruct(t, run_dir, out_dir)
+    print(p.stdout, p.stderr)
+    check(p.returncode == 0, "svnav-reconstruct exits 0")
+    check("\r" not in p.stdout and "[#" not in p.stdout, "no progress bar when stdout is a pipe")
+    for name in ["cloud.ply", "cloud.pcd", "cloud.png", "map.pgm", "map.yaml", "map.png",
+                 "map_fused.pgm", "map_fused.yaml", "report.json"]:
+        check(os.path.getsize(os.path.join(out_dir, name)) > 0, name + " written")
+    check(not [f for f in os.listdir(out_dir) if f.endswith(".tmp")], "no temporary files left")
+    r = json.load(open(os.path.join(out_dir, "report.json")))
+    print(json.dumps(r["timing_ms"], indent=1))
+    check(r["frames_read"] == 60 and r["frames_3d"] == 60, "60 frames read and reconstructed")
+    check(r["status_records_read"] == 600, "600 STATUS records read")
+    check(r["log"]["truncated_records_skipped"] == 0 and r["log"]["closed_cleanly"],
+          "clean log reported as clean")
+    check(r["map2d"]["sonar_source"] == "status" and r["map2d"]["sonar_updates"] == 600,
+          "2D map from the 600 STATUS records")
+    pts = r["points"]
+    check(pts["valid_disparities"] >= pts["in_range"] >= pts["after_clusters"]
+          >= pts["after_outliers"] > 0, "points shrink through the filters")
+    check(0 < pts["merged_voxels"] < pts["after_outliers"], "voxel merge reduces the points")
+    for key in ["cloud_per_frame", "map2d_per_sonar_reading", "map2d_per_frame_of_3_readings"]:
+        s = r["timing_ms"][key]
+        check(s["count"] > 0 and 0 < s["median"] <= s["p95"], key + " timing has median <= p95")
+    for key in ["cloud_ply", "cloud_pcd", "cloud_png", "map_yaml", "map_pgm", "map_png", "report"]:
+        check(os.path.exists(r["outputs"][key]), "report lists " + key)
+    check(r["map2d"]["stereo_obstacle_cells"] > 0, "stereo obstacle layer has cells")
+
+
+def case_score(t):
+    run_dir, out_dir = os.path.join(t["work"], "run"), os.path.join(t["work"], "out")
+    p = run([t["bench"], "map", run_dir, out_dir])
+    print(p.stdout, p.stderr)
+    check(p.returncode == 0, "svnav-bench map exits 0")
+    s = json.loads(p.stdout)
+    near = s["cloud"]["near"]
+    check(near["points"] > 1000, "enough points within 1 m of the camera")
+    check(near["median_distance_m"] <= 0.02, "median distance to the true surface <= 2 cm")
+    sonar, fused = s["map2d"]["mapped"]["iou"], s["map2d_fused"]["mapped"]["iou"]
+    print("2D occupied-cell IoU over the mapped floor plan: sonar %.3f, sonar + stereo %.3f "
+          "(target 0.8, not reached: see docs/reconstruction.md)" % (sonar, fused))
+    # Regression floors from measured values (sonar 0.27-0.31, fused 0.47-0.60 on such runs).
+    check(sonar >= 0.2, "sonar map IoU >= 0.2")
+    check(fused >= 0.4 and fused > sonar + 0.1, "the stereo layer raises the IoU")
+    check(s["map2d"]["floor_plan"]["iou"] <= sonar, "whole-floor-plan IoU is not above it")
+
+
+def case_interop(t):
+    out_dir = os.path.join(t["work"], "out")
+    r = json.load(open(os.path.join(out_dir, "report.json")))
+    n = r["points"]["merged_voxels"]
+    try:
+        import open3d  # noqa: F401
+    except ImportError:
+        print("SKIPPED: python3-open3d is not installed (scripts/install-deps.sh); "
+              "Open3D interop not tested")
+        return
+    code = ("import open3d as o3d, numpy as np, sys\n"
+            "for f in sys.argv[1:]:\n"
+            "    c = o3d.io.read_point_cloud(f)\n"
+            "    p, col = np.asarray(c.points), np.asarray(c.colors)\n"
+            "    print(f, len(p), len(col), float(col.mean()))\n")
+    p = run(["/usr/bin/python3", "-c", code, os.path.join(out_dir, "cloud.ply"),
+             os.path.join(out_dir, "cloud.pcd")])
+    print(p.stdout, p.stderr)
+    check(p.returncode == 0, "Open3D reads both files")
+    lines = [l.split() for l in p.stdout.strip().splitlines()]
+    for f, points, colours, mean in lines:
+        check(int(points) == n and int(colours) == n, f + ": Open3D sees %d points with colour" % n)
+        check(0.05 < float(mean) < 0.95, f + ": colours are not all black or white")
+
+
+def case_map_yaml(t):
+    out_dir = os.path.join(t["work"], "out")
+    lines = [l for l in open(os.path.join(out_dir, "map.yaml")).read().splitlines() if l.strip()]
+    keys = [l.split(":", 1)[0].strip() for l in lines if not l.startswith("#")]
+    required = ["image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"]
+    for k in required:
+        check(k in keys, "map.yaml has key " + k)
+    check(set(keys) <= set(required + ["mode"]), "map.yaml has only map_server keys: %s" % keys)
+    vals = dict(l.split(":", 1) for l in lines if not l.startswith("#"))
+    check(vals["image"].strip() == "map.pgm", "image is the relative PGM name")
+    check(abs(float(vals["resolution"]) - 0.05) < 1e-9, "resolution 0.05")
+    origin = json.loads(vals["origin"])
+    check(len(origin) == 3, "origin is [x, y, yaw]")
+    with open(os.path.join(out_dir, "map.pgm"), "rb") as f:
+        check(f.read(2) == b"P5", "map.pgm is a binary PGM")
+
+
+def case_errors(t):
+    work = t["work"]
+    run_dir = os.path.join(work, "run")
+    out = os.path.join(work, "out-err")
+
+    def fails(args, text, what):
+        p = reconstruct(t, *args)
+        print(p.stderr.strip())
+        check(p.returncode != 0 and text in p.stderr, what)
+        check(not os.path.exists(os.path.join(out, "report.json")), what + ": nothing written")
+
+    fails([os.path.join(work, "nope"), out], "does not exist", "missing run directory")
+    plain = os.path.join(work, "plain-dir")
+    os.makedirs(plain, exist_ok=True)
+    fails([plain, out], "not a svnav run directory", "directory without a manifest")
+    garbled = os.path.join(work, "garbled")
+    shutil.rmtree(garbled, ignore_errors=True)
+    shutil.copytree(run_dir, garbled)
+    with open(os.path.join(garbled, "manifest.json"), "w") as f:
+        f.write('{"format": "svnav-runlog", "format_ver')
+    fails([garbled, out], "manifest.json", "unreadable manifest")
+    nocal = os.path.join(work, "nocal")
+    shutil.rmtree(nocal, ignore_errors=True)
+    shutil.copytree(run_dir, nocal)
+    m = json.load(open(os.path.join(nocal, "manifest.json")))
+    m["rig_yaml"], m["rig_file"] = None, None
+    json.dump(m, open(os.path.join(nocal, "manifest.json"), "w"))
+    os.remove(os.path.join(nocal, "rig.yaml"))
+    fails([nocal, out], "no stereo calibration", "run without calibration")
+    p = reconstruct(t, nocal, out, "--no-cloud")
+    check(p.returncode == 0 and os.path.exists(os.path.join(out, "map.yaml"))
+          and not os.path.exists(os.path.join(out, "cloud.ply")),
+          "--no-cloud builds the 2D map of a run without calibration")
+    shutil.rmtree(out)
+    fails([run_dir, out, "--voxel", "0"], "voxel_size_m", "bad parameter named")
+    fails([run_dir, out, "--pose", "gps"], "--pose", "bad pose source named")
+
+
+def case_truncated(t):
+    work = t["work"]
+    cut = os.path.join(work, "cut")
+    shutil.rmtree(cut, ignore_errors=True)
+    shutil.copytree(os.path.join(work, "run"), cut)
+    records = os.path.join(cut, "records.svlog")
+    size = os.path.getsize(records)
+    os.truncate(records, size - 60000)  # end record, last truth event and part of a frame
+    out = os.path.join(work, "out-cut")
+    shutil.rmtree(out, ignore_errors=True)
+    p = reconstruct(t, cut, out)
+    print(p.stdout, p.stderr)
+    check(p.returncode == 0, "a truncated log is reconstructed")
+    check("truncated" in p.stderr, "the truncation is reported on stderr")
+    r = json.load(open(os.path.join(out, "report.json")))
+    check(r["log"]["truncated_records_skipped"] == 1 and r["log"]["tail"] is not None,
+          "report.json records the damaged tail")
+    check(not r["log"]["closed_cleanly"], "report.json says the log was not closed")
+    check(55 <= r["frames_read"] < 60, "frames up to the last complete record (%d)"
+          % r["frames_read"])
+    check(r["frames_3d"] == r["frames_read"], "every complete frame is reconstructed")
+
+
+def case_interrupt(t):
+    work = t["work"]
+    out = os.path.join(work, "out-int")
+    shutil.rmtree(out, ignore_errors=True)
+    p = subprocess.Popen([t["reconstruct"], os.path.join(work, "run"), "-o", out,
+                          "--outlier-removal"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    time.sleep(1.5)  # past the dynamic loading of PCL/VTK, into the reconstruction
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=120)
+    print(stdout, stderr, "exit code", p.returncode)
+    if p.returncode == 0:
+        print("note: the run finished before the signal arrived")
+    elif p.returncode == -signal.SIGINT:
+        print("note: the signal arrived before main() installed its handler")
+    else:
+        check(p.returncode == 130 and "interrupted" in stderr, "Ctrl-C exits 130 with a message")
+    leftovers = [f for f in os.listdir(out) if f.endswith(".tmp")] if os.path.isdir(out) else []
+    check(not leftovers, "no temporary files after Ctrl-C")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("case")
+    for key in ["reconstruct", "bench", "make-run", "work"]:
+        ap.add_argument("--" + key, required=True)
+    a = ap.parse_args()
+    t = {"reconstruct": a.reconstruct, "bench": a.bench, "make_run": a.make_run, "work": a.work}
+    globals()["case_" + a.case.replace("-", "_")](t)
+
+
+if __name__ == "__main__":
+    main()
