@@ -54,19 +54,26 @@ class ChunkedArray {
 
 class VoxelMap {
  public:
-  explicit VoxelMap(double voxel_size_m) : inv_size_(1.0 / voxel_size_m) { rehash(1 << 12); }
+  explicit VoxelMap(double voxel_size_m) : size_(voxel_size_m), inv_size_(1.0 / voxel_size_m) {
+    rehash(1 << 12);
+  }
 
   /// Adds a point with colour, observation range and weight (> 0) to its voxel.
   void add(const Eigen::Vector3f& p_m, const cv::Vec3b& bgr, float range_m, float weight) {
     if (!p_m.allFinite()) return;
     int64_t i[3];
+    Eigen::Vector3f in_voxel;  // position relative to the voxel's corner, in [0, size)
     for (int a = 0; a < 3; ++a) {
-      i[a] = std::clamp<int64_t>(static_cast<int64_t>(std::floor(p_m[a] * inv_size_)) + kOffset, 0,
-                                 kMask);
+      // floor() without the libm call (baseline x86-64 has no rounding instruction).
+      const double x = p_m[a] * inv_size_;
+      const auto t = static_cast<int64_t>(x);
+      const int64_t f = t - (x < static_cast<double>(t));
+      i[a] = std::clamp<int64_t>(f + kOffset, 0, kMask);
+      in_voxel[a] = static_cast<float>((x - static_cast<double>(f)) * size_);
     }
     Voxel& v = voxel(i);
     v.sum_w += weight;
-    v.sum_wp += static_cast<double>(weight) * p_m.cast<double>();
+    v.sum_wp += weight * in_voxel;
     for (int c = 0; c < 3; ++c) v.sum_bgr[c] += bgr[c];
     ++v.count;
     v.min_range_m = std::min(v.min_range_m, range_m);
@@ -92,7 +99,11 @@ class VoxelMap {
     out.bgr.reserve(order.size());
     out.range_m.reserve(order.size());
     for (const Voxel* v : order) {
-      out.xyz_m.push_back((v->sum_wp / v->sum_w).cast<float>());
+      const auto axis = [&](int shift) {
+        return static_cast<double>(static_cast<int64_t>((v->key >> shift) & kMask) - kOffset);
+      };
+      const Eigen::Vector3d corner(axis(42), axis(21), axis(0));
+      out.xyz_m.push_back((corner * size_ + (v->sum_wp / v->sum_w).cast<double>()).cast<float>());
       cv::Vec3b bgr;
       for (int c = 0; c < 3; ++c) {
         bgr[c] = static_cast<uint8_t>((v->sum_bgr[c] + v->count / 2) / v->count);
@@ -112,8 +123,11 @@ class VoxelMap {
 
   struct Voxel {
     uint64_t key = 0;  // voxel coordinates, 21 bits each (x highest): the output order
-    double sum_w = 0.0;
-    Eigen::Vector3d sum_wp = Eigen::Vector3d::Zero();
+    // Single precision keeps a voxel at 40 bytes (the merge is bound by memory traffic). The
+    // sums are of positions relative to the voxel's corner (below one voxel edge), so their
+    // rounding stays far below a micrometre.
+    float sum_w = 0.0f;
+    Eigen::Vector3f sum_wp = Eigen::Vector3f::Zero();
     uint32_t sum_bgr[3] = {0, 0, 0};
     uint32_t count = 0;
     float min_range_m = 1e30f;
@@ -178,6 +192,7 @@ class VoxelMap {
     }
   }
 
+  double size_;
   double inv_size_;
   int shift_ = 48;
   std::vector<uint32_t> slots_;  // brick hash: index into bricks_, or kEmpty

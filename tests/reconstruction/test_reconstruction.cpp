@@ -10,8 +10,11 @@
 
 #include <unistd.h>
 
+#include <opencv2/imgcodecs.hpp>
 #include "sim_run.hpp"
+
 #include "svnav/error.hpp"
+#include "svnav/map2d.hpp"
 #include "svnav/reconstruction.hpp"
 #include "svnav/runlog.hpp"
 #include "svnav/sim/sim.hpp"
@@ -306,4 +309,30 @@ TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[
   CHECK(near.size() > 1000);
   CHECK(median_near <= 0.02);
   CHECK(median_all <= 0.05);
+}
+
+TEST_CASE("the fused map writes stereo obstacle cells occupied", "[reconstruction][map2d]") {
+  TempDir dir("fused");
+  OccupancyGrid grid;
+  grid.integrate(Pose2D{}, 1, 1.0);       // centre sonar: free cone, echo arc at 1.15 m
+  grid.add_overlay_point({0.6, 0.0}, 5);  // inside the free cone
+  grid.add_overlay_point({0.6, 0.3}, 1);  // too few points
+  MapServerParams fused;
+  fused.overlay_min_points = 3;
+  const std::string sonar_yaml = (dir.path / "map.yaml").string();
+  const std::string fused_yaml = (dir.path / "map_fused.yaml").string();
+  save_map_server(grid, sonar_yaml);
+  save_map_server(grid, fused_yaml, fused);
+  const cv::Mat sonar = cv::imread((dir.path / "map.pgm").string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat both = cv::imread((dir.path / "map_fused.pgm").string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(!sonar.empty());
+  REQUIRE(both.size() == sonar.size());
+  const auto cell = grid.cell_at({0.6, 0.0});
+  REQUIRE(cell.has_value());
+  CHECK(grid.probability(cell->y, cell->x) < 0.5);  // the sonar says free there
+  // Exactly the overlay cell with 5 points turns occupied; the one with 1 point does not.
+  CHECK(cv::countNonZero(both == 0) == cv::countNonZero(sonar == 0) + 1);
+  CHECK(cv::countNonZero(both != sonar) == 1);
+  fused.overlay_min_points = -1;
+  CHECK_THROWS_WITH(fused.validate(), Catch::Contains("MapServerParams.overlay_min_points"));
 }
