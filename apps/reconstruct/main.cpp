@@ -479,7 +479,7 @@ int main(int argc, char** argv) {
   cli.add_option("--sonar-hit", sm.log_odds_hit, "2D: log-odds added at an echo on the beam axis")
       ->capture_default_str();
   cli.add_option("--sonar-hit-full-range", sm.hit_full_range_m,
-                 "2D: echoes up to this range get the full hit, farther ones hit * range/this, m")
+                 "2D: echoes up to this range get the full hit, farther ones hit * this / range, m")
       ->capture_default_str();
   cli.add_option("--sonar-miss", sm.log_odds_miss, "2D: log-odds added to free cells (< 0)")
       ->capture_default_str();
