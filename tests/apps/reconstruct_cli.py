@@ -165,6 +165,17 @@ def case_errors(t):
           "--no-cloud builds the 2D map of a run without calibration")
     shutil.rmtree(out)
     fails([run_dir, out, "--voxel", "0"], "voxel_size_m", "bad parameter named")
+    # The scorer needs a simulated run.
+    real = os.path.join(work, "not-sim")
+    shutil.rmtree(real, ignore_errors=True)
+    shutil.copytree(run_dir, real)
+    m = json.load(open(os.path.join(real, "manifest.json")))
+    del m["sections"]["sim"]
+    json.dump(m, open(os.path.join(real, "manifest.json"), "w"))
+    p = run([t["bench"], "map", real, out])
+    print(p.stderr.strip())
+    check(p.returncode != 0 and "not a simulated run" in p.stderr,
+          "svnav-bench map refuses a run without ground truth")
     fails([run_dir, out, "--pose", "gps"], "--pose", "bad pose source named")
 
 
