@@ -161,6 +161,9 @@ int reconstruct(const Options& opt) {
                  "--obstacle-min-height must be below --obstacle-max-height");
   svnav::require(opt.obstacle_min_points >= 1, "--obstacle-min-points must be >= 1");
 
+  svnav::require(!fs::exists(opt.out_dir) || fs::is_directory(opt.out_dir),
+                 opt.out_dir + ": exists and is not a directory");
+
   // ---- pass 1: poses and sonar; errors about the run directory surface here ----
   const svnav::app::RunSummary run = svnav::app::read_run_summary(opt.run_dir);
   const bool want_cloud = !opt.no_cloud;
@@ -282,7 +285,10 @@ int reconstruct(const Options& opt) {
   }
 
   // ---- outputs ----
-  fs::create_directories(opt.out_dir);
+  std::error_code mkdir_error;
+  fs::create_directories(opt.out_dir, mkdir_error);
+  svnav::require(!mkdir_error, opt.out_dir + ": cannot create the output directory (" +
+                                   mkdir_error.message() + ")");
   const fs::path out(opt.out_dir);
   json outputs = json::object();
   auto publish = [&](const char* key, const fs::path& path, const auto& write) {
@@ -403,16 +409,18 @@ int reconstruct(const Options& opt) {
   report["outputs"]["report"] = (out / "report.json").string();
   write_text_file(out / "report.json", report.dump(2) + "\n");
 
+  auto median_of = [&](const char* key) {
+    const json& t = report["timing_ms"][key];
+    return t.is_object() ? t.value("median", 0.0) : 0.0;
+  };
   std::cout << "frames read: " << run.frames.size() << (stats.tail ? " (log truncated)" : "")
             << "\n";
   if (recon) {
-    std::cout << "cloud: " << cloud.size() << " points; 3D median "
-              << report["timing_ms"]["cloud_per_frame"].value("median", 0.0) << " ms/frame ("
-              << report["timing_ms"]["cloud_per_frame_cpu"].value("median", 0.0) << " ms CPU)\n";
+    std::cout << "cloud: " << cloud.size() << " points; 3D median " << median_of("cloud_per_frame")
+              << " ms/frame (" << median_of("cloud_per_frame_cpu") << " ms CPU)\n";
   }
   std::cout << "map: " << grid.readings() << " sonar readings; 2D median "
-            << report["timing_ms"]["map2d_per_frame_of_3_readings"].value("median", 0.0)
-            << " ms per update of 3 readings\n";
+            << median_of("map2d_per_frame_of_3_readings") << " ms per update of 3 readings\n";
   std::cout << "wrote " << (out / "report.json").string() << "\n";
   return 0;
 }

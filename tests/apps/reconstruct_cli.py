@@ -200,6 +200,18 @@ def case_truncated(t):
     check(55 <= r["frames_read"] < 60, "frames up to the last complete record (%d)"
           % r["frames_read"])
     check(r["frames_3d"] == r["frames_read"], "every complete frame is reconstructed")
+    # Nothing but the file header left: an empty cloud, no map, still a report.
+    os.truncate(records, 16)
+    shutil.rmtree(out)
+    p = reconstruct(t, cut, out)
+    print(p.stdout, p.stderr)
+    r = json.load(open(os.path.join(out, "report.json")))
+    check(p.returncode == 0 and r["frames_read"] == 0 and r["points"]["merged_voxels"] == 0,
+          "a log without records gives an empty cloud and a report")
+    check(not os.path.exists(os.path.join(out, "map.yaml")) and "no 2D map" in p.stderr,
+          "no map without sonar readings, and a warning")
+    p = reconstruct(t, cut, records)
+    check(p.returncode == 1 and "not a directory" in p.stderr, "an output path that is a file")
 
 
 def case_interrupt(t):
