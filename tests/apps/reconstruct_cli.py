@@ -35,6 +35,18 @@ def case_make_run(t):
     check(p.returncode == 0, "make_sim_run wrote the run")
 
 
+def copy_run(src, dst, copy_records=False):
+    """A copy of run directory src whose records file is a symbolic link unless copy_records
+    (runs are tens of MB)."""
+    shutil.rmtree(dst, ignore_errors=True)
+    os.makedirs(dst)
+    for name in os.listdir(src):
+        if name == "records.svlog" and not copy_records:
+            os.symlink(os.path.join(src, name), os.path.join(dst, name))
+        else:
+            shutil.copy(os.path.join(src, name), os.path.join(dst, name))
+
+
 def reconstruct(t, run_dir, out_dir, *extra):
     return run([t["reconstruct"], run_dir, "-o", out_dir, *extra])
 
@@ -146,14 +158,12 @@ def case_errors(t):
     os.makedirs(plain, exist_ok=True)
     fails([plain, out], "not a svnav run directory", "directory without a manifest")
     garbled = os.path.join(work, "garbled")
-    shutil.rmtree(garbled, ignore_errors=True)
-    shutil.copytree(run_dir, garbled)
+    copy_run(run_dir, garbled)
     with open(os.path.join(garbled, "manifest.json"), "w") as f:
         f.write('{"format": "svnav-runlog", "format_ver')
     fails([garbled, out], "manifest.json", "unreadable manifest")
     nocal = os.path.join(work, "nocal")
-    shutil.rmtree(nocal, ignore_errors=True)
-    shutil.copytree(run_dir, nocal)
+    copy_run(run_dir, nocal)
     m = json.load(open(os.path.join(nocal, "manifest.json")))
     m["rig_yaml"], m["rig_file"] = None, None
     json.dump(m, open(os.path.join(nocal, "manifest.json"), "w"))
@@ -167,8 +177,7 @@ def case_errors(t):
     fails([run_dir, out, "--voxel", "0"], "voxel_size_m", "bad parameter named")
     # The scorer needs a simulated run.
     real = os.path.join(work, "not-sim")
-    shutil.rmtree(real, ignore_errors=True)
-    shutil.copytree(run_dir, real)
+    copy_run(run_dir, real)
     m = json.load(open(os.path.join(real, "manifest.json")))
     del m["sections"]["sim"]
     json.dump(m, open(os.path.join(real, "manifest.json"), "w"))
@@ -182,8 +191,7 @@ def case_errors(t):
 def case_truncated(t):
     work = t["work"]
     cut = os.path.join(work, "cut")
-    shutil.rmtree(cut, ignore_errors=True)
-    shutil.copytree(os.path.join(work, "run"), cut)
+    copy_run(os.path.join(work, "run"), cut, copy_records=True)
     records = os.path.join(cut, "records.svlog")
     size = os.path.getsize(records)
     os.truncate(records, size - 60000)  # end record, last truth event and part of a frame
