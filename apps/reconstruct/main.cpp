@@ -207,8 +207,23 @@ int reconstruct(const Options& opt) {
   svnav::require(
       opt.sonar_source == "auto" || opt.sonar_source == "frames" || opt.sonar_source == "status",
       "--sonar-source must be auto, frames or status, got '" + opt.sonar_source + "'");
-  const bool from_status =
+  const auto max_gap_ns = static_cast<int64_t>(opt.max_pose_gap_s * 1e9);
+  bool from_status =
       opt.sonar_source == "status" || (opt.sonar_source == "auto" && !run.status.empty());
+  if (from_status && opt.sonar_source == "auto") {
+    // STATUS stamps on another clock than the frames (or far from every frame) cannot be
+    // placed; then the frame records' own sonar readings are the better source.
+    std::size_t placed = 0;
+    for (const auto& st : run.status) {
+      placed += svnav::app::pose_at(run.frames, poses, st.host_stamp_ns, max_gap_ns).has_value();
+    }
+    if (2 * placed < run.status.size()) {
+      std::cerr << "svnav-reconstruct: warning: only " << placed << " of " << run.status.size()
+                << " STATUS records lie within --max-pose-gap of a frame; using the frame "
+                   "records' sonar readings\n";
+      from_status = false;
+    }
+  }
   int64_t sonar_updates = 0, sonar_without_pose = 0;
   auto integrate = [&](const svnav::Pose2D& pose, const std::array<int32_t, 3>& sonar_mm) {
     const Clock::time_point t_frame = Clock::now();
@@ -222,7 +237,6 @@ int reconstruct(const Options& opt) {
     ++sonar_updates;
   };
   if (from_status) {
-    const auto max_gap_ns = static_cast<int64_t>(opt.max_pose_gap_s * 1e9);
     for (std::size_t i = 0; i < run.status.size() && !g_interrupted; ++i) {
       const auto pose =
           svnav::app::pose_at(run.frames, poses, run.status[i].host_stamp_ns, max_gap_ns);
