@@ -145,25 +145,40 @@ OccupancyRaster region_of(const sim::OccupancyGrid& truth, const OccupancyRaster
   return region;
 }
 
-// Comparison image on the truth lattice, top row = highest y: scored region grey, true occupied
-// cells blue, map occupied cells red, both magenta.
+// Comparison image on the truth lattice, top row = highest y, as the score counts the cells
+// (tolerance `t`): scored region grey; inside it true cells matched by the map magenta, true
+// cells missed (false negatives) blue, map cells without a true cell near (false positives) red,
+// map cells near a true cell but not on one pink; outside it true cells dark blue, map cells
+// dark red.
 void write_comparison(const std::string& path, const OccupancyRaster& predicted,
-                      const OccupancyRaster& truth, const OccupancyRaster& region) {
+                      const OccupancyRaster& truth, const OccupancyRaster& region, int t) {
+  cv::Mat P = cv::Mat::zeros(truth.cells.size(), CV_8UC1);
+  for (int r = 0; r < truth.cells.rows; ++r) {
+    for (int c = 0; c < truth.cells.cols; ++c) {
+      const Eigen::Vector2d centre =
+          truth.origin_m + truth.resolution_m * Eigen::Vector2d(c + 0.5, r + 0.5);
+      if (set_at(predicted, centre)) P.at<uint8_t>(r, c) = 255;
+    }
+  }
+  const cv::Mat T = truth.cells != 0, R = region.cells != 0;
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, {2 * t + 1, 2 * t + 1});
+  cv::Mat P_near, T_near;
+  cv::dilate(P & R, P_near, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::dilate(T & R, T_near, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::Mat image(truth.cells.size(), CV_8UC3, cv::Scalar(40, 40, 40));
   for (int r = 0; r < truth.cells.rows; ++r) {
     for (int c = 0; c < truth.cells.cols; ++c) {
       cv::Vec3b& px = image.at<cv::Vec3b>(truth.cells.rows - 1 - r, c);
-      if (region.cells.at<uint8_t>(r, c)) px = {120, 120, 120};
-      const Eigen::Vector2d centre =
-          truth.origin_m + truth.resolution_m * Eigen::Vector2d(c + 0.5, r + 0.5);
-      const bool pred = set_at(predicted, centre);
-      const bool tru = truth.cells.at<uint8_t>(r, c) != 0;
-      if (pred && tru) {
-        px = {255, 0, 255};
-      } else if (pred) {
-        px = {0, 0, 255};
+      const bool in = R.at<uint8_t>(r, c), pred = P.at<uint8_t>(r, c), tru = T.at<uint8_t>(r, c);
+      if (in) px = {120, 120, 120};
+      if (in && tru) {
+        px = P_near.at<uint8_t>(r, c) ? cv::Vec3b(255, 0, 255) : cv::Vec3b(255, 120, 0);
+      } else if (in && pred) {
+        px = T_near.at<uint8_t>(r, c) ? cv::Vec3b(200, 150, 255) : cv::Vec3b(0, 0, 255);
       } else if (tru) {
-        px = {255, 120, 0};
+        px = {120, 60, 0};
+      } else if (pred) {
+        px = {0, 0, 120};
       }
     }
   }
@@ -212,7 +227,7 @@ json score_map(const fs::path& yaml, const sim::GroundTruth& truth, const MapOpt
   const IoUScore in_plan =
       occupied_iou(map.occupied, true_occupied, opt.tolerance_cells, &floor_plan);
   if (!comparison_png.empty())
-    write_comparison(comparison_png, map.occupied, true_occupied, mapped);
+    write_comparison(comparison_png, map.occupied, true_occupied, mapped, opt.tolerance_cells);
   return {{"map", yaml.string()},
           {"resolution_m", map.occupied.resolution_m},
           {"tolerance_cells", opt.tolerance_cells},
@@ -298,8 +313,9 @@ Runner add_map(CLI::App& root) {
                   "2D: IoU match tolerance (Chebyshev distance), cells")
       ->capture_default_str();
   sub->add_option("--comparison-png", opt->comparison_png,
-                  "2D: also write comparison images (truth blue, map red, both magenta, scored "
-                  "region grey) to this path and fused_<name> next to it (default: none)");
+                  "2D: also write comparison images (scored region grey; in it matched true "
+                  "cells magenta, missed blue, false map cells red, map cells next to a true one "
+                  "pink) to this path and fused_<name> next to it (default: none)");
   return [opt] { return score(*opt); };
 }
 

@@ -7,14 +7,18 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -51,7 +55,10 @@ struct Options {
   std::string sonar_mounts = "auto";
   std::string sonar_source = "auto";
   svnav::SonarModelParams sonar_model;
+  svnav::PointLayerParams point_layer;
   double max_pose_gap_s = 1.0;
+  double sonar_update_distance_m = 0.05;
+  double sonar_update_angle_deg = 5.0;
   double obstacle_min_height_m = 0.03;
   double obstacle_max_height_m = 0.35;
   int obstacle_min_points = 3;
@@ -202,6 +209,10 @@ int reconstruct(const Options& opt) {
   grid_params.resolution_m = opt.resolution_m;
   grid_params.mounts = parse_mounts(opt.sonar_mounts, run.simulated);
   grid_params.sonar = opt.sonar_model;
+  grid_params.points = opt.point_layer;
+  grid_params.points.obstacle_min_height_m = opt.obstacle_min_height_m;
+  grid_params.points.obstacle_max_height_m = opt.obstacle_max_height_m;
+  grid_params.points.min_points = opt.obstacle_min_points;
   svnav::OccupancyGrid grid(grid_params);
   Timing per_reading, per_sonar_frame;
   svnav::require(
@@ -224,10 +235,28 @@ int reconstruct(const Options& opt) {
       from_status = false;
     }
   }
-  int64_t sonar_updates = 0, sonar_without_pose = 0;
+  int64_t sonar_updates = 0, sonar_without_pose = 0, sonar_repeats_skipped = 0;
+  // Readings repeated from (almost) the same pose are not independent evidence: integrating
+  // each of them would make one echo's whole arc look certain. A sensor's reading is used only
+  // after the robot moved --sonar-update-distance or turned --sonar-update-angle since that
+  // sensor's last used reading (or when its range changed by more than one cell).
+  std::array<std::optional<std::pair<svnav::Pose2D, int32_t>>, 3> last_used;
+  const double update_angle_rad = svnav::deg_to_rad(opt.sonar_update_angle_deg);
   auto integrate = [&](const svnav::Pose2D& pose, const std::array<int32_t, 3>& sonar_mm) {
     const Clock::time_point t_frame = Clock::now();
     for (std::size_t s = 0; s < 3; ++s) {
+      if (const auto& last = last_used[s]) {
+        const svnav::Pose2D& q = last->first;
+        const bool moved =
+            std::hypot(pose.x_m - q.x_m, pose.y_m - q.y_m) >= opt.sonar_update_distance_m ||
+            std::abs(svnav::wrap_angle(pose.theta_rad - q.theta_rad)) >= update_angle_rad ||
+            std::abs(sonar_mm[s] - last->second) > opt.resolution_m * 1000.0;
+        if (!moved) {
+          ++sonar_repeats_skipped;
+          continue;
+        }
+      }
+      last_used[s] = std::make_pair(pose, sonar_mm[s]);
       const Clock::time_point t0 = Clock::now();
       // 0 mm = no echo: integrate() treats range <= 0 as clear-only.
       grid.integrate(pose, s, sonar_mm[s] / 1000.0);
@@ -256,7 +285,7 @@ int reconstruct(const Options& opt) {
   std::optional<svnav::CloudReconstructor> recon;
   if (want_cloud) recon.emplace(*run.manifest.rig, opt.recon);
   Timing per_frame_3d, per_frame_3d_cpu, stage_reproject, stage_cluster, stage_outliers,
-      stage_merge;
+      stage_merge, per_point_frame;
   json points = {{"valid_disparities", 0}, {"in_range", 0},       {"clusters", 0},
                  {"clusters_kept", 0},     {"after_clusters", 0}, {"after_outliers", 0}};
   int64_t frames_3d = 0, frames_without_images = 0;
@@ -275,6 +304,9 @@ int reconstruct(const Options& opt) {
         continue;
       }
       const svnav::FrameCloudStats s = recon->add_frame(f->disparity_px16, f->left, pose);
+      const Clock::time_point t_points = Clock::now();
+      grid.integrate_points(recon->last_frame().xyz_m);
+      per_point_frame.add(ms_since(t_points));
       ++frames_3d;
       per_frame_3d.add(s.total_ms);
       per_frame_3d_cpu.add(s.cpu_ms);
@@ -334,6 +366,7 @@ int reconstruct(const Options& opt) {
                 {"sonar_source", from_status ? "status" : "frames"},
                 {"sonar_updates", sonar_updates},
                 {"sonar_updates_without_pose", sonar_without_pose},
+                {"sonar_repeats_skipped", sonar_repeats_skipped},
                 {"readings", grid.readings()}};
   if (!grid.empty()) {
     svnav::MapRenderParams render;
@@ -344,7 +377,7 @@ int reconstruct(const Options& opt) {
     });
     if (recon) {
       svnav::MapServerParams fused;
-      fused.overlay_min_points = opt.obstacle_min_points;
+      fused.fuse_point_layer = true;
       publish("map_fused_yaml", out / "map_fused.yaml", [&](const std::string& p) {
         outputs["map_fused_pgm"] = svnav::save_map_server(grid, p, fused).pgm_path;
       });
@@ -397,6 +430,8 @@ int reconstruct(const Options& opt) {
                    {"resolution_m", opt.resolution_m},
                    {"sonar_source", opt.sonar_source},
                    {"max_pose_gap_s", opt.max_pose_gap_s},
+                   {"sonar_update_distance_m", opt.sonar_update_distance_m},
+                   {"sonar_update_angle_deg", opt.sonar_update_angle_deg},
                    {"sonar_model",
                     {{"beam_deg", svnav::rad_to_deg(opt.sonar_model.beam_width_rad)},
                      {"max_range_m", opt.sonar_model.max_range_m},
@@ -406,7 +441,13 @@ int reconstruct(const Options& opt) {
                      {"log_odds_miss", opt.sonar_model.log_odds_miss}}},
                    {"obstacle_min_height_m", opt.obstacle_min_height_m},
                    {"obstacle_max_height_m", opt.obstacle_max_height_m},
-                   {"obstacle_min_points", opt.obstacle_min_points}}},
+                   {"obstacle_min_points", opt.obstacle_min_points},
+                   {"stereo_layer",
+                    {{"floor_max_height_m", opt.point_layer.floor_max_height_m},
+                     {"log_odds_hit", opt.point_layer.log_odds_hit},
+                     {"log_odds_miss", opt.point_layer.log_odds_miss},
+                     {"log_odds_min", opt.point_layer.log_odds_min},
+                     {"log_odds_max", opt.point_layer.log_odds_max}}}}},
                  {"points", recon ? points : json(nullptr)},
                  {"timing_ms",
                   {{"cloud_per_frame", per_frame_3d.summary()},
@@ -417,7 +458,8 @@ int reconstruct(const Options& opt) {
                      {"outliers", stage_outliers.summary()},
                      {"transform_merge", stage_merge.summary()}}},
                    {"map2d_per_sonar_reading", per_reading.summary()},
-                   {"map2d_per_frame_of_3_readings", per_sonar_frame.summary()}}},
+                   {"map2d_per_frame_of_3_readings", per_sonar_frame.summary()},
+                   {"map2d_per_stereo_frame", per_point_frame.summary()}}},
                  {"map2d", map2d},
                  {"outputs", outputs}};
   report["outputs"]["report"] = (out / "report.json").string();
@@ -505,6 +547,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cli.add_option("--sonar-miss", sm.log_odds_miss, "2D: log-odds added to free cells (< 0)")
       ->capture_default_str();
+  cli.add_option("--sonar-update-distance", opt.sonar_update_distance_m,
+                 "2D: a sensor's reading is used after the robot moved this far since its last "
+                 "used one (or turned --sonar-update-angle, or the range changed), m; 0 = all")
+      ->capture_default_str();
+  cli.add_option("--sonar-update-angle", opt.sonar_update_angle_deg,
+                 "2D: ... or turned this much, deg")
+      ->capture_default_str();
   cli.add_option("--max-pose-gap", opt.max_pose_gap_s,
                  "2D: status readings farther than this from a frame pose are skipped, s")
       ->capture_default_str();
@@ -516,6 +565,16 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cli.add_option("--obstacle-min-points", opt.obstacle_min_points,
                  "2D stereo layer: cloud points a cell needs to be drawn, points")
+      ->capture_default_str();
+  svnav::PointLayerParams& pl = opt.point_layer;
+  cli.add_option("--stereo-floor-height", pl.floor_max_height_m,
+                 "2D stereo layer: cloud points within this of the floor mark their cell free, m")
+      ->capture_default_str();
+  cli.add_option("--stereo-hit", pl.log_odds_hit,
+                 "2D stereo layer: log-odds added per frame to a cell with obstacle points")
+      ->capture_default_str();
+  cli.add_option("--stereo-miss", pl.log_odds_miss,
+                 "2D stereo layer: log-odds added per frame to a cell with only floor points (< 0)")
       ->capture_default_str();
   cli.add_flag("--no-progress", opt.no_progress,
                "No progress bar (it is shown only when stdout is a terminal anyway)");

@@ -52,9 +52,11 @@ struct SonarModelParams {
   double min_range_m = 0.02;                 ///< closer echoes count as echoes at this range
   double max_range_m = 4.0;                  ///< readings at or beyond this are "no echo"
   /// How far a no-echo reading clears, metres, in (0, max_range_m]. An HC-SR04 also reports no
-  /// echo when the surface in the beam is glancing (the sound is reflected away), so clearing
-  /// the whole 4 m erases real walls; 1 m keeps the near field clean without that damage.
-  double no_echo_clear_range_m = 1.0;
+  /// echo when the surface in the beam is glancing (beyond ~40 deg the sound is reflected
+  /// away: specular), so a no-echo reading says little about what lies ahead; clearing the
+  /// whole 4 m (or even 1 m) erases the walls a rover drives along. 0.3 m keeps the bumper zone
+  /// clear (measured best on simulated office runs, docs/reconstruction.md).
+  double no_echo_clear_range_m = 0.3;
   /// Depth of the occupied arc, metres (> 0); at least one cell is used (resolution_m).
   double hit_thickness_m = 0.05;
   double log_odds_hit = 0.85;  ///< added to arc cells on the beam axis (> 0; 0.85 = p 0.70)
@@ -62,11 +64,35 @@ struct SonarModelParams {
   /// off quadratically with the bearing off the axis (echoes come mostly from near the axis).
   double hit_edge_weight = 0.5;
   /// Echoes up to this range get the full hit, metres (> 0); farther ones get
-  /// log_odds_hit * hit_full_range_m / range (the arc, and the doubt, grow with range).
-  double hit_full_range_m = 0.5;
+  /// log_odds_hit * hit_full_range_m / range: one echo comes from one point of the arc, and the
+  /// arc's cells grow with range, so the evidence per cell shrinks with it (Moravec/Elfes).
+  double hit_full_range_m = 1.5;
   double log_odds_miss = -0.4;  ///< added to free cells (< 0; -0.4 = p 0.40)
   double log_odds_min = -2.0;   ///< lower clamp (< 0), keeps cells able to change again
   double log_odds_max = 3.5;    ///< upper clamp (> 0)
+
+  /// Throws Error naming the first field out of range.
+  void validate() const;
+};
+
+/// Inverse model of the point layer (OccupancyGrid::integrate_points): one frame of 3D points
+/// (e.g. a stereo frame's filtered cloud, world frame) is binned into cells. A cell with at
+/// least min_points points between obstacle_min_height_m and obstacle_max_height_m gets
+/// log_odds_hit; a cell without any of those but with at least min_points floor points
+/// (|z| <= floor_max_height_m: the camera saw the floor there, so nothing in the robot's height
+/// band stood in front of it) gets log_odds_miss. Each cell is updated at most once per frame,
+/// so a mismatch in one frame is outvoted by the frames that see the floor there.
+struct PointLayerParams {
+  double obstacle_min_height_m = 0.03;  ///< lowest obstacle point, m above the floor (> floor)
+  double obstacle_max_height_m = 0.35;  ///< highest obstacle point (robot height), m
+  double floor_max_height_m = 0.02;     ///< |z| up to this is floor, m, in (0, obstacle_min]
+  int min_points = 3;                   ///< points a cell needs in one frame, >= 1
+  double log_odds_hit = 1.0;            ///< added to obstacle cells (> 0)
+  /// Added to floor cells (< 0). Weaker than the hit: a cell half floor, half wall face (the
+  /// wall's points missing in one frame) must not lose the wall.
+  double log_odds_miss = -0.25;
+  double log_odds_min = -3.0;  ///< lower clamp of the layer (< 0)
+  double log_odds_max = 4.0;   ///< upper clamp of the layer (> 0)
 
   /// Throws Error naming the first field out of range.
   void validate() const;
@@ -76,6 +102,7 @@ struct SonarModelParams {
 struct OccupancyGridParams {
   double resolution_m = 0.05;  ///< cell size, metres, in [0.005, 1]
   SonarModelParams sonar;      ///< the cone model
+  PointLayerParams points;     ///< the point (stereo) layer's model
   /// Sensor mounts; readings are passed in this order. 1..16 sensors.
   std::vector<SonarMount> mounts = default_sonar_mounts();
   double growth_margin_m = 2.0;  ///< extra space added when the grid grows, metres (>= 0)
@@ -159,6 +186,12 @@ class OccupancyGrid {
   /// Adds `count` points to the overlay cell containing p_world_m.
   void add_overlay_point(const Eigen::Vector2d& p_world_m, int count = 1);
 
+  /// Integrates one frame of 3D points (world frame, metres; z up from the floor) into the
+  /// point layer, a second log-odds layer next to the sonar's (model: PointLayerParams).
+  /// Non-finite points are ignored; the grid grows to contain the others. Allocation-free
+  /// after warm-up.
+  void integrate_points(const std::vector<Eigen::Vector3f>& points_world_m);
+
   const OccupancyGridParams& params() const { return params_; }
   double resolution_m() const { return params_.resolution_m; }
   /// Corner (min x, min y) of cell (0, 0), metres; a multiple of resolution_m.
@@ -172,6 +205,13 @@ class OccupancyGrid {
   const cv::Mat& observed() const { return observed_; }
   /// Overlay point counts per cell, CV_16UC1 (saturating).
   const cv::Mat& overlay_counts() const { return overlay_; }
+  /// Point-layer log-odds * kLogOddsScale per cell, CV_16SC1 (0 = no evidence).
+  const cv::Mat& point_log_odds() const { return point_log_odds_; }
+  /// 1 where a point frame updated the cell, CV_8UC1.
+  const cv::Mat& point_observed() const { return point_observed_; }
+  /// Fused log-odds * kLogOddsScale: sonar + point layer (the sensors' evidence is independent,
+  /// so log-odds add), CV_32SC1, written into `out`.
+  void fused_log_odds(cv::Mat& out) const;
   /// Occupancy probability of a cell, 1 - 1 / (1 + exp(log-odds)). 0.5 when never observed.
   double probability(int row, int col) const;
   /// The cell containing a world point, as (x = col, y = row), or nullopt outside the grid.
@@ -199,6 +239,10 @@ class OccupancyGrid {
   cv::Mat log_odds_;                                // CV_16SC1
   cv::Mat observed_;                                // CV_8UC1
   cv::Mat overlay_;                                 // CV_16UC1
+  cv::Mat point_log_odds_;                          // CV_16SC1
+  cv::Mat point_observed_;                          // CV_8UC1
+  cv::Mat point_counts_;                            // CV_16UC2 scratch: obstacle, floor points
+  std::vector<cv::Point> point_touched_;            // scratch: cells with counts this frame
   int16_t hit_ = 0, miss_ = 0, min_ = 0, max_ = 0;  // scaled log-odds
   int64_t readings_ = 0;
 };
@@ -209,9 +253,12 @@ struct MapServerParams {
   double free_thresh = 0.196;     ///< p below this -> free (254, white), in (0, occupied_thresh)
   /// Cells kept around the observed area; -1 keeps the whole grid. >= -1.
   int margin_cells = 10;
-  /// 0: the sonar log-odds alone. > 0: a fused map, where cells with at least this many points
-  /// of the second obstacle layer (e.g. stereo obstacles) are written occupied too. >= 0.
+  /// 0: the sonar log-odds alone. > 0: cells with at least this many overlay points are
+  /// written occupied too. >= 0.
   int overlay_min_points = 0;
+  /// true: the fused map, sonar + point-layer log-odds (OccupancyGrid::fused_log_odds), known
+  /// where either layer observed the cell. false: the sonar layer alone.
+  bool fuse_point_layer = false;
 
   /// Throws Error naming the first field out of range.
   void validate() const;

@@ -103,11 +103,20 @@ MapServerFiles save_map_server(const OccupancyGrid& grid, const std::string& yam
   const std::size_t header = pgm.size();
   pgm.resize(header + static_cast<std::size_t>(rect.area()));
   char* pixel = pgm.data() + header;
+  // The log-odds written: the sonar layer, or the sum of both layers (known where either is).
+  cv::Mat log_odds, observed;
+  if (params.fuse_point_layer) {
+    grid.fused_log_odds(log_odds);
+    observed = grid.observed() | grid.point_observed();
+  } else {
+    grid.log_odds().convertTo(log_odds, CV_32S);
+    observed = grid.observed();
+  }
   // Image rows run from the highest y down (map_server's convention).
   for (int i = 0; i < rect.height; ++i) {
     const int row = rect.y + rect.height - 1 - i;
-    const int16_t* L = grid.log_odds().ptr<int16_t>(row);
-    const uint8_t* O = grid.observed().ptr<uint8_t>(row);
+    const int32_t* L = log_odds.ptr<int32_t>(row);
+    const uint8_t* O = observed.ptr<uint8_t>(row);
     const uint16_t* V = grid.overlay_counts().ptr<uint16_t>(row);
     for (int col = rect.x; col < rect.x + rect.width; ++col) {
       uint8_t v = 205;  // unknown, as map_saver writes it

@@ -82,10 +82,31 @@ void SonarModelParams::validate() const {
           "SonarModelParams.log_odds_max must be in (0, 30], got " + num(log_odds_max));
 }
 
+void PointLayerParams::validate() const {
+  require(finite(obstacle_min_height_m) && finite(obstacle_max_height_m) &&
+              obstacle_max_height_m > obstacle_min_height_m,
+          "PointLayerParams.obstacle_max_height_m must be above obstacle_min_height_m, got " +
+              num(obstacle_min_height_m) + " and " + num(obstacle_max_height_m));
+  require(floor_max_height_m > 0.0 && floor_max_height_m <= obstacle_min_height_m,
+          "PointLayerParams.floor_max_height_m must be in (0, obstacle_min_height_m], got " +
+              num(floor_max_height_m));
+  require(min_points >= 1,
+          "PointLayerParams.min_points must be >= 1, got " + std::to_string(min_points));
+  require(log_odds_hit > 0.0 && log_odds_hit <= 30.0,
+          "PointLayerParams.log_odds_hit must be in (0, 30], got " + num(log_odds_hit));
+  require(log_odds_miss < 0.0 && log_odds_miss >= -30.0,
+          "PointLayerParams.log_odds_miss must be in [-30, 0), got " + num(log_odds_miss));
+  require(log_odds_min < 0.0 && log_odds_min >= -30.0,
+          "PointLayerParams.log_odds_min must be in [-30, 0), got " + num(log_odds_min));
+  require(log_odds_max > 0.0 && log_odds_max <= 30.0,
+          "PointLayerParams.log_odds_max must be in (0, 30], got " + num(log_odds_max));
+}
+
 void OccupancyGridParams::validate() const {
   require(resolution_m >= 0.005 && resolution_m <= 1.0,
           "OccupancyGridParams.resolution_m must be in [0.005, 1], got " + num(resolution_m));
   sonar.validate();
+  points.validate();
   require(
       !mounts.empty() && mounts.size() <= 16,
       "OccupancyGridParams.mounts must hold 1..16 sensors, got " + std::to_string(mounts.size()));
@@ -140,13 +161,21 @@ void OccupancyGrid::ensure_contains(double min_x, double min_y, double max_x, do
   cv::Mat log_odds(new_rows, new_cols, CV_16SC1, cv::Scalar(0));
   cv::Mat observed(new_rows, new_cols, CV_8UC1, cv::Scalar(0));
   cv::Mat overlay(new_rows, new_cols, CV_16UC1, cv::Scalar(0));
+  cv::Mat point_log_odds(new_rows, new_cols, CV_16SC1, cv::Scalar(0));
+  cv::Mat point_observed(new_rows, new_cols, CV_8UC1, cv::Scalar(0));
+  point_counts_.create(new_rows, new_cols, CV_16UC2);
+  point_counts_.setTo(cv::Scalar::all(0));
   if (!empty()) {
     const cv::Rect old(static_cast<int>(origin.col - c0), static_cast<int>(origin.row - r0), cols(),
                        rows());
     log_odds_.copyTo(log_odds(old));
     observed_.copyTo(observed(old));
     overlay_.copyTo(overlay(old));
+    point_log_odds_.copyTo(point_log_odds(old));
+    point_observed_.copyTo(point_observed(old));
   }
+  point_log_odds_ = point_log_odds;
+  point_observed_ = point_observed;
   log_odds_ = log_odds;
   observed_ = observed;
   overlay_ = overlay;
@@ -232,8 +261,7 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
         // the bearing off the axis, to hit_edge_weight at the beam's edge.
         const double along = dx * ax + dy * ay, across = dy * ax - dx * ay;
         // |t| <= 1 inside the sector; the guard covers a cell centre at the apex itself.
-        const double t =
-            along > 1e-12 ? std::clamp(across / (along * tan_half), -1.0, 1.0) : 0.0;
+        const double t = along > 1e-12 ? std::clamp(across / (along * tan_half), -1.0, 1.0) : 0.0;
         delta = static_cast<int32_t>(std::lround(hit_range * (1.0 - edge_falloff * t * t)));
       } else {
         continue;
@@ -263,6 +291,60 @@ void OccupancyGrid::add_overlay_points(const std::vector<Eigen::Vector2d>& point
   for (const Eigen::Vector2d& p : points_world_m) add_overlay_point(p);
 }
 
+void OccupancyGrid::integrate_points(const std::vector<Eigen::Vector3f>& points_world_m) {
+  const PointLayerParams& model = params_.points;
+  double min_x = std::numeric_limits<double>::infinity(), min_y = min_x;
+  double max_x = -min_x, max_y = -min_x;
+  for (const Eigen::Vector3f& p : points_world_m) {
+    if (!p.allFinite()) continue;
+    min_x = std::min(min_x, static_cast<double>(p.x()));
+    min_y = std::min(min_y, static_cast<double>(p.y()));
+    max_x = std::max(max_x, static_cast<double>(p.x()));
+    max_y = std::max(max_y, static_cast<double>(p.y()));
+  }
+  if (!(min_x <= max_x)) return;  // no finite point
+  ensure_contains(min_x, min_y, max_x, max_y);
+  // Count obstacle and floor points per cell (saturating), remembering the touched cells.
+  point_touched_.clear();
+  for (const Eigen::Vector3f& p : points_world_m) {
+    if (!p.allFinite()) continue;
+    const double z = p.z();
+    const bool obstacle = z >= model.obstacle_min_height_m && z <= model.obstacle_max_height_m;
+    const bool floor = std::abs(z) <= model.floor_max_height_m;
+    if (!obstacle && !floor) continue;
+    const std::optional<cv::Point> cell = cell_at(p.cast<double>().head<2>());
+    if (!cell) continue;  // on the far boundary by rounding
+    cv::Vec<uint16_t, 2>& n = point_counts_.at<cv::Vec<uint16_t, 2>>(cell->y, cell->x);
+    if (n[0] == 0 && n[1] == 0) point_touched_.push_back(*cell);
+    const int k = obstacle ? 0 : 1;
+    if (n[k] < std::numeric_limits<uint16_t>::max()) ++n[k];
+  }
+  const int32_t hit = scaled(model.log_odds_hit), miss = scaled(model.log_odds_miss);
+  const int32_t lo = scaled(model.log_odds_min), hi = scaled(model.log_odds_max);
+  for (const cv::Point& cell : point_touched_) {
+    cv::Vec<uint16_t, 2>& n = point_counts_.at<cv::Vec<uint16_t, 2>>(cell.y, cell.x);
+    int32_t delta = 0;
+    if (n[0] >= model.min_points) {
+      delta = hit;
+    } else if (n[0] == 0 && n[1] >= model.min_points) {  // floor only: free
+      delta = miss;
+    }
+    n = cv::Vec<uint16_t, 2>(0, 0);
+    if (delta == 0) continue;
+    int16_t& l = point_log_odds_.at<int16_t>(cell.y, cell.x);
+    l = static_cast<int16_t>(std::clamp<int32_t>(l + delta, lo, hi));
+    point_observed_.at<uint8_t>(cell.y, cell.x) = 1;
+  }
+}
+
+void OccupancyGrid::fused_log_odds(cv::Mat& out) const {
+  if (empty()) {
+    out.create(0, 0, CV_32SC1);
+    return;
+  }
+  cv::add(log_odds_, point_log_odds_, out, cv::noArray(), CV_32S);
+}
+
 double OccupancyGrid::probability(int row, int col) const {
   assert(row >= 0 && row < rows() && col >= 0 && col < cols());
   const double l = log_odds_.at<int16_t>(row, col) / static_cast<double>(kLogOddsScale);
@@ -284,7 +366,7 @@ Eigen::Vector2d OccupancyGrid::cell_center(int row, int col) const {
 
 cv::Rect OccupancyGrid::observed_bounds() const {
   if (empty()) return {};
-  cv::Mat any = observed_ | (overlay_ > 0);
+  cv::Mat any = observed_ | (overlay_ > 0) | point_observed_;
   std::vector<cv::Point> cells;
   cv::findNonZero(any, cells);
   return cells.empty() ? cv::Rect() : cv::boundingRect(cells);

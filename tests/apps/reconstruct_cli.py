@@ -74,7 +74,8 @@ def case_reconstruct(t):
     check(pts["valid_disparities"] >= pts["in_range"] >= pts["after_clusters"]
           >= pts["after_outliers"] > 0, "points shrink through the filters")
     check(0 < pts["merged_voxels"] < pts["after_outliers"], "voxel merge reduces the points")
-    for key in ["cloud_per_frame", "map2d_per_sonar_reading", "map2d_per_frame_of_3_readings"]:
+    for key in ["cloud_per_frame", "map2d_per_sonar_reading", "map2d_per_frame_of_3_readings",
+                "map2d_per_stereo_frame"]:
         s = r["timing_ms"][key]
         check(s["count"] > 0 and 0 < s["median"] <= s["p95"], key + " timing has median <= p95")
     for key in ["cloud_ply", "cloud_pcd", "cloud_png", "map_yaml", "map_pgm", "map_png", "report"]:
@@ -93,10 +94,15 @@ def case_score(t):
     check(near["median_distance_m"] <= 0.02, "median distance to the true surface <= 2 cm")
     sonar, fused = s["map2d"]["mapped"]["iou"], s["map2d_fused"]["mapped"]["iou"]
     print("2D occupied-cell IoU over the mapped floor plan: sonar %.3f, sonar + stereo %.3f "
-          "(target 0.8, not reached: see docs/reconstruction.md)" % (sonar, fused))
-    # Regression floors from measured values (sonar 0.27-0.31, fused 0.47-0.60 on such runs).
-    check(sonar >= 0.2, "sonar map IoU >= 0.2")
-    check(fused >= 0.4 and fused > sonar + 0.1, "the stereo layer raises the IoU")
+          "(target 0.8, not reached with odometry poses: see docs/reconstruction.md)"
+          % (sonar, fused))
+    # Floors below the measured values on this run (sonar 0.37, fused 0.53; they were 0.29 and
+    # 0.50 before the limited no-echo clearing, the repeat gating and the stereo layer's own
+    # log-odds with floor free space).
+    check(sonar >= 0.33, "sonar map IoU >= 0.33")
+    check(fused >= 0.5 and fused > sonar + 0.1, "the stereo layer raises the IoU to >= 0.5")
+    check(s["map2d_fused"]["mapped"]["false_positive"] < s["map2d"]["mapped"]["false_positive"],
+          "the stereo floor clears sonar false positives")
     check(s["map2d"]["floor_plan"]["iou"] <= sonar, "whole-floor-plan IoU is not above it")
 
 
