@@ -306,16 +306,21 @@ void OccupancyGrid::integrate_points(const std::vector<Eigen::Vector3f>& points_
   ensure_contains(min_x, min_y, max_x, max_y);
   // Count obstacle and floor points per cell (saturating), remembering the touched cells.
   point_touched_.clear();
+  const double inv_res = 1.0 / params_.resolution_m;
+  const double ox = origin_m_.x(), oy = origin_m_.y();
+  const float z_floor = static_cast<float>(model.floor_max_height_m);
+  const float z_lo = static_cast<float>(model.obstacle_min_height_m);
+  const float z_hi = static_cast<float>(model.obstacle_max_height_m);
   for (const Eigen::Vector3f& p : points_world_m) {
-    if (!p.allFinite()) continue;
-    const double z = p.z();
-    const bool obstacle = z >= model.obstacle_min_height_m && z <= model.obstacle_max_height_m;
-    const bool floor = std::abs(z) <= model.floor_max_height_m;
-    if (!obstacle && !floor) continue;
-    const std::optional<cv::Point> cell = cell_at(p.cast<double>().head<2>());
-    if (!cell) continue;  // on the far boundary by rounding
-    cv::Vec<uint16_t, 2>& n = point_counts_.at<cv::Vec<uint16_t, 2>>(cell->y, cell->x);
-    if (n[0] == 0 && n[1] == 0) point_touched_.push_back(*cell);
+    const float z = p.z();
+    const bool obstacle = z >= z_lo && z <= z_hi;  // false for NaN
+    if (!obstacle && !(std::abs(z) <= z_floor)) continue;
+    if (!std::isfinite(p.x()) || !std::isfinite(p.y())) continue;
+    const int col = static_cast<int>(std::floor((p.x() - ox) * inv_res));
+    const int row = static_cast<int>(std::floor((p.y() - oy) * inv_res));
+    if (col < 0 || row < 0 || col >= cols() || row >= rows()) continue;  // rounding at the edge
+    cv::Vec<uint16_t, 2>& n = point_counts_.at<cv::Vec<uint16_t, 2>>(row, col);
+    if (n[0] == 0 && n[1] == 0) point_touched_.emplace_back(col, row);
     const int k = obstacle ? 0 : 1;
     if (n[k] < std::numeric_limits<uint16_t>::max()) ++n[k];
   }
