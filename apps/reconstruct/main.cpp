@@ -167,6 +167,8 @@ int reconstruct(const Options& opt) {
   svnav::require(opt.obstacle_min_height_m < opt.obstacle_max_height_m,
                  "--obstacle-min-height must be below --obstacle-max-height");
   svnav::require(opt.obstacle_min_points >= 1, "--obstacle-min-points must be >= 1");
+  svnav::require(opt.sonar_update_distance_m >= 0.0, "--sonar-update-distance must be >= 0");
+  svnav::require(opt.sonar_update_angle_deg >= 0.0, "--sonar-update-angle must be >= 0");
 
   svnav::require(!fs::exists(opt.out_dir) || fs::is_directory(opt.out_dir),
                  opt.out_dir + ": exists and is not a directory");
@@ -552,19 +554,22 @@ int main(int argc, char** argv) {
                  "used one (or turned --sonar-update-angle, or the range changed), m; 0 = all")
       ->capture_default_str();
   cli.add_option("--sonar-update-angle", opt.sonar_update_angle_deg,
-                 "2D: ... or turned this much, deg")
+                 "2D: a sensor's reading is also used after the robot turned this much since "
+                 "its last used one, deg")
       ->capture_default_str();
   cli.add_option("--max-pose-gap", opt.max_pose_gap_s,
                  "2D: status readings farther than this from a frame pose are skipped, s")
       ->capture_default_str();
   cli.add_option("--obstacle-min-height", opt.obstacle_min_height_m,
-                 "2D stereo layer: lowest cloud point drawn as an obstacle, m above the floor")
+                 "2D stereo layer: lowest cloud point counted as an obstacle, m above the floor")
       ->capture_default_str();
   cli.add_option("--obstacle-max-height", opt.obstacle_max_height_m,
-                 "2D stereo layer: highest cloud point drawn (robot height), m")
+                 "2D stereo layer: highest cloud point counted (robot height), m")
       ->capture_default_str();
-  cli.add_option("--obstacle-min-points", opt.obstacle_min_points,
-                 "2D stereo layer: cloud points a cell needs to be drawn, points")
+  cli.add_option(
+         "--obstacle-min-points", opt.obstacle_min_points,
+         "2D stereo layer: points a cell needs (per frame for map_fused, in the merged cloud "
+         "for the orange cells of map.png), points")
       ->capture_default_str();
   svnav::PointLayerParams& pl = opt.point_layer;
   cli.add_option("--stereo-floor-height", pl.floor_max_height_m,

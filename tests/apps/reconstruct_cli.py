@@ -181,6 +181,10 @@ def case_errors(t):
           "--no-cloud builds the 2D map of a run without calibration")
     shutil.rmtree(out)
     fails([run_dir, out, "--voxel", "0"], "voxel_size_m", "bad parameter named")
+    fails([run_dir, out, "--stereo-miss", "0.5"], "PointLayerParams.log_odds_miss",
+          "bad stereo layer parameter named")
+    fails([run_dir, out, "--sonar-update-distance", "-1"], "--sonar-update-distance",
+          "negative sonar update distance")
     # The scorer needs a simulated run.
     real = os.path.join(work, "not-sim")
     copy_run(run_dir, real)
