@@ -440,6 +440,7 @@ int reconstruct(const Options& opt) {
                      {"no_echo_clear_range_m", opt.sonar_model.no_echo_clear_range_m},
                      {"log_odds_hit", opt.sonar_model.log_odds_hit},
                      {"hit_full_range_m", opt.sonar_model.hit_full_range_m},
+                     {"hit_concentration_max", opt.sonar_model.hit_concentration_max},
                      {"log_odds_miss", opt.sonar_model.log_odds_miss}}},
                    {"obstacle_min_height_m", opt.obstacle_min_height_m},
                    {"obstacle_max_height_m", opt.obstacle_max_height_m},
@@ -546,6 +547,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cli.add_option("--sonar-hit-full-range", sm.hit_full_range_m,
                  "2D: echoes up to this range get the full hit, farther ones hit * this / range, m")
+      ->capture_default_str();
+  cli.add_option("--sonar-hit-concentration", sm.hit_concentration_max,
+                 "2D: up to this factor, an echo's arc evidence goes to the arc cells not yet "
+                 "confidently free (1 = off)")
       ->capture_default_str();
   cli.add_option("--sonar-miss", sm.log_odds_miss, "2D: log-odds added to free cells (< 0)")
       ->capture_default_str();

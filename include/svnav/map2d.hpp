@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "svnav/geometry.hpp"
@@ -67,6 +68,11 @@ struct SonarModelParams {
   /// log_odds_hit * hit_full_range_m / range: one echo comes from one point of the arc, and the
   /// arc's cells grow with range, so the evidence per cell shrinks with it (Moravec/Elfes).
   double hit_full_range_m = 1.5;
+  /// The echo came from one point of the arc, not from a cell already confidently free
+  /// (log-odds below log_odds_min / 2): the arc's hits are multiplied by
+  /// min(this, arc cells / other cells) on the other cells and divided by this on the free
+  /// ones (Elfes' normalisation over the arc). In [1, 100]; 1 = off.
+  double hit_concentration_max = 3.0;
   double log_odds_miss = -0.4;  ///< added to free cells (< 0; -0.4 = p 0.40)
   double log_odds_min = -2.0;   ///< lower clamp (< 0), keeps cells able to change again
   double log_odds_max = 3.5;    ///< upper clamp (> 0)
@@ -243,6 +249,7 @@ class OccupancyGrid {
   cv::Mat point_observed_;                          // CV_8UC1
   cv::Mat point_counts_;                            // CV_16UC2 scratch: obstacle, floor points
   std::vector<cv::Point> point_touched_;            // scratch: cells with counts this frame
+  std::vector<std::pair<int16_t*, int32_t>> arc_;   // scratch: arc cells of a reading, hits
   int16_t hit_ = 0, miss_ = 0, min_ = 0, max_ = 0;  // scaled log-odds
   int64_t readings_ = 0;
 };

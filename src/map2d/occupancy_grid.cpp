@@ -70,6 +70,9 @@ void SonarModelParams::validate() const {
           "SonarModelParams.hit_thickness_m must be > 0, got " + num(hit_thickness_m));
   require(hit_edge_weight >= 0.0 && hit_edge_weight <= 1.0,
           "SonarModelParams.hit_edge_weight must be in [0, 1], got " + num(hit_edge_weight));
+  require(hit_concentration_max >= 1.0 && hit_concentration_max <= 100.0,
+          "SonarModelParams.hit_concentration_max must be in [1, 100], got " +
+              num(hit_concentration_max));
   require(hit_full_range_m > 0.0 && finite(hit_full_range_m),
           "SonarModelParams.hit_full_range_m must be > 0, got " + num(hit_full_range_m));
   require(log_odds_hit > 0.0 && log_odds_hit <= 30.0,
@@ -224,6 +227,7 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
   // A longer arc spreads the same single echo over more cells: beyond hit_full_range_m the hit
   // shrinks in proportion to the range.
   const double hit_range = hit_ * std::min(1.0, model.hit_full_range_m / std::max(r, 1e-9));
+  arc_.clear();
   for (int row = row0; row <= row1; ++row) {
     const double dy = oy + (row + 0.5) * res - sy;
     const double rem = reach2 - dy * dy;
@@ -263,11 +267,32 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
         // |t| <= 1 inside the sector; the guard covers a cell centre at the apex itself.
         const double t = along > 1e-12 ? std::clamp(across / (along * tan_half), -1.0, 1.0) : 0.0;
         delta = static_cast<int32_t>(std::lround(hit_range * (1.0 - edge_falloff * t * t)));
+        arc_.emplace_back(&L[col], delta);  // applied below, once the whole arc is known
+        O[col] = 1;
+        continue;
       } else {
         continue;
       }
       L[col] = static_cast<int16_t>(std::clamp<int32_t>(L[col] + delta, lo_clamp, hi_clamp));
       O[col] = 1;
+    }
+  }
+  // The echo came from one point of the arc, and not from a cell the map already holds as
+  // confidently free (Elfes): the arc's evidence is concentrated on its other cells, by up to
+  // hit_concentration_max. Free cells of the arc keep a share (1 / that), so a surface erased
+  // by glancing readings can still return.
+  if (!arc_.empty()) {
+    const int32_t free_limit = min_ / 2;
+    std::size_t open = 0;
+    for (const auto& a : arc_) open += *a.first > free_limit;
+    const double boost =
+        open == 0 ? 1.0
+                  : std::min(model.hit_concentration_max,
+                             static_cast<double>(arc_.size()) / static_cast<double>(open));
+    for (const auto& [cell, delta] : arc_) {
+      const double gain = *cell > free_limit ? boost : 1.0 / model.hit_concentration_max;
+      *cell = static_cast<int16_t>(std::clamp<int32_t>(
+          *cell + static_cast<int32_t>(std::lround(delta * gain)), lo_clamp, hi_clamp));
     }
   }
 }

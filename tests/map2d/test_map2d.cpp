@@ -154,6 +154,31 @@ TEST_CASE("hits fall off with the bearing off the axis and with range", "[map2d]
   }
 }
 
+TEST_CASE("an echo's arc evidence goes to the arc cells not already free", "[map2d]") {
+  OccupancyGrid fresh(single_sonar()), g(single_sonar());
+  // Three readings at +10 deg with echoes at 3 m make the arc's left part confidently free.
+  for (int i = 0; i < 3; ++i) g.integrate({0.0, 0.0, deg_to_rad(10.0)}, 0, 3.0);
+  const Eigen::Vector2d on_axis = polar(1.0, -4.0), left = polar(1.0, 6.0);
+  REQUIRE(log_odds_at(g, left) == -1200);
+  REQUIRE(log_odds_at(g, on_axis) == 0);
+  fresh.integrate({}, 0, 1.0);
+  g.integrate({}, 0, 1.0);
+  const int base_axis = log_odds_at(fresh, on_axis), base_left = log_odds_at(fresh, left);
+  REQUIRE(base_axis > 0);
+  // The still-open cells get more than on a fresh grid (at most 3 times), the free ones a third.
+  CHECK(log_odds_at(g, on_axis) > base_axis);
+  CHECK(log_odds_at(g, on_axis) <= 3 * base_axis + 1);
+  CHECK(std::abs(log_odds_at(g, left) - (-1200 + base_left / 3.0)) <= 1.0);
+  // hit_concentration_max = 1 turns it off.
+  OccupancyGridParams off = single_sonar();
+  off.sonar.hit_concentration_max = 1.0;
+  OccupancyGrid plain(off);
+  for (int i = 0; i < 3; ++i) plain.integrate({0.0, 0.0, deg_to_rad(10.0)}, 0, 3.0);
+  plain.integrate({}, 0, 1.0);
+  CHECK(log_odds_at(plain, on_axis) == base_axis);
+  CHECK(log_odds_at(plain, left) == -1200 + base_left);
+}
+
 TEST_CASE("max-range and no-echo readings clear only", "[map2d]") {
   OccupancyGridParams full_clear = single_sonar();
   full_clear.sonar.no_echo_clear_range_m = 4.0;
@@ -458,6 +483,8 @@ TEST_CASE("map2d rejects bad parameters and arguments", "[map2d][badarg]") {
   fails([](OccupancyGridParams& p) { p.sonar.hit_thickness_m = 0.0; }, "hit_thickness_m");
   fails([](OccupancyGridParams& p) { p.sonar.log_odds_hit = -1.0; }, "log_odds_hit");
   fails([](OccupancyGridParams& p) { p.sonar.log_odds_miss = 0.1; }, "log_odds_miss");
+  fails([](OccupancyGridParams& p) { p.sonar.hit_concentration_max = 0.5; },
+        "hit_concentration_max");
   fails([](OccupancyGridParams& p) { p.sonar.log_odds_min = 0.0; }, "log_odds_min");
   fails([](OccupancyGridParams& p) { p.sonar.log_odds_max = 40.0; }, "log_odds_max");
   fails([](OccupancyGridParams& p) { p.points.obstacle_max_height_m = 0.0; },
