@@ -373,6 +373,7 @@ int reconstruct(const Options& opt) {
   if (!grid.empty()) {
     svnav::MapRenderParams render;
     render.overlay_min_points = opt.obstacle_min_points;
+    render.fuse_point_layer = recon.has_value();  // the map to use: the fused one
     publish("map_yaml", out / "map.yaml", [&](const std::string& p) {
       const svnav::MapServerFiles files = svnav::save_map_server(grid, p);
       outputs["map_pgm"] = files.pgm_path;

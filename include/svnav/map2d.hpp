@@ -296,6 +296,10 @@ struct MapRenderParams {
   cv::Vec3b trajectory_colour{40, 40, 220};  ///< robot path (red)
   cv::Vec3b start_colour{40, 170, 40};       ///< start marker (green)
   bool draw_scale_bar = true;                ///< a 1 m bar in the lower-left corner
+  /// true: grey levels from the fused log-odds (sonar + point layer, as the fused map_server
+  /// output) and overlay_colour on the point layer's occupied cells (p > 0.65); false: the
+  /// sonar layer alone and overlay_colour on cells with overlay_min_points overlay points.
+  bool fuse_point_layer = false;
 
   /// Throws Error naming the first field out of range.
   void validate() const;

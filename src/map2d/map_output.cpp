@@ -166,15 +166,32 @@ cv::Mat render_map(const OccupancyGrid& grid, const std::vector<Pose2D>& traject
   // Grey levels span the clamped log-odds: a cell as free as the model allows is white, one as
   // occupied as it allows is black.
   const SonarModelParams& model = grid.params().sonar;
-  const double p_min = 1.0 - 1.0 / (1.0 + std::exp(model.log_odds_min));
-  const double p_max = 1.0 - 1.0 / (1.0 + std::exp(model.log_odds_max));
+  const PointLayerParams& points = grid.params().points;
+  const bool fused = params.fuse_point_layer;
+  const double l_min = model.log_odds_min + (fused ? points.log_odds_min : 0.0);
+  const double l_max = model.log_odds_max + (fused ? points.log_odds_max : 0.0);
+  const double p_min = 1.0 - 1.0 / (1.0 + std::exp(l_min));
+  const double p_max = 1.0 - 1.0 / (1.0 + std::exp(l_max));
+  cv::Mat log_odds, observed;
+  if (fused) {
+    grid.fused_log_odds(log_odds);
+    observed = grid.observed() | grid.point_observed();
+  } else {
+    grid.log_odds().convertTo(log_odds, CV_32S);
+    observed = grid.observed();
+  }
+  const double stereo_occupied = logit(0.65) * OccupancyGrid::kLogOddsScale;
+  const double sonar_occupied = stereo_occupied;
   // One pixel per cell first (grid rows bottom-up), then flip and scale.
   cv::Mat cells(rect.size(), CV_8UC3);
   for (int r = 0; r < rect.height; ++r) {
     const int row = rect.y + r;
-    const int16_t* L = grid.log_odds().ptr<int16_t>(row);
-    const uint8_t* O = grid.observed().ptr<uint8_t>(row);
+    const int32_t* L = log_odds.ptr<int32_t>(row);
+    const uint8_t* O = observed.ptr<uint8_t>(row);
     const uint16_t* N = grid.overlay_counts().ptr<uint16_t>(row);
+    const int16_t* PL = grid.point_log_odds().ptr<int16_t>(row);
+    const int16_t* SL = grid.log_odds().ptr<int16_t>(row);
+    const uint8_t* S = grid.observed().ptr<uint8_t>(row);
     cv::Vec3b* out = cells.ptr<cv::Vec3b>(r);
     for (int c = 0; c < rect.width; ++c) {
       const int col = rect.x + c;
@@ -186,9 +203,13 @@ cv::Mat render_map(const OccupancyGrid& grid, const std::vector<Pose2D>& traject
         const auto grey = static_cast<uint8_t>(std::lround(255.0 * shade));
         colour = cv::Vec3b(grey, grey, grey);
       }
-      if (N[col] >= params.overlay_min_points) {
+      // Stereo obstacles: the point layer's occupied cells in a fused render (what the fused
+      // map holds), else the overlay counts.
+      const bool stereo_obstacle =
+          fused ? PL[col] > stereo_occupied : N[col] >= params.overlay_min_points;
+      if (stereo_obstacle) {
         colour = params.overlay_colour;
-        if (O[col] && p > 0.65) colour = colour * 0.6;  // both senses agree: darker
+        if (S[col] && SL[col] > sonar_occupied) colour = colour * 0.6;  // both senses agree
       }
       out[c] = colour;
     }

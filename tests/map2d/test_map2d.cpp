@@ -267,6 +267,21 @@ TEST_CASE("the point layer: obstacle points hit, floor-only cells are freed, onc
   CHECK(pixel(fused_pgm, c) == 254);
   CHECK(pixel(sonar_pgm, obstacle) == 205);
   CHECK(pixel(fused_pgm, obstacle) == 0);
+  // The fused render: the point layer's obstacle cell in the overlay colour, the echo's cell
+  // that the camera saw as floor light; the sonar render has that cell dark.
+  MapRenderParams render;
+  render.margin_cells = -1;
+  render.draw_scale_bar = false;
+  const cv::Mat sonar_png = render_map(g, {}, render);
+  render.fuse_point_layer = true;
+  const cv::Mat fused_png = render_map(g, {}, render);
+  auto colour = [&](const cv::Mat& png, const cv::Point& cell) {
+    const int k = render.pixels_per_cell;
+    return png.at<cv::Vec3b>((g.rows() - 1 - cell.y) * k + k / 2, cell.x * k + k / 2);
+  };
+  CHECK(colour(fused_png, obstacle) == render.overlay_colour);
+  CHECK(colour(fused_png, c)[0] > 200);
+  CHECK(colour(sonar_png, c)[0] < 100);
   // An empty frame or one without finite points changes nothing.
   const cv::Mat before = g.point_log_odds().clone();
   g.integrate_points({});
