@@ -1,15 +1,39 @@
 #!/usr/bin/env bash
-# Install dependencies, build svnav and run the main job on the built-in default.
-# Outputs go to out/demo/.
+# The main job on the built-in default: install dependencies, build, drive the simulated rover
+# through the default world (office) for the paper's four minutes with a run log and the
+# annotated decision view, then rebuild the 3D cloud and the 2D map offline from that log and
+# score them against the simulator's ground truth.
+#
+#   scripts/demo.sh            outputs in out/demo/ (replaced on every run)
+#   JOBS=1 scripts/demo.sh     build with one job
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=${JOBS:-$(nproc)}
 scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 cmake --build build --parallel "$jobs"
-mkdir -p out/demo
-# The demo grows with the project; for now it shows the tools that exist.
-for app in svnav-calibrate svnav-drive svnav-reconstruct svnav-bench; do
-  build/apps/*/"$app" --help > "out/demo/$app.help.txt"
-done
-echo "demo: wrote out/demo/*.help.txt"
+
+out=out/demo
+rm -rf "$out"
+mkdir -p "$out"
+
+echo "demo: svnav-drive --sim (office world, 240 simulated seconds)"
+build/apps/drive/svnav-drive --sim --duration 240 --log "$out/run" \
+  --annotate "$out/annotated" --annotate-every 10 --summary "$out/summary.json" --quiet \
+  > /dev/null
+
+echo "demo: svnav-reconstruct $out/run -o $out/map"
+build/apps/reconstruct/svnav-reconstruct "$out/run" -o "$out/map"
+
+echo "demo: svnav-bench map (scores against the simulator's ground truth)"
+build/apps/bench/svnav-bench map "$out/run" "$out/score" > "$out/score.json"
+
+cat <<EOF
+demo: done. Open:
+  $out/summary.json          frames, decisions by kind, distance, collisions, falls, latency
+  $out/annotated/*.png       the decision view (disparity, blobs, boxes, centres, decision)
+  $out/map/cloud.png         top and perspective views of the 3D cloud (cloud.ply, cloud.pcd)
+  $out/map/map.png           2D map: sonar occupancy, stereo obstacles, trajectory (map.pgm/yaml)
+  $out/map/report.json       points per filter, ms per frame
+  $out/score.json            3D surface error and 2D IoU against the true world
+EOF
