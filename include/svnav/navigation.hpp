@@ -97,8 +97,9 @@ struct NavigationParams {
   double turn_step_deg = 20.0;  ///< size of a TurnLeft/TurnRight step, deg; in (0, 90)
   double heading_tolerance_deg = 5.0;  ///< a turn is complete within this of its target, deg
   int turn_timeout_ms = 4000;          ///< a turn not complete after this is abandoned, ms; > 0
-  /// After a turn step, keep turning the same way while blobs remain in view, even if their
-  /// centre crosses to the other half (stops left-right oscillation on wide obstacles).
+  /// After a turn, keep turning the same way while blobs remain in view, even if their centre
+  /// crosses to the other half (stops left-right oscillation on wide obstacles), and make a
+  /// TURN_90 that follows a turn go the same way round (stops corner ping-pong).
   bool keep_turn_direction = true;
   /// Side sonars must differ by more than this to pick the TURN_90 direction by sonar, mm.
   int side_margin_mm = 100;
@@ -185,7 +186,7 @@ class NavigationPolicy {
   Decision start_step(Action wanted, Reason reason, Sensor sensor, int value_mm,
                       const SensorSnapshot& s, bool after_turn);
   Decision start_turn90(Reason reason, Sensor sensor, int value_mm, const VisionVerdict& vision,
-                        const SensorSnapshot& s);
+                        const SensorSnapshot& s, bool after_turn);
   Decision stop(Reason reason, Sensor sensor, int value_mm, int64_t hold_ns,
                 const SensorSnapshot& s);
   Decision make(Action action, Reason reason, bool continuing, const SensorSnapshot& s) const;

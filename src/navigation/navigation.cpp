@@ -278,12 +278,14 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
                                   bool after_turn) {
   if (s.cliff_left || s.cliff_right) {
     const Sensor sensor = cliff_sensor(s);
-    if (sensor == Sensor::CliffBoth) return start_turn90(Reason::Cliff, sensor, 0, vision, s);
+    if (sensor == Sensor::CliffBoth) {
+      return start_turn90(Reason::Cliff, sensor, 0, vision, s, after_turn);
+    }
     return start_turn(s.cliff_left ? Action::Turn90Right : Action::Turn90Left, Reason::Cliff,
                       sensor, 0, s);
   }
   if (vision.action == VisionAction::Turn90) {
-    return start_turn90(Reason::BlobsBothSides, Sensor::None, 0, vision, s);
+    return start_turn90(Reason::BlobsBothSides, Sensor::None, 0, vision, s, after_turn);
   }
   if (vision.action == VisionAction::TurnRight) {
     return start_step(Action::TurnRight, Reason::BlobLeft, Sensor::None, 0, s, after_turn);
@@ -295,7 +297,7 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
   if (sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm) {
     const Sensor sensor = sonar_sensor(sonar.index);
     if (sonar.index == kSonarCentre) {
-      return start_turn90(Reason::SonarAvoid, sensor, sonar.range_mm, vision, s);
+      return start_turn90(Reason::SonarAvoid, sensor, sonar.range_mm, vision, s, after_turn);
     }
     // No direction hysteresis here: a side sonar measures where the obstacle is, it does not
     // flicker across the image split like a blob centroid.
@@ -335,9 +337,17 @@ Decision NavigationPolicy::start_step(Action wanted, Reason reason, Sensor senso
 }
 
 Decision NavigationPolicy::start_turn90(Reason reason, Sensor sensor, int value_mm,
-                                        const VisionVerdict& vision, const SensorSnapshot& s) {
-  return start_turn(turn90_left(vision, s) ? Action::Turn90Left : Action::Turn90Right, reason,
-                    sensor, value_mm, s);
+                                        const VisionVerdict& vision, const SensorSnapshot& s,
+                                        bool after_turn) {
+  // Hysteresis: right after a turn that still ends boxed in, keep turning the same way. Picking
+  // the direction afresh (sonar, blob areas) can reverse it, and in a corner the robot then
+  // swings back and forth between the two walls forever; the same way round it gets out.
+  bool left = turn90_left(vision, s);
+  if (after_turn && params_.keep_turn_direction && turn_action_ != Action::Stop &&
+      turn_action_ != Action::Forward) {
+    left = turns_left(turn_action_);
+  }
+  return start_turn(left ? Action::Turn90Left : Action::Turn90Right, reason, sensor, value_mm, s);
 }
 
 Decision NavigationPolicy::start_turn(Action action, Reason reason, Sensor sensor, int value_mm,
