@@ -20,7 +20,8 @@ target_link_libraries(svnav
   PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 svnav_target_defaults(svnav)
 
-set(SVNAV_CORE_MODULES calibration matcher link segmenter navigation odometry runlog camera map2d)
+set(SVNAV_CORE_MODULES calibration matcher link segmenter navigation odometry runlog camera map2d
+                       drive)
 foreach(module ${SVNAV_CORE_MODULES})
   include(${CMAKE_CURRENT_SOURCE_DIR}/${module}/module.cmake)
 endforeach()

@@ -1,0 +1,383 @@
+// Drive: the closed loop of the paper composed from the library's modules. Camera frames go
+// through Perception (Rectifier -> BlockMatcher -> Segmenter -> NavigationPolicy) to a Decision;
+// DriveSession turns decisions into DRIVE commands on a RobotLink, board telemetry into the
+// policy's SensorSnapshot and the Odometry pose, and writes the run log; DriveLoop runs a session
+// against a clock (real time, or simulated time stepped by a robot backend). svnav-drive is a
+// thin shell around these classes, so a robot project can embed the same loop. See docs/drive.md.
+//
+// Conventions: protocol headings are centidegrees clockwise from magnetic north (compass
+// bearing); the policy works in the Odometry's counter-clockwise world theta, converted with
+// compass_from_theta / theta_from_compass and Odometry::north_theta_rad(). Sonars are in the
+// order left (+30 deg), centre, right (-30 deg) everywhere.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "svnav/camera.hpp"
+#include "svnav/link.hpp"
+#include "svnav/matcher.hpp"
+#include "svnav/navigation.hpp"
+#include "svnav/odometry.hpp"
+#include "svnav/rectify.hpp"
+#include "svnav/runlog.hpp"
+#include "svnav/segmenter.hpp"
+#include "svnav/stereo_rig.hpp"
+
+namespace svnav {
+
+// ---- perception ---------------------------------------------------------------------------------
+
+/// Matcher parameters svnav-drive uses by default: the full disparity range 0..175 px (depth
+/// down to 0.198 m with f = 550 px, B = 63 mm), so the 20-40 cm band (86.6..173.3 px) is
+/// covered and every farther surface finds its true match instead of a false one inside the
+/// band; the log then holds full-range disparity maps for reconstruction. 1 thread, speckle
+/// filter (window 100) against isolated false matches; other fields as MatcherParams.
+MatcherParams drive_matcher_params();
+
+/// Parameters of Perception.
+struct PerceptionParams {
+  MatcherParams matcher = drive_matcher_params();  ///< block matcher (see drive_matcher_params)
+  SegmenterParams segmenter;                       ///< depth band and blob rules
+  NavigationParams navigation;                     ///< decision policy
+
+  /// Throws svnav::Error naming the first field that breaks its rule (nested structs included),
+  /// also when the matcher's range [min_disparity, min_disparity + num_disparities) cannot hold
+  /// the segmenter's band for `rig` (checked by Perception's constructor).
+  void validate() const;
+};
+
+/// Wall time of each stage of the last frame, milliseconds (steady clock).
+struct StageTimings {
+  double rectify_ms = 0.0;  ///< Rectifier (0 when the rig passes images through)
+  double match_ms = 0.0;    ///< BlockMatcher
+  double segment_ms = 0.0;  ///< Segmenter
+  double decide_ms = 0.0;   ///< NavigationPolicy::decide
+  double total_ms = 0.0;    ///< all four: the decision latency
+};
+
+/// One camera frame to one Decision: rectify, match, segment, decide. Colour pairs are converted
+/// to grey before rectification (the matcher works on grey; a third of the remapping work); the
+/// colour left image is rectified only when asked for (rectified_left(), e.g. for the log).
+/// Keeps every buffer between frames (no allocation after warm-up beyond what the components
+/// document). Not thread-safe.
+class Perception {
+ public:
+  /// Throws svnav::Error for invalid params, a rig the components reject, or a matcher range
+  /// that does not cover the band's disparities for this rig.
+  explicit Perception(const StereoRig& rig, const PerceptionParams& params = {});
+
+  /// Rectifies, matches and segments a raw pair (the rig's image size; grey or BGR). Returns the
+  /// blobs (valid until the next call). Throws svnav::Error for images of the wrong size.
+  const std::vector<Blob>& perceive(const StereoFrame& raw);
+  /// Decides on the blobs of the last perceive() with `sensors` (timed as decide_ms).
+  Decision decide(const SensorSnapshot& sensors);
+  /// perceive() then decide(): the whole decision latency is timings().total_ms.
+  Decision process(const StereoFrame& raw, const SensorSnapshot& sensors);
+
+  /// Rectified grey pair of the last perceive() (what the matcher saw; stamp and sequence set).
+  const StereoFrame& rectified_grey() const { return rectified_; }
+  /// Rectified left image of the last perceive() in its original colour (BGR stays BGR).
+  /// Computed on the first call after each perceive() (the decision does not need colour),
+  /// from the raw frame given to perceive(), which must still hold its pixels.
+  const cv::Mat& rectified_left();
+  const cv::Mat& disparity_px16() const { return disparity_; }  ///< last map, CV_16S 1/16 px
+  const std::vector<Blob>& blobs() const { return segmenter_.blobs(); }  ///< last blobs
+  const StageTimings& timings() const { return timings_; }               ///< last frame
+  const StereoRig& rig() const { return rig_; }
+  const PerceptionParams& params() const { return params_; }
+  Segmenter& segmenter() { return segmenter_; }
+  NavigationPolicy& policy() { return policy_; }
+  BlockMatcher& matcher() { return matcher_; }
+
+ private:
+  StereoRig rig_;
+  PerceptionParams params_;
+  Rectifier rectifier_;
+  BlockMatcher matcher_;
+  Segmenter segmenter_;
+  NavigationPolicy policy_;
+  StereoFrame grey_raw_;           ///< grey copies of a colour raw pair
+  StereoFrame rectified_;          ///< rectified grey pair
+  cv::Mat raw_left_;               ///< header of the last raw left image (shares its pixels)
+  cv::Mat left_map1_, left_map2_;  ///< left rectification maps for the colour image
+  cv::Mat rectified_left_;         ///< rectified colour left, valid when rectified_left_valid_
+  bool rectified_left_valid_ = false;
+  cv::Mat disparity_;
+  StageTimings timings_;
+};
+
+// ---- protocol mapping ---------------------------------------------------------------------------
+
+/// Motor speeds of the DRIVE commands (base PWM, 0..255; the rover's dead band is ~20).
+struct DriveCommandParams {
+  int forward_pwm = 255;  ///< FORWARD cruise PWM (255: 0.20 m/s on the paper's rover)
+  int turn_pwm = 170;     ///< PWM of turns in place; the firmware slows down near the target
+  /// true: TURN_90 decisions become the protocol's TURN_90_* (the firmware turns 90 degrees by
+  /// its compass); false: TURN_LEFT/RIGHT to the policy's target heading.
+  bool firmware_turn90 = false;
+
+  /// Throws svnav::Error naming the field and the rule.
+  void validate() const;
+};
+
+/// The DRIVE command for a decision. Headings: the policy's target theta (counter-clockwise
+/// world frame, rad) becomes centidegrees clockwise from north via `north_theta_rad`
+/// (Odometry::north_theta_rad()). STOP has no heading.
+DriveCommand to_drive_command(const Decision& decision, double north_theta_rad,
+                              const DriveCommandParams& params = {});
+
+/// A protocol sonar range (mm, proto::kRangeNoEcho / kRangeNone) as the policy's value (mm,
+/// kSonarNoEcho for no echo or no reading).
+int sonar_mm_from_proto(uint16_t range_mm);
+
+/// A policy sonar value as a run-log value (mm, kSonarNoEchoMm = 0 for no echo).
+int32_t sonar_mm_for_log(int sonar_mm);
+
+/// Copies a STATUS into the snapshot: sonars (left, centre, right), cliff flags, the e-stop
+/// flag. Leaves stamp, heading, link_up and estop_event alone.
+void apply_status(const proto::Status& status, SensorSnapshot& snapshot);
+
+/// True for the EVENT kinds that are firmware e-stops (sonar or cliff).
+bool is_estop_event(const proto::Event& event);
+
+// ---- session ------------------------------------------------------------------------------------
+
+/// Parameters of DriveSession.
+struct DriveSessionParams {
+  PerceptionParams perception;  ///< matcher, segmenter, policy
+  OdometryParams odometry;      ///< encoder geometry and compass fusion
+  DriveCommandParams command;   ///< PWM of the DRIVE commands
+  /// Pose the odometry starts from, world frame (default: the world frame is the start pose).
+  /// Simulated runs start from the world's start pose, so logged poses compare with the truth.
+  Pose2D initial_pose;
+  /// Log every n-th frame's images (disparity and left); the other frame records carry pose,
+  /// decision and sensors only. >= 1.
+  int log_images_every = 1;
+
+  /// Throws svnav::Error naming the first field that breaks its rule.
+  void validate() const;
+};
+
+/// Counters of a session (for status lines and summary.json).
+struct DriveStats {
+  int64_t frames = 0;  ///< frames processed
+  /// Decisions per Action (index static_cast<int>(Action)), one per frame.
+  std::array<int64_t, 6> decisions{};
+  int64_t commands_sent = 0;       ///< distinct DRIVE commands set on the link (new command ids)
+  int64_t estop_events = 0;        ///< firmware e-stop EVENTs (sonar or cliff)
+  int64_t cliff_events = 0;        ///< firmware cliff-on EVENTs
+  int64_t watchdog_stops = 0;      ///< firmware watchdog-stop EVENTs
+  int64_t refused_commands = 0;    ///< firmware command-refused EVENTs
+  int64_t status_messages = 0;     ///< STATUS messages received
+  int64_t odometry_messages = 0;   ///< ODOMETRY messages received
+  int64_t board_resets = 0;        ///< HELLOs of the encoder board after its first
+  int64_t odometry_jumps = 0;      ///< tick samples rejected as counter jumps
+  int64_t port_events = 0;         ///< link state changes
+  int64_t link_down_events = 0;    ///< ports that went down or were closed after being up
+  int64_t log_frames_dropped = 0;  ///< frames the run log could not take (queue full)
+  /// Decision latency (Perception total) of every frame, ms, in order.
+  std::vector<double> latency_ms;
+};
+
+/// Link error counters summed over all ports (CRC and format errors, overruns, sequence gaps,
+/// version mismatches, undecodable frames, bytes the port did not accept, failed opens).
+uint64_t link_errors(const RobotLink& link);
+
+/// One-word link state: "up" (both boards up), "partial", "down", or "none" (no link).
+std::string link_state(const RobotLink* link);
+
+/// The per-frame result of DriveSession::process_frame.
+struct FrameResult {
+  int64_t stamp_ns = 0;    ///< frame stamp
+  int64_t sequence = 0;    ///< frame sequence
+  Decision decision;       ///< what the policy decided
+  DriveCommand command;    ///< the command now set on the link
+  SensorSnapshot sensors;  ///< the snapshot the decision used
+  StageTimings timings;    ///< decision latency by stage
+  Pose2D T_world_robot;    ///< odometry pose at the frame
+};
+
+/// One robot's run: Perception + Odometry + the command mapping on an (optional) RobotLink, and
+/// the (optional) run log. The caller owns the link and polls it; the session reads what the
+/// link received (handle_messages) and processes frames. Without a link (replay of recorded
+/// images) decisions are made from vision alone and no command goes anywhere. Not thread-safe.
+class DriveSession {
+ public:
+  /// `link` and `log` may be null; both must outlive the session. Throws svnav::Error for
+  /// invalid params or rig.
+  DriveSession(const StereoRig& rig, RobotLink* link, RunLogWriter* log,
+               const DriveSessionParams& params = {});
+
+  /// Pops and handles every message the link has queued: ODOMETRY -> odometry (board time),
+  /// STATUS -> sensors and compass, EVENT -> e-stop flags and counters, HELLO -> board resets,
+  /// port events -> counters; each is also written to the log. `now_ns` stamps log events.
+  void handle_messages(int64_t now_ns);
+
+  /// Processes one raw stereo pair: perception and decision with the latest sensors, the DRIVE
+  /// command set on the link (if any), a frame record in the log. `now_ns` is the host time of
+  /// the decision (the snapshot stamp; simulated or steady clock).
+  const FrameResult& process_frame(const StereoFrame& frame, int64_t now_ns);
+
+  /// Commands STOP (a new command id) on the link and logs an event; call before shutting down.
+  void stop(int64_t now_ns, const std::string& why);
+
+  /// Appends an event record to the log (if any).
+  void log_event(int64_t stamp_ns, int32_t code, const std::string& name, const std::string& text);
+
+  const FrameResult& last() const { return last_; }
+  const DriveStats& stats() const { return stats_; }
+  const Odometry& odometry() const { return odometry_; }
+  const SensorSnapshot& sensors() const { return sensors_; }
+  Perception& perception() { return perception_; }
+  const DriveSessionParams& params() const { return params_; }
+  RobotLink* link() const { return link_; }
+
+ private:
+  void on_message(const BoardMessage& m);
+
+  DriveSessionParams params_;
+  Perception perception_;
+  Odometry odometry_;
+  RobotLink* link_;
+  RunLogWriter* log_;
+  SensorSnapshot sensors_;
+  bool pending_estop_event_ = false;
+  bool encoder_hello_seen_ = false;
+  std::optional<uint32_t> last_encoder_ms_;
+  int64_t encoder_epoch_ns_ = 0;  ///< board-ms unwrapping: ns added after a board reset
+  int64_t last_encoder_stamp_ns_ = 0;
+  FrameResult last_;
+  DriveStats stats_;
+  FrameRecord record_;  ///< reused frame record
+};
+
+/// Event codes DriveSession writes to the run log (EventRecord::code).
+enum DriveEventCode : int32_t {
+  kEventCodeBoard = 1,    ///< a firmware EVENT (name "board.<kind>", text with the fields)
+  kEventCodePort = 2,     ///< a link port changed state (name "link.<state>")
+  kEventCodeHello = 3,    ///< a board said HELLO (name "hello.<board>")
+  kEventCodeSession = 4,  ///< the session started or stopped (name "session.start"/"session.stop")
+  kEventCodeSimTruth = 1000,  ///< simulated ground truth after each frame (name "sim.truth")
+};
+
+// ---- loop ---------------------------------------------------------------------------------------
+
+/// Where time comes from. Real robots use SteadyClock; simulations step their robot backend.
+class DriveClock {
+ public:
+  virtual ~DriveClock() = default;
+  /// Current time, ns (any fixed epoch).
+  virtual int64_t now_ns() = 0;
+  /// Returns once now_ns() >= t_ns: sleeps (real time) or advances the simulation.
+  virtual void wait_until(int64_t t_ns) = 0;
+  /// true when time only moves through wait_until (a simulation): the loop then reads a frame
+  /// every frame period of this clock instead of waiting for the camera.
+  virtual bool simulated() const = 0;
+};
+
+/// std::chrono::steady_clock; wait_until sleeps.
+class SteadyDriveClock final : public DriveClock {
+ public:
+  int64_t now_ns() override;
+  void wait_until(int64_t t_ns) override;
+  bool simulated() const override { return false; }
+};
+
+/// A simulated clock from two functions: `now` reads the simulation time, `advance_to` steps the
+/// simulation (e.g. sim::RobotBackend::time_ns / advance_to, which move the boards and the
+/// physics together).
+class SimulatedDriveClock final : public DriveClock {
+ public:
+  SimulatedDriveClock(std::function<int64_t()> now, std::function<void(int64_t)> advance_to)
+      : now_(std::move(now)), advance_to_(std::move(advance_to)) {}
+  int64_t now_ns() override { return now_(); }
+  void wait_until(int64_t t_ns) override { advance_to_(t_ns); }
+  bool simulated() const override { return true; }
+
+ private:
+  std::function<int64_t()> now_;
+  std::function<void(int64_t)> advance_to_;
+};
+
+/// Parameters of DriveLoop.
+struct DriveLoopParams {
+  /// Run length from the loop's start, ns; <= 0 runs until the source ends or stop is requested.
+  int64_t duration_ns = 240'000'000'000;
+  /// Simulated clocks: link poll step, ns (the boards' lockstep is 1 ms); in (0, 10 ms].
+  int64_t poll_period_ns = 1'000'000;
+  /// Simulated clocks: camera frame period, ns (10 Hz as SimStereoSource's default); > 0.
+  int64_t frame_period_ns = 100'000'000;
+  /// Before the first frame, wait up to this long for both boards to be up (0: don't wait), ns.
+  int64_t connect_timeout_ns = 3'000'000'000;
+  /// After the end or a stop request: keep polling this long so the STOP goes out, ns; >= 0.
+  int64_t shutdown_flush_ns = 200'000'000;
+
+  /// Throws svnav::Error naming the field and the rule.
+  void validate() const;
+};
+
+/// Why DriveLoop::run returned.
+enum class LoopEnd : uint8_t {
+  Duration,       ///< the duration elapsed
+  SourceEnded,    ///< the camera source has no more frames
+  StopRequested,  ///< the stop flag was set (SIGINT / SIGTERM)
+  ConnectFailed,  ///< the boards did not come up within connect_timeout_ns
+};
+/// "duration", "source_ended", "stop_requested", "connect_failed".
+const char* to_string(LoopEnd end);
+
+/// Runs a DriveSession: polls the link, hands its messages to the session, reads frames from
+/// the source and processes them, until the duration, the end of the source or a stop request;
+/// then commands STOP and flushes it. In simulated time it polls every poll_period_ns and reads
+/// a frame every frame_period_ns (the source renders at the clock's time); in real time the
+/// camera paces the loop (read() blocks until the next frame) and the link is polled around
+/// every frame (keep the camera faster than the firmware's 500 ms watchdog).
+class DriveLoop {
+ public:
+  /// Called after every processed frame (e.g. to log ground truth, annotate, print status).
+  using FrameCallback = std::function<void(const FrameResult&, const StereoFrame& raw)>;
+
+  /// All references must outlive the loop. `link` may be null (no robot).
+  DriveLoop(DriveSession& session, StereoSource& source, DriveClock& clock, RobotLink* link,
+            const DriveLoopParams& params = {});
+
+  /// Runs to the end (see class comment). `stop_requested` may be null; it is read, never
+  /// written. Exceptions of the components propagate (after STOP was set on the link).
+  LoopEnd run(const std::atomic<bool>* stop_requested, const FrameCallback& on_frame = {});
+
+  /// Clock time at which run() started, ns.
+  int64_t start_ns() const { return start_ns_; }
+
+ private:
+  void poll(int64_t t_ns);
+  void shutdown(const std::string& why);
+
+  DriveSession& session_;
+  StereoSource& source_;
+  DriveClock& clock_;
+  RobotLink* link_;
+  DriveLoopParams params_;
+  StereoFrame frame_;
+  int64_t start_ns_ = 0;
+};
+
+// ---- annotation ---------------------------------------------------------------------------------
+
+/// Draws the paper's Figure 5 view of one frame into `out_bgr` (CV_8UC3, the disparity map's
+/// size): the disparity map in false colour (invalid black), pixels in the obstacle band
+/// highlighted, each blob's bounding box, centre and median depth, the image split, and the
+/// decision with its reason as text. `band_mask` (CV_8U, Segmenter::band_mask()) may be empty.
+void annotate_frame(const cv::Mat& disparity_px16, const cv::Mat& band_mask,
+                    const std::vector<Blob>& blobs, double split_column_px,
+                    const Decision& decision, int num_disparities, cv::Mat& out_bgr);
+
+}  // namespace svnav

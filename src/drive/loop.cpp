@@ -1,0 +1,154 @@
+// DriveLoop: runs a DriveSession against a clock (real time or simulated), and SteadyDriveClock.
+#include <chrono>
+#include <string>
+#include <thread>
+
+#include "svnav/drive.hpp"
+#include "svnav/error.hpp"
+
+namespace svnav {
+
+int64_t SteadyDriveClock::now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+void SteadyDriveClock::wait_until(int64_t t_ns) {
+  const int64_t dt = t_ns - now_ns();
+  if (dt > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(dt));
+}
+
+void DriveLoopParams::validate() const {
+  require(poll_period_ns > 0 && poll_period_ns <= 10'000'000,
+          "DriveLoopParams.poll_period_ns must be in (0, 10 ms], got " +
+              std::to_string(poll_period_ns) + " ns");
+  require(frame_period_ns > 0, "DriveLoopParams.frame_period_ns must be > 0, got " +
+                                   std::to_string(frame_period_ns) + " ns");
+  require(connect_timeout_ns >= 0, "DriveLoopParams.connect_timeout_ns must be >= 0, got " +
+                                       std::to_string(connect_timeout_ns) + " ns");
+  require(shutdown_flush_ns >= 0, "DriveLoopParams.shutdown_flush_ns must be >= 0, got " +
+                                      std::to_string(shutdown_flush_ns) + " ns");
+}
+
+const char* to_string(LoopEnd end) {
+  switch (end) {
+    case LoopEnd::Duration:
+      return "duration";
+    case LoopEnd::SourceEnded:
+      return "source_ended";
+    case LoopEnd::StopRequested:
+      return "stop_requested";
+    case LoopEnd::ConnectFailed:
+      return "connect_failed";
+  }
+  return "unknown";
+}
+
+DriveLoop::DriveLoop(DriveSession& session, StereoSource& source, DriveClock& clock,
+                     RobotLink* link, const DriveLoopParams& params)
+    : session_(session), source_(source), clock_(clock), link_(link), params_(params) {
+  params_.validate();
+}
+
+void DriveLoop::poll(int64_t t_ns) {
+  if (!link_) return;
+  link_->poll(t_ns);
+  session_.handle_messages(t_ns);
+}
+
+void DriveLoop::shutdown(const std::string& why) {
+  int64_t t = clock_.now_ns();
+  session_.stop(t, why);
+  if (!link_) return;
+  // Keep polling so the STOP goes out (and is repeated) before the caller closes the ports.
+  const int64_t end = t + params_.shutdown_flush_ns;
+  const int64_t step = clock_.simulated() ? params_.poll_period_ns : 10'000'000;
+  do {
+    poll(t);
+    if (t >= end) break;
+    t += step;
+    clock_.wait_until(t);
+    t = clock_.now_ns();
+  } while (true);
+}
+
+LoopEnd DriveLoop::run(const std::atomic<bool>* stop_requested, const FrameCallback& on_frame) {
+  const auto stopping = [&] { return stop_requested && stop_requested->load(); };
+  start_ns_ = clock_.now_ns();
+  const int64_t end_ns = params_.duration_ns > 0 ? start_ns_ + params_.duration_ns : INT64_MAX;
+  const bool sim = clock_.simulated();
+  const int64_t real_step_ns = 10'000'000;  // real time: link poll period while connecting
+  LoopEnd result = LoopEnd::Duration;
+  try {
+    // Wait for both boards, so the first decisions see real sensor data.
+    if (link_ && params_.connect_timeout_ns > 0) {
+      const int64_t deadline = start_ns_ + params_.connect_timeout_ns;
+      int64_t t = start_ns_;
+      poll(t);
+      while (link_state(link_) != "up") {
+        if (stopping()) {
+          shutdown("stop requested");
+          return LoopEnd::StopRequested;
+        }
+        if (t >= deadline) {
+          shutdown("boards did not come up");
+          return LoopEnd::ConnectFailed;
+        }
+        t += sim ? params_.poll_period_ns : real_step_ns;
+        clock_.wait_until(t);
+        t = clock_.now_ns();
+        poll(t);
+      }
+    }
+    if (sim) {
+      int64_t t = clock_.now_ns();
+      int64_t next_frame = t;
+      while (true) {
+        if (stopping()) {
+          result = LoopEnd::StopRequested;
+          break;
+        }
+        if (t >= end_ns) break;
+        clock_.wait_until(t);
+        poll(t);
+        if (t >= next_frame) {
+          next_frame += params_.frame_period_ns;
+          if (!source_.read(frame_)) {
+            result = LoopEnd::SourceEnded;
+            break;
+          }
+          const FrameResult& r = session_.process_frame(frame_, t);
+          if (on_frame) on_frame(r, frame_);
+        }
+        t += params_.poll_period_ns;
+      }
+    } else {
+      while (true) {
+        if (stopping()) {
+          result = LoopEnd::StopRequested;
+          break;
+        }
+        if (clock_.now_ns() >= end_ns) break;
+        poll(clock_.now_ns());
+        if (!source_.read(frame_)) {  // blocks until the camera's next frame
+          result = LoopEnd::SourceEnded;
+          break;
+        }
+        const int64_t t = clock_.now_ns();
+        poll(t);
+        const FrameResult& r = session_.process_frame(frame_, t);
+        if (link_) link_->poll(clock_.now_ns());  // send a changed command at once
+        if (on_frame) on_frame(r, frame_);
+      }
+    }
+  } catch (...) {
+    session_.stop(clock_.now_ns(), "error");
+    if (link_) link_->poll(clock_.now_ns());
+    throw;
+  }
+  shutdown(to_string(result));
+  return result;
+}
+
+}  // namespace svnav

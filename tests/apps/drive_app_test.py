@@ -1,0 +1,176 @@
+#!/usr/bin/python3
+"""End-to-end checks of svnav-drive (run by ctest, label apps).
+
+    drive_app_test.py SVNAV_DRIVE SVLOG_READER WORKDIR CASE
+
+CASE: dry_run_log | bad_args | sigint | replay
+"""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+
+def run(exe, args, timeout=120):
+    p = subprocess.run([exe] + args, capture_output=True, text=True, timeout=timeout)
+    return p.returncode, p.stdout, p.stderr
+
+
+def fail(msg):
+    print("FAIL:", msg)
+    sys.exit(1)
+
+
+def check(cond, msg):
+    if not cond:
+        fail(msg)
+
+
+EXPECTED_PAIRS = 13  # left01..09, 11..14 in opencv-doc
+
+SUMMARY_KEYS = ["mode", "dry_run", "end", "duration_s", "elapsed_s", "wall_s", "frames",
+                "decisions", "distance_travelled_m", "odometry_distance_m", "collisions",
+                "falls", "estops", "link_errors", "latency_ms", "log_frames_dropped"]
+
+
+def read_log(reader, run_dir):
+    out = subprocess.run(["/usr/bin/python3", reader, run_dir], capture_output=True, text=True,
+                         check=True).stdout
+    return json.loads(out)
+
+
+def dry_run_log(exe, reader, work):
+    d = os.path.join(work, "dry_run")
+    shutil.rmtree(d, ignore_errors=True)
+    code, out, err = run(exe, ["--sim", "office", "--duration", "3", "--dry-run", "--log", d,
+                               "--annotate", os.path.join(work, "dry_run_annotate"),
+                               "--status-period", "0.2"])
+    check(code == 0, "exit %d: %s" % (code, err))
+    check("svnav-drive: t=" in err, "no status line on stderr: " + err)
+    summary = json.loads(out.strip().splitlines()[-1])
+    with open(os.path.join(d, "summary.json")) as f:
+        on_disk = json.load(f)
+    check(summary == on_disk, "stdout summary differs from summary.json")
+    for k in SUMMARY_KEYS:
+        check(k in summary, "summary lacks " + k)
+    check(summary["frames"] == 30, "frames %s" % summary["frames"])
+    check(sum(summary["decisions"].values()) == 30, "decisions do not add up")
+    check(summary["dry_run"] is True and summary["mode"] == "sim", "mode/dry_run")
+    # Dry run: no DRIVE was sent, so the rover stayed put.
+    check(summary["distance_travelled_m"] < 0.01, "dry run moved %s m" %
+          summary["distance_travelled_m"])
+    check(summary["collisions"] == 0 and summary["falls"] == 0, "collisions/falls")
+    for k in ("p50", "p90", "p99", "max", "mean"):
+        check(summary["latency_ms"][k] > 0, "latency " + k)
+    check(len(os.listdir(os.path.join(work, "dry_run_annotate"))) == 30, "annotated PNGs")
+    with open(os.path.join(d, "manifest.json")) as f:
+        manifest = json.load(f)
+    sim = manifest["sections"]["sim"]
+    for k in ("mode", "world", "world_name", "world_yaml", "seed", "camera", "physics_step_ns"):
+        check(k in sim, "manifest sim section lacks " + k)
+    check(sim["mode"] == "sim" and sim["world_name"] == "office", "sim section values")
+    check(manifest["config"]["matcher"]["num_disparities"] == 176, "config matcher")
+    check(manifest["rig_yaml"], "manifest without rig")
+    log = read_log(reader, d)
+    check(log["closed_cleanly"], "log not closed cleanly")
+    recs = log["records"]
+    frames = [r for r in recs if r["type"] == "frame"]
+    truth = [r for r in recs if r["type"] == "event" and r["name"] == "sim.truth"]
+    check(len(frames) == 30 and len(truth) == 30, "frames %d truth %d" % (len(frames), len(truth)))
+    for i, r in enumerate(recs):  # every frame record is followed by its truth event
+        if r["type"] == "frame":
+            t = recs[i + 1]
+            check(t["type"] == "event" and t["code"] == 1000, "truth does not follow a frame")
+            check(json.loads(t["text"])["sequence"] == r["sequence"], "truth sequence")
+    check(frames[0]["disparity"]["codec"] == "png" and frames[0]["disparity"]["cv_type"] == 3,
+          "disparity not a 16-bit PNG")
+    check(frames[0]["left"]["cv_type"] == 16, "left image not BGR")
+    check(any(r["type"] == "status" for r in recs), "no status records")
+    check(any(r["type"] == "odometry" for r in recs), "no odometry records")
+    # A second run into the same directory is refused, and nothing is overwritten.
+    code, out, err = run(exe, ["--sim", "--duration", "1", "--log", d, "--quiet"])
+    check(code != 0 and "error" in err, "reused log dir accepted: %d %s" % (code, err))
+    with open(os.path.join(d, "summary.json")) as f:
+        check(json.load(f) == on_disk, "summary.json overwritten")
+
+
+def bad_args(exe, reader, work):
+    cases = [
+        ([], "choose a mode"),
+        (["--sim", "no_such_world"], "no_such_world"),
+        (["--sim", "--camera", "0,1"], "exclude each other"),
+        (["--camera", "0,1"], "--calib"),
+        (["--replay", "a.avi"], "--calib"),
+        (["--sim", "--duration", "-1"], "--duration"),
+        (["--sim", "--num-disparities", "64"], "band"),
+        (["--sim", "--forward-pwm", "300"], "forward_pwm"),
+        (["--sim", "--window", "4"], "window"),
+        (["--sim", "--serial", "/dev/ttyUSB0,/dev/ttyUSB1"], "--serial"),
+        (["--replay", "a.avi,b.avi", "--calib", "x.yaml"], "x.yaml"),
+        (["--replay", "only_one", "--calib", "x.yaml"], "two comma-separated"),
+        (["--sim", "--no-such-option"], "no-such-option"),
+    ]
+    for args, text in cases:
+        code, out, err = run(exe, args + ["--quiet"])
+        check(code != 0, "%s: exit code 0" % args)
+        check(text.lower() in err.lower(), "%s: stderr does not mention %r: %s" % (args, text, err))
+        check("Traceback" not in err and "terminate called" not in err, "%s crashed" % args)
+
+
+def sigint(exe, reader, work):
+    d = os.path.join(work, "sigint")
+    shutil.rmtree(d, ignore_errors=True)
+    p = subprocess.Popen([exe, "--sim", "corridor", "--duration", "240", "--log", d,
+                          "--status-period", "0.5"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not os.path.exists(os.path.join(d, "manifest.json")):
+        time.sleep(0.1)
+    time.sleep(2.0)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    check(p.returncode == 0, "exit %d after SIGINT: %s" % (p.returncode, err))
+    summary = json.loads(out.strip().splitlines()[-1])
+    check(summary["end"] == "stop_requested", "end " + summary["end"])
+    check(summary["frames"] > 0, "no frames before SIGINT")
+    log = read_log(reader, d)
+    check(log["closed_cleanly"], "log not closed cleanly after SIGINT")
+    stops = [r for r in log["records"] if r["type"] == "event" and r["name"] == "session.stop"]
+    check(stops and stops[-1]["text"] == "stop_requested", "no session.stop event")
+    # The last STATUS the log holds shows the motors stopped (the STOP went out).
+    status = [r for r in log["records"] if r["type"] == "status"]
+    check(status and status[-1]["motor_pwm"] == [0, 0], "motors not stopped: %s" %
+          (status[-1]["motor_pwm"] if status else None))
+
+
+def replay(exe, reader, work):
+    """Replays OpenCV's chessboard pairs (640x480 image sequences) as a recording, with the
+    simulated rig a short --sim run writes into its log as rig.yaml."""
+    d = os.path.join(work, "replay_rig_run")
+    shutil.rmtree(d, ignore_errors=True)
+    code, out, err = run(exe, ["--sim", "--duration", "0.3", "--log", d, "--quiet"])
+    check(code == 0, "sim run for the rig: exit %d: %s" % (code, err))
+    data = "/usr/share/doc/opencv-doc/examples/data"
+    code, out, err = run(exe, ["--replay", data + "/left%02d.jpg," + data + "/right%02d.jpg",
+                               "--calib", os.path.join(d, "rig.yaml"), "--quiet"])
+    check(code == 0, "replay exit %d: %s" % (code, err))
+    summary = json.loads(out.strip().splitlines()[-1])
+    check(summary["end"] == "source_ended", "end " + summary["end"])
+    check(summary["mode"] == "replay", "mode " + summary["mode"])
+    check(summary["frames"] == EXPECTED_PAIRS, "frames %d" % summary["frames"])
+    check(summary["collisions"] is None, "collisions in replay")
+
+
+def main():
+    exe, reader, work, case = sys.argv[1:5]
+    os.makedirs(work, exist_ok=True)
+    {"dry_run_log": dry_run_log, "bad_args": bad_args, "sigint": sigint, "replay": replay}[case](
+        exe, reader, work)
+    print("ok", case)
+
+
+if __name__ == "__main__":
+    main()

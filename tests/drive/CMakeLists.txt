@@ -1,0 +1,15 @@
+# drive module: protocol mapping, Perception, DriveSession/DriveLoop with the simulated boards,
+# closed-loop runs in shipped worlds and decision quality against the simulator's ground truth.
+set(_drive_libs svnav::sim)
+set(_drive_defs "")
+if(TARGET svnav_avrsim AND EXISTS ${PROJECT_SOURCE_DIR}/src/avrsim/firmware_in_loop.cpp)
+  list(APPEND _drive_libs svnav_avrsim)
+  set(_drive_defs SVNAV_HAVE_AVRSIM)
+endif()
+svnav_add_test(drive
+  SOURCES test_drive.cpp test_closed_loop.cpp test_decision_quality.cpp
+  LIBS ${_drive_libs}
+  LABELS sim)
+if(_drive_defs)
+  target_compile_definitions(test_drive PRIVATE ${_drive_defs})
+endif()

@@ -1,0 +1,105 @@
+// Decision quality on rendered frames against the simulator's ground truth. The ground-truth
+// decision is navigation's vision_rule() applied to the blobs the same Segmenter finds in the
+// TRUE disparity map (restricted to pixels both cameras see): so the score measures what stereo
+// matching loses or invents, with the segmentation rules held fixed.
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "svnav/drive.hpp"
+#include "svnav/sim/sim.hpp"
+
+using namespace svnav;
+
+namespace {
+
+struct Score {
+  int frames = 0;
+  int positives = 0;      // frames with a ground-truth blob
+  int detected = 0;       // ... in which Perception found a blob
+  int negatives = 0;      // frames without a single true in-band pixel
+  int false_actions = 0;  // ... in which the vision rule said anything but FORWARD
+  int agree = 0;          // vision rule on estimated blobs == on true blobs
+  void add(const Score& o) {
+    frames += o.frames;
+    positives += o.positives;
+    detected += o.detected;
+    negatives += o.negatives;
+    false_actions += o.false_actions;
+    agree += o.agree;
+  }
+};
+
+/// Renders up to `want` frames with a true blob and `want` frames without any in-band pixel at
+/// random free poses of `world` and scores Perception on them.
+Score score_world(const std::string& world, int want, uint64_t seed) {
+  sim::Simulator sim(sim::resolve_world(world));
+  Perception perception(sim.rig());
+  Segmenter truth_segmenter(sim.rig());
+  sim::StereoRender r;
+  cv::Mat visible, truth_disparity;
+  StereoFrame f;
+  Score s;
+  int neutral = 0;
+  const std::vector<Pose2D> poses = sim.random_free_poses(want * 12, seed);
+  for (const Pose2D& p : poses) {
+    if (s.positives >= want && s.negatives >= want) break;
+    sim.teleport(p);
+    sim.render(r, {false, false, true});  // ground truth only: cheap selection
+    sim::visible_in_right_mask(r.disparity_px16, visible);
+    truth_disparity.create(r.disparity_px16.size(), CV_16SC1);
+    truth_disparity.setTo(kInvalidDisparity16);
+    r.disparity_px16.copyTo(truth_disparity, visible);
+    const std::vector<Blob> truth = truth_segmenter.segment(truth_disparity);
+    const bool positive = !truth.empty();
+    const bool negative = cv::countNonZero(truth_segmenter.band_mask()) == 0;
+    if (positive && s.positives >= want) continue;
+    if (negative && s.negatives >= want) continue;
+    if (!positive && !negative && neutral >= want / 4) continue;
+    neutral += (!positive && !negative) ? 1 : 0;
+    const VisionVerdict truth_verdict = NavigationPolicy::vision_rule(truth);
+    sim.render(r);
+    f.left = r.left_bgr;
+    f.right = r.right_bgr;
+    const VisionVerdict est = NavigationPolicy::vision_rule(perception.perceive(f));
+    ++s.frames;
+    if (positive) {
+      ++s.positives;
+      s.detected += est.left_blobs + est.right_blobs > 0 ? 1 : 0;
+    }
+    if (negative) {
+      ++s.negatives;
+      s.false_actions += est.action != VisionAction::Forward ? 1 : 0;
+    }
+    s.agree += est.action == truth_verdict.action ? 1 : 0;
+  }
+  return s;
+}
+
+void print(const char* what, const Score& s) {
+  std::printf(
+      "decision quality %-10s frames %4d  recall %4d/%4d = %.4f  false %3d/%4d = %.4f  "
+      "agree %4d/%4d = %.4f\n",
+      what, s.frames, s.detected, s.positives, s.positives ? double(s.detected) / s.positives : 0.0,
+      s.false_actions, s.negatives, s.negatives ? double(s.false_actions) / s.negatives : 0.0,
+      s.agree, s.frames, s.frames ? double(s.agree) / s.frames : 0.0);
+}
+
+}  // namespace
+
+TEST_CASE("decision quality: recall, false turns and agreement with the true decision", "[slow]") {
+  Score all;
+  for (const char* world : {"office", "corridor", "person", "ledge"}) {
+    const Score s = score_world(world, 60, 7);
+    print(world, s);
+    CHECK(s.positives >= 30);
+    CHECK(s.negatives >= 30);
+    all.add(s);
+  }
+  print("all", all);
+  CHECK(double(all.detected) / all.positives >= 0.99);
+  CHECK(double(all.false_actions) / all.negatives <= 0.01);
+  CHECK(double(all.agree) / all.frames >= 0.95);
+}

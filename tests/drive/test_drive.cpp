@@ -1,0 +1,226 @@
+// Protocol mapping, parameter checks, Perception on rendered frames, DriveSession with the
+// simulated boards and its run log.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <string>
+#include <variant>
+
+#include "drive_test_util.hpp"
+#include "svnav/drive.hpp"
+#include "svnav/error.hpp"
+#include "svnav/sim/sim.hpp"
+
+using namespace svnav;
+
+namespace {
+
+Decision decision(Action a, double target_rad) {
+  Decision d;
+  d.action = a;
+  d.target_heading_rad = target_rad;
+  return d;
+}
+
+std::string temp_dir(const std::string& name) {
+  const std::string d = std::string(SVNAV_BINARY_DIR) + "/tests/drive/tmp_" + name;
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("drive commands: actions, speeds and compass headings", "[drive]") {
+  DriveCommandParams p;
+  p.forward_pwm = 240;
+  p.turn_pwm = 150;
+  const double north = kPi / 2;  // world y is north: theta 0 (east) is compass 90 deg
+  DriveCommand c = to_drive_command(decision(Action::Forward, 0.0), north, p);
+  CHECK(c.action == proto::kActionForward);
+  CHECK(c.speed == 240);
+  CHECK(c.target_heading_cdeg == 9000);
+  c = to_drive_command(decision(Action::TurnLeft, kPi / 2), north, p);  // facing north
+  CHECK(c.action == proto::kActionTurnLeft);
+  CHECK(c.speed == 150);
+  CHECK(c.target_heading_cdeg == 0);
+  c = to_drive_command(decision(Action::TurnRight, -kPi / 2), north, p);  // south
+  CHECK(c.action == proto::kActionTurnRight);
+  CHECK(c.target_heading_cdeg == 18000);
+  c = to_drive_command(decision(Action::Turn90Left, deg_to_rad(100.0)), north, p);
+  CHECK(c.action == proto::kActionTurnLeft);
+  CHECK(c.target_heading_cdeg == 35000);  // 10 deg west of north
+  p.firmware_turn90 = true;
+  c = to_drive_command(decision(Action::Turn90Right, 0.3), north, p);
+  CHECK(c.action == proto::kActionTurn90Right);
+  CHECK(c.target_heading_cdeg == proto::kHeadingInvalid);
+  c = to_drive_command(decision(Action::Stop, 1.0), north, p);
+  CHECK(c.action == proto::kActionStop);
+  CHECK(c.speed == 0);
+  CHECK(c.target_heading_cdeg == proto::kHeadingInvalid);
+  // Rounding near a full turn stays inside 0..35999.
+  c = to_drive_command(decision(Action::Forward, north + deg_to_rad(0.001)), north, p);
+  CHECK(c.target_heading_cdeg < proto::kFullTurnCdeg);
+}
+
+TEST_CASE("drive sensors: STATUS to the policy's snapshot", "[drive]") {
+  proto::Status s{};
+  s.sonar_mm[0] = 250;
+  s.sonar_mm[1] = proto::kRangeNoEcho;
+  s.sonar_mm[2] = proto::kRangeNone;
+  s.cliff = proto::kCliffRight;
+  s.flags = proto::kFlagEStop;
+  SensorSnapshot snap;
+  apply_status(s, snap);
+  CHECK(snap.sonar_mm[kSonarLeft] == 250);
+  CHECK(snap.sonar_mm[kSonarCentre] == kSonarNoEcho);
+  CHECK(snap.sonar_mm[kSonarRight] == kSonarNoEcho);
+  CHECK_FALSE(snap.cliff_left);
+  CHECK(snap.cliff_right);
+  CHECK(snap.estop_active);
+  CHECK(sonar_mm_for_log(kSonarNoEcho) == kSonarNoEchoMm);
+  CHECK(sonar_mm_for_log(1234) == 1234);
+  proto::Event e{};
+  e.kind = proto::kEventEStopSonar;
+  CHECK(is_estop_event(e));
+  e.kind = proto::kEventTurnDone;
+  CHECK_FALSE(is_estop_event(e));
+}
+
+TEST_CASE("drive parameters: bad values name the field", "[drive]") {
+  const StereoRig rig = StereoRig::ideal({640, 480}, 550.0, 0.063);
+  PerceptionParams p;
+  p.matcher.num_disparities = 64;  // 0..63 px cannot hold the 86.6..173.3 px band
+  CHECK_THROWS_WITH(Perception(rig, p), Catch::Contains("PerceptionParams.matcher"));
+  p = PerceptionParams{};
+  p.matcher.min_disparity = 100;
+  CHECK_THROWS_WITH(Perception(rig, p), Catch::Contains("cover the segmenter's band"));
+  p = PerceptionParams{};
+  p.segmenter.dilation_size_px = 4;
+  CHECK_THROWS_WITH(p.validate(), Catch::Contains("SegmenterParams.dilation_size_px"));
+  DriveCommandParams c;
+  c.forward_pwm = 300;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("DriveCommandParams.forward_pwm"));
+  c = DriveCommandParams{};
+  c.turn_pwm = -1;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("DriveCommandParams.turn_pwm"));
+  DriveSessionParams s;
+  s.log_images_every = 0;
+  CHECK_THROWS_WITH(s.validate(), Catch::Contains("DriveSessionParams.log_images_every"));
+  DriveLoopParams l;
+  l.poll_period_ns = 20'000'000;
+  CHECK_THROWS_WITH(l.validate(), Catch::Contains("DriveLoopParams.poll_period_ns"));
+  l = DriveLoopParams{};
+  l.frame_period_ns = 0;
+  CHECK_THROWS_WITH(l.validate(), Catch::Contains("DriveLoopParams.frame_period_ns"));
+  // Images of another size than the rig's.
+  Perception perception(rig);
+  StereoFrame small;
+  small.left = cv::Mat(240, 320, CV_8UC1, cv::Scalar(0));
+  small.right = small.left.clone();
+  CHECK_THROWS_AS(perception.perceive(small), Error);
+}
+
+TEST_CASE("perception: a box on the left of a rendered frame makes the robot turn right",
+          "[drive]") {
+  const std::string world = R"(
+name: box_left
+room: {polygon_m: [[0, 0], [6, 0], [6, 6], [0, 6]]}
+boxes:
+  - {center_m: [2.70, 3.10], size_m: [0.1, 0.1, 0.3]}
+start: {x_m: 2.2, y_m: 3.0, yaw_deg: 0}
+)";
+  sim::Simulator sim(sim::parse_world(world, "box_left"));
+  sim::StereoRender r;
+  sim.render(r);
+  StereoFrame f;
+  f.left = r.left_bgr;
+  f.right = r.right_bgr;
+  Perception perception(sim.rig());
+  SensorSnapshot s;
+  const Decision d = perception.process(f, s);
+  REQUIRE(!perception.blobs().empty());
+  CHECK(perception.blobs()[0].side == ImageSide::Left);
+  CHECK(perception.blobs()[0].median_depth_m == Approx(0.35).margin(0.02));
+  CHECK(d.vision.action == VisionAction::TurnRight);
+  const StageTimings& t = perception.timings();
+  CHECK(t.match_ms > 0.0);
+  CHECK(t.total_ms >= t.match_ms + t.segment_ms);
+  CHECK(perception.disparity_px16().type() == CV_16SC1);
+  // The annotated view: the disparity's size, the blob's box drawn in green.
+  cv::Mat view;
+  const Blob& b = perception.blobs()[0];
+  annotate_frame(perception.disparity_px16(), perception.segmenter().band_mask(),
+                 perception.blobs(), perception.segmenter().split_column_px(), d, 176, view);
+  REQUIRE(view.size() == perception.disparity_px16().size());
+  REQUIRE(view.type() == CV_8UC3);
+  CHECK(view.at<cv::Vec3b>(b.bbox_px.y + b.bbox_px.height / 2, b.bbox_px.x) ==
+        cv::Vec3b(0, 255, 0));
+}
+
+TEST_CASE("drive session: simulated boards come up, odometry follows the rover, log is readable",
+          "[drive]") {
+  const std::string dir = temp_dir("session_log");
+  DriveStats stats;
+  {
+    Manifest m;
+    RunLogWriterParams lp;
+    lp.block_when_full = true;  // simulated time: wait for the encoder rather than drop frames
+    RunLogWriter log(dir, m, lp);
+    test::SimRobot robot("corridor", test::simulated_boards(), &log);
+    REQUIRE(robot.drive(8.0) == LoopEnd::Duration);
+    stats = robot.session.stats();
+    CHECK(robot.sim.distance_travelled_m() > 0.5);  // it drove off
+    CHECK(robot.session.odometry().distance_m() ==
+          Approx(robot.sim.distance_travelled_m()).epsilon(0.05));
+    CHECK(link_state(&robot.link) == "up");
+    CHECK(link_errors(robot.link) == 0);
+    CHECK(robot.link.command().action == proto::kActionStop);  // the loop's shutdown
+    log.close();
+  }
+  // Frames start once both boards are up (under a second), then 10 per second.
+  CHECK(stats.frames >= 70);
+  CHECK(stats.frames <= 80);
+  CHECK(stats.status_messages >= 8 * 20 - 5);
+  CHECK(stats.odometry_messages >= 8 * 50 - 5);
+  CHECK(stats.decisions[static_cast<int>(Action::Forward)] > 0);
+  CHECK(stats.latency_ms.size() == static_cast<std::size_t>(stats.frames));
+
+  RunLogReader reader(dir);
+  RunLogRecord rec;
+  int frames = 0, odometry = 0, status = 0, events = 0;
+  bool images = false;
+  while (reader.next(rec)) {
+    if (const auto* f = std::get_if<FrameRecord>(&rec)) {
+      ++frames;
+      images = images || (f->disparity_px16.type() == CV_16SC1 && f->left.type() == CV_8UC3);
+      CHECK(f->pose_covariance.has_value());
+    }
+    odometry += std::holds_alternative<OdometryRecord>(rec);
+    status += std::holds_alternative<StatusRecord>(rec);
+    events += std::holds_alternative<EventRecord>(rec);
+  }
+  CHECK(reader.stats().closed_cleanly);
+  CHECK(frames == stats.frames);
+  CHECK(stats.log_frames_dropped == 0);
+  CHECK(images);
+  CHECK(odometry >= 8 * 50 - 5);
+  CHECK(status >= 8 * 20 - 5);
+  CHECK(events >= 4);  // session start/stop, two HELLOs, port events
+}
+
+TEST_CASE("drive session: without a link it decides from vision alone", "[drive]") {
+  sim::Simulator sim(sim::resolve_world("office"));
+  sim::SimStereoSourceParams cp;
+  cp.max_frames = 6;
+  sim::SimStereoSource camera(sim, cp);
+  DriveSession session(sim.rig(), nullptr, nullptr);
+  SteadyDriveClock clock;
+  DriveLoopParams lp;
+  lp.duration_ns = 0;  // until the source ends
+  DriveLoop loop(session, camera, clock, nullptr, lp);
+  CHECK(loop.run(nullptr) == LoopEnd::SourceEnded);
+  CHECK(session.stats().frames == 6);
+  CHECK(session.sensors().link_up);
+  // Startup: stopped until clear_frames clear frames, then forward (nothing near the start).
+  CHECK(session.stats().decisions[static_cast<int>(Action::Forward)] >= 1);
+}
