@@ -39,15 +39,24 @@ namespace svnav {
 /// Matcher parameters svnav-drive uses by default: the full disparity range 0..175 px (depth
 /// down to 0.198 m with f = 550 px, B = 63 mm), so the 20-40 cm band (86.6..173.3 px) is
 /// covered and every farther surface finds its true match instead of a false one inside the
-/// band; the log then holds full-range disparity maps for reconstruction. 1 thread, speckle
-/// filter (window 100) against isolated false matches; other fields as MatcherParams.
+/// band; the log then holds full-range disparity maps for reconstruction (a range of 80..175 px
+/// would cost 10 % less but makes far surfaces match falsely inside the band: 8.7 false blobs
+/// per frame against 1.2). 1 thread, no speckle filter: at 20-30 cm it cuts the matched
+/// surfaces of near walls into pieces the segmenter then sees as separate blobs on both sides
+/// (docs/drive.md, decision quality). Other fields as MatcherParams.
 MatcherParams drive_matcher_params();
+
+/// Segmenter parameters svnav-drive uses by default: the paper's band 0.20-0.40 m, a 9x9
+/// dilation (joins the fragments block matching leaves on a near surface into one blob, so a
+/// wall does not show up in both image halves) and min_area_px 800 (a 2.8 cm square at 0.40 m;
+/// matching noise stays below it). Other fields as SegmenterParams.
+SegmenterParams drive_segmenter_params();
 
 /// Parameters of Perception.
 struct PerceptionParams {
   MatcherParams matcher = drive_matcher_params();  ///< block matcher (see drive_matcher_params)
-  SegmenterParams segmenter;                       ///< depth band and blob rules
-  NavigationParams navigation;                     ///< decision policy
+  SegmenterParams segmenter = drive_segmenter_params();  ///< band and blob rules (see above)
+  NavigationParams navigation;                           ///< decision policy
 
   /// Throws svnav::Error naming the first field that breaks its rule (nested structs included),
   /// also when the matcher's range [min_disparity, min_disparity + num_disparities) cannot hold

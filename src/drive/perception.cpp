@@ -35,8 +35,15 @@ MatcherParams drive_matcher_params() {
   MatcherParams p;
   p.min_disparity = 0;
   p.num_disparities = 176;
-  p.speckle_window = 100;
+  p.speckle_window = 0;
   p.threads = 1;
+  return p;
+}
+
+SegmenterParams drive_segmenter_params() {
+  SegmenterParams p;
+  p.dilation_size_px = 9;
+  p.min_area_px = 800;
   return p;
 }
 

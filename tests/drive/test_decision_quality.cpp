@@ -1,10 +1,12 @@
 // Decision quality on rendered frames against the simulator's ground truth. The ground-truth
-// decision is navigation's vision_rule() applied to the blobs the same Segmenter finds in the
-// TRUE disparity map (restricted to pixels both cameras see): so the score measures what stereo
-// matching loses or invents, with the segmentation rules held fixed.
+// decision is navigation's vision_rule() applied to the blobs the same Segmenter (same
+// parameters) finds in the TRUE disparity map, restricted to pixels both cameras see: so the
+// score measures what stereo matching loses or invents, with the segmentation rules held fixed.
+// SVNAV_DQ_VERBOSE=1 prints every frame whose decision differs, with both blob lists.
 #include <catch2/catch.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -36,8 +38,9 @@ struct Score {
 /// random free poses of `world` and scores Perception on them.
 Score score_world(const std::string& world, int want, uint64_t seed) {
   sim::Simulator sim(sim::resolve_world(world));
-  Perception perception(sim.rig());
-  Segmenter truth_segmenter(sim.rig());
+  const PerceptionParams pp;  // svnav-drive's defaults
+  Perception perception(sim.rig(), pp);
+  Segmenter truth_segmenter(sim.rig(), pp.segmenter);
   sim::StereoRender r;
   cv::Mat visible, truth_disparity;
   StereoFrame f;
@@ -64,6 +67,25 @@ Score score_world(const std::string& world, int want, uint64_t seed) {
     f.left = r.left_bgr;
     f.right = r.right_bgr;
     const VisionVerdict est = NavigationPolicy::vision_rule(perception.perceive(f));
+    if (std::getenv("SVNAV_DQ_VERBOSE") && (est.action != truth_verdict.action)) {
+      cv::Mat textured;
+      sim.renderer().textured_mask(r, textured);
+      std::printf("  %s pose (%.2f %.2f %.0f) truth %s est %s:", world.c_str(), p.x_m, p.y_m,
+                  rad_to_deg(p.theta_rad), to_string(truth_verdict.action), to_string(est.action));
+      for (const Blob& b : truth) {
+        const int tex =
+            cv::countNonZero(textured(b.bbox_px) & truth_segmenter.band_mask()(b.bbox_px));
+        std::printf(" T[%d px tex %d x %d..%d d %.2f %c]", b.area_px, tex, b.bbox_px.x,
+                    b.bbox_px.x + b.bbox_px.width, b.median_depth_m,
+                    b.side == ImageSide::Left ? 'L' : 'R');
+      }
+      for (const Blob& b : perception.blobs()) {
+        std::printf(" E[%d px x %d..%d d %.2f %c]", b.area_px, b.bbox_px.x,
+                    b.bbox_px.x + b.bbox_px.width, b.median_depth_m,
+                    b.side == ImageSide::Left ? 'L' : 'R');
+      }
+      std::printf("\n");
+    }
     ++s.frames;
     if (positive) {
       ++s.positives;
