@@ -36,8 +36,10 @@ void annotate_frame(const cv::Mat& disparity_px16, const cv::Mat& band_mask,
     cv::drawMarker(out_bgr, c, cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 16, 2);
     char label[64];
     std::snprintf(label, sizeof label, "%.2f m %d px", b.median_depth_m, b.area_px);
-    cv::putText(out_bgr, label, {b.bbox_px.x + 3, std::max(12, b.bbox_px.y - 4)},
-                cv::FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv::LINE_AA);
+    // Above the box, or inside it when the box reaches up to the banner.
+    const int label_y = b.bbox_px.y >= 40 ? b.bbox_px.y - 4 : b.bbox_px.y + 40;
+    cv::putText(out_bgr, label, {b.bbox_px.x + 3, label_y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, colour,
+                1, cv::LINE_AA);
   }
   // Decision banner.
   cv::rectangle(out_bgr, {0, 0}, {w - 1, 22}, cv::Scalar(0, 0, 0), cv::FILLED);

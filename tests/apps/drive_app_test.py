@@ -113,6 +113,17 @@ def bad_args(exe, reader, work):
         (["--replay", "only_one", "--calib", "x.yaml"], "two comma-separated"),
         (["--sim", "--no-such-option"], "no-such-option"),
     ]
+    # A real-robot run with a camera that does not exist (the rig from a short simulated run).
+    d = os.path.join(work, "bad_args_rig")
+    shutil.rmtree(d, ignore_errors=True)
+    code, out, err = run(exe, ["--sim", "--duration", "0.3", "--log", d, "--quiet"])
+    check(code == 0, "sim run for the rig: exit %d: %s" % (code, err))
+    rig = os.path.join(d, "rig.yaml")
+    cases += [
+        (["--camera", "/dev/video97,/dev/video98", "--calib", rig, "--dry-run"], "video97"),
+        (["--camera", "0,1", "--calib", rig], "--serial"),
+        (["--replay", "nothing*.png,nothing*.png", "--calib", rig], "nothing"),
+    ]
     for args, text in cases:
         code, out, err = run(exe, args + ["--quiet"])
         check(code != 0, "%s: exit code 0" % args)
