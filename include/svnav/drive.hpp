@@ -228,7 +228,8 @@ class DriveSession {
 
   /// Pops and handles every message the link has queued: ODOMETRY -> odometry (board time),
   /// STATUS -> sensors and compass, EVENT -> e-stop flags and counters, HELLO -> board resets,
-  /// port events -> counters; each is also written to the log. `now_ns` stamps log events.
+  /// port events -> counters; each is also written to the log, stamped with the host time the
+  /// link received it. `now_ns`: the current host time (the poll's), for symmetry with poll().
   void handle_messages(int64_t now_ns);
 
   /// Processes one raw stereo pair: perception and decision with the latest sensors, the DRIVE
