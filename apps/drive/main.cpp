@@ -210,9 +210,11 @@ int drive(Options& o) {
 #ifdef SVNAV_HAVE_AVRSIM
       run.robot = std::make_unique<avrsim::FirmwareInTheLoop>(*run.sim);
 #else
-      return app::not_implemented("svnav-drive",
-                                  "--firmware-sim in this build (needs simavr: "
-                                  "apt install libsimavr-dev libelf-dev)");
+      return app::not_implemented(
+          "svnav-drive",
+          "--firmware-sim in this build (it needs the svnav_avrsim target with "
+          "its FirmwareInTheLoop backend, built when simavr is installed: apt "
+          "install libsimavr-dev libelf-dev)");
 #endif
     }
     run.backend_description = run.robot->describe();
