@@ -103,6 +103,16 @@ run_example(obstacle_decision_from_a_pair 0 ${data}/wall_left.png ${data}/wall_r
             ${data}/paper_rig.yaml)
 expect("${out}" "\n0 blob\\(s\\)" "no blob on a plain wall")
 expect("${out}" "decision: FORWARD \\(path_clear\\)" "plain wall decision")
+# The README's example: the same pair through svnav::Perception with svnav-drive's defaults
+# (no speckle filter, 9x9 dilation), which may join the scattered noise matches into a blob; the
+# output must list the blobs, then the per-frame rule's action and the latency.
+run_example(quickstart 0 ${data}/wall_left.png ${data}/wall_right.png ${data}/paper_rig.yaml)
+expect("${out}"
+       "^(obstacle at 0\\.[23][0-9]* m, centre x [0-9.]+ px\n)*(FORWARD|TURN_LEFT|TURN_RIGHT|TURN_90) in [0-9.]+ ms"
+       "quickstart output")
+run_example(quickstart 2 ${data}/wall_left.png)
+run_example(quickstart 1 ${data}/wall_left.png ${data}/no_such.png ${data}/paper_rig.yaml)
+expect("${out}" "cannot read the images" "quickstart unreadable image")
 # On the wall the sensor noise is texture: the uniqueness and left-right checks leave a few
 # scattered random matches (Aloe: 73 %), which the speckle filter removes.
 run_example(disparity_from_two_images 0 ${data}/wall_left.png ${data}/wall_right.png

@@ -1,0 +1,2 @@
+add_executable(quickstart main.cpp)
+target_link_libraries(quickstart PRIVATE svnav::svnav)
