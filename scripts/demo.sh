@@ -26,7 +26,7 @@ echo "demo: svnav-reconstruct $out/run -o $out/map"
 build/apps/reconstruct/svnav-reconstruct "$out/run" -o "$out/map"
 
 echo "demo: svnav-bench map (scores against the simulator's ground truth)"
-build/apps/bench/svnav-bench map "$out/run" "$out/score" > "$out/score.json"
+build/apps/bench/svnav-bench map "$out/run" "$out/map" --comparison-png "$out/score.png" > "$out/score.json"
 
 cat <<EOF
 demo: done. Open:
@@ -35,5 +35,5 @@ demo: done. Open:
   $out/map/cloud.png         top and perspective views of the 3D cloud (cloud.ply, cloud.pcd)
   $out/map/map.png           2D map: sonar occupancy, stereo obstacles, trajectory (map.pgm/yaml)
   $out/map/report.json       points per filter, ms per frame
-  $out/score.json            3D surface error and 2D IoU against the true world
+  $out/score.json            3D surface error and 2D IoU against the true world (score.png)
 EOF
