@@ -483,46 +483,53 @@ int main(int argc, char** argv) {
           ->expected(0, 1);
   modes->add_option("--camera", o.camera,
                     "Real robot: two webcams LEFT,RIGHT (index or /dev/videoN); needs --calib and "
-                    "--serial (or --dry-run)");
-  modes->add_option("--replay", o.replay,
-                    "Recorded pair LEFT,RIGHT: two video files, or two image sequences (glob, "
-                    "printf pattern, folder or list file); vision only, no robot; needs --calib");
+                    "--serial (or --dry-run); none by default");
+  modes->add_option(
+      "--replay", o.replay,
+      "Recorded pair LEFT,RIGHT: two video files, or two image sequences (glob, "
+      "printf pattern, folder or list file); vision only, no robot; needs --calib; none by "
+      "default");
 
-  cli.add_option("--calib", o.calib,
-                 "Stereo calibration (svnav-calibrate YAML) for --camera / --replay");
+  cli.add_option(
+      "--calib", o.calib,
+      "Stereo calibration (svnav-calibrate YAML) for --camera / --replay; none by default");
   cli.add_option("--serial", o.serial,
                  "Serial ports of the two boards PORT1,PORT2 (any order: boards are told apart by "
-                 "their HELLO), e.g. /dev/ttyUSB0,/dev/ttyUSB1");
+                 "their HELLO), e.g. /dev/ttyUSB0,/dev/ttyUSB1; none by default");
   cli.add_option("--baud", o.baud, "Serial line rate, baud")->capture_default_str();
   cli.add_option("--replay-fps", o.replay_fps, "Frame rate of replayed image sequences, Hz")
       ->capture_default_str();
   cli.add_flag("--dry-run", o.dry_run,
-               "Run everything but send no DRIVE command (heartbeats only: the robot stays put)");
+               "Run everything but send no DRIVE command (heartbeats only: the robot stays put); "
+               "off by default");
   cli.add_option("--duration", o.duration_s,
                  "Run length, s (simulated seconds in --sim/--firmware-sim, wall-clock seconds "
                  "otherwise; replay also ends with the recording)")
       ->capture_default_str();
   cli.add_option("--log", o.log_dir,
                  "Write a run directory (manifest.json, rig.yaml, records.svlog, summary.json); "
-                 "must not hold a run yet")
+                 "must not hold a run yet; none (no log) by default")
       ->capture_default_str();
   cli.add_option("--annotate", o.annotate_dir,
                  "Write the paper's Figure 5 view (disparity, blobs, boxes, centres, decision) of "
-                 "every frame as DIR/frame_NNNNNN.png")
+                 "every frame as DIR/frame_NNNNNN.png; none by default")
       ->capture_default_str();
   cli.add_option(
          "--annotate-video", o.annotate_video,
-         "Also (or only) write the annotated frames as a video (MJPG .avi) at the frame rate")
+         "Also (or only) write the annotated frames as a video (MJPG .avi) at the frame rate; "
+         "none by default")
       ->capture_default_str();
   cli.add_option("--annotate-every", o.annotate_every, "Annotate every N-th frame")
       ->capture_default_str();
-  cli.add_option("--summary", o.summary_path,
-                 "Also write summary.json here (it always goes to stdout and into the --log dir)")
+  cli.add_option(
+         "--summary", o.summary_path,
+         "Also write summary.json here (it always goes to stdout and into the --log dir); none "
+         "by default")
       ->capture_default_str();
   cli.add_option("--status-period", o.status_period_s,
                  "Wall-clock period of the one-line status on stderr, s (0 = none)")
       ->capture_default_str();
-  cli.add_flag("--quiet", o.quiet, "No status lines on stderr");
+  cli.add_flag("--quiet", o.quiet, "No status lines on stderr (off by default)");
   cli.add_option("--seed", o.seed, "Simulation seed (noise, slip, camera)")->capture_default_str();
   cli.add_option("--frame-rate", o.sim_frame_rate_hz, "Simulated camera frame rate, Hz")
       ->capture_default_str();
@@ -533,7 +540,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cli.add_flag("--firmware-turn90", o.session.command.firmware_turn90,
                "Send TURN_90 decisions as the protocol's TURN_90 (firmware turns by its compass) "
-               "instead of TURN_LEFT/RIGHT to the policy's target heading");
+               "instead of TURN_LEFT/RIGHT to the policy's target heading (off by default)");
   cli.add_option("--min-disparity", pp.matcher.min_disparity, "Matcher: smallest disparity, px")
       ->capture_default_str();
   cli.add_option("--num-disparities", pp.matcher.num_disparities,
