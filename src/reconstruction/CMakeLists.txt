@@ -26,6 +26,14 @@ target_include_directories(svnav_reconstruction
 # PCL's include directories as SYSTEM: its headers are not warning-clean under -Wpedantic.
 target_include_directories(svnav_reconstruction SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(svnav_reconstruction PRIVATE ${PCL_DEFINITIONS})
+if(SVNAV_SANITIZE)
+  # Eigen turns EIGEN_MALLOC_ALREADY_ALIGNED off under AddressSanitizer and then frees aligned
+  # vectors with its own header-offset scheme, while Debian's prebuilt PCL allocates them with
+  # plain malloc (16-byte aligned, EIGEN_MAX_ALIGN_BYTES = 16): a PointCloud<Label> resized in
+  # libpcl_segmentation and freed here is then a heap overflow. Match PCL's setting. Only this
+  # target's sources include PCL headers.
+  target_compile_definitions(svnav_reconstruction PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 target_link_libraries(svnav_reconstruction
   PUBLIC svnav::svnav
   PRIVATE ${PCL_LIBRARIES})
