@@ -23,3 +23,31 @@ function(svnav_target_defaults target)
     endif()
   endif()
 endfunction()
+
+# svnav_add_library(<target> EXPORT_NAME <name> [STATIC] [SOURCES <files>...])
+# One exported svnav library: alias svnav::<name>, install/export name <name>, output name
+# <target>, position-independent code (static archives link into consumers' shared objects), the
+# public include tree for the build and the install, the calling directory's private headers,
+# and svnav_target_defaults().
+function(svnav_add_library target)
+  cmake_parse_arguments(ARG "STATIC" "EXPORT_NAME" "SOURCES" ${ARGN})
+  if(NOT ARG_EXPORT_NAME)
+    message(FATAL_ERROR "svnav_add_library(${target}): EXPORT_NAME is required")
+  endif()
+  if(ARG_STATIC)
+    add_library(${target} STATIC ${ARG_SOURCES})
+  else()
+    add_library(${target} ${ARG_SOURCES})
+  endif()
+  add_library(svnav::${ARG_EXPORT_NAME} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${ARG_EXPORT_NAME} OUTPUT_NAME ${target}
+                                             POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(${target}
+    PUBLIC
+      $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+      $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE
+      ${CMAKE_CURRENT_SOURCE_DIR})
+  svnav_target_defaults(${target})
+endfunction()

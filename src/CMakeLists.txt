@@ -4,21 +4,10 @@
 #   reconstruction/ svnav::reconstruction  PCL-based cloud filtering and merging
 #   avrsim/         (not exported)         simavr harness running the firmware ELFs
 
-add_library(svnav)
-add_library(svnav::svnav ALIAS svnav)
-set_target_properties(svnav PROPERTIES EXPORT_NAME svnav OUTPUT_NAME svnav
-                                       POSITION_INDEPENDENT_CODE ON)
-target_include_directories(svnav
-  PUBLIC
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR})
+svnav_add_library(svnav EXPORT_NAME svnav)
 target_link_libraries(svnav
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen
   PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
-svnav_target_defaults(svnav)
 
 set(SVNAV_CORE_MODULES calibration matcher link segmenter navigation odometry runlog camera map2d
                        drive)

@@ -8,21 +8,10 @@ if(NOT PCL_FOUND)
   return()
 endif()
 
-add_library(svnav_reconstruction STATIC
+svnav_add_library(svnav_reconstruction STATIC EXPORT_NAME reconstruction SOURCES
   cloud_io.cpp
   cloud_reconstructor.cpp
   cloud_render.cpp)
-add_library(svnav::reconstruction ALIAS svnav_reconstruction)
-set_target_properties(svnav_reconstruction PROPERTIES EXPORT_NAME reconstruction
-                                                      OUTPUT_NAME svnav_reconstruction
-                                                      POSITION_INDEPENDENT_CODE ON)
-target_include_directories(svnav_reconstruction
-  PUBLIC
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR})
 # PCL's include directories as SYSTEM: its headers are not warning-clean under -Wpedantic.
 target_include_directories(svnav_reconstruction SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(svnav_reconstruction PRIVATE ${PCL_DEFINITIONS})
@@ -37,4 +26,3 @@ endif()
 target_link_libraries(svnav_reconstruction
   PUBLIC svnav::svnav
   PRIVATE ${PCL_LIBRARIES})
-svnav_target_defaults(svnav_reconstruction)

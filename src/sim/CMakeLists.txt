@@ -11,7 +11,7 @@ add_custom_command(
   COMMENT "Embedding the simulated worlds of data/worlds"
   VERBATIM)
 
-add_library(svnav_sim STATIC
+svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
   camera_model.cpp
   lens.cpp
   chessboard.cpp
@@ -26,16 +26,6 @@ add_library(svnav_sim STATIC
   texture.cpp
   world.cpp
   ${_svnav_builtin_worlds})
-add_library(svnav::sim ALIAS svnav_sim)
-set_target_properties(svnav_sim PROPERTIES EXPORT_NAME sim OUTPUT_NAME svnav_sim
-                                           POSITION_INDEPENDENT_CODE ON)
-target_include_directories(svnav_sim
-  PUBLIC
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(svnav_sim PUBLIC svnav::svnav)
 # The host-side board model (SimulatedBoards) runs the boards' own portable logic, compiled in
 # here; its headers stay private (robot_backend.hpp does not expose them).
@@ -44,4 +34,3 @@ if(NOT SVNAV_FWLOGIC_SOURCES)
 endif()
 target_sources(svnav_sim PRIVATE ${SVNAV_FWLOGIC_SOURCES})
 target_include_directories(svnav_sim PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR})
-svnav_target_defaults(svnav_sim)
