@@ -1,4 +1,4 @@
-svnav_add_test(matcher SOURCES test_matcher.cpp test_triangulation.cpp LABELS unit)
+svnav_add_test(matcher SOURCES test_matcher.cpp test_matcher_reference.cpp test_triangulation.cpp LABELS unit)
 
 # svnav-bench stereo / reproject: one JSON line with the documented keys; clear errors.
 if(TARGET svnav-bench)
