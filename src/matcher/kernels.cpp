@@ -214,7 +214,7 @@ struct Decide {
   }
 };
 
-// The register-resident matching path (MatchFixed) needs vectors that can live in arrays: not the
+// The shifted matching path (MatchShifted) needs vectors that can live in arrays: not the
 // scalable SVE/RVV ones, and not Highway's one-lane scalar fallback.
 #if !HWY_HAVE_SCALABLE && HWY_TARGET != HWY_SCALAR
 #define SVNAV_FIXED_MATCH 1
@@ -223,6 +223,14 @@ struct Decide {
 #endif
 
 #if SVNAV_FIXED_MATCH
+// The per-vector loops of MatchShifted must unroll completely for its arrays to become registers;
+// their bodies are larger than GCC's default limit for that.
+#if defined(__clang__)
+#define SVNAV_UNROLL _Pragma("unroll")
+#else
+#define SVNAV_UNROLL _Pragma("GCC unroll 16")
+#endif
+
 // One bit per lane, lane 0 in bit 0 (vectors have at most 64 u16 lanes where this is used).
 HWY_INLINE uint64_t MaskBits(DU16 du, hn::Mask<DU16> m) {
 #if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
@@ -235,17 +243,17 @@ HWY_INLINE uint64_t MaskBits(DU16 du, hn::Mask<DU16> m) {
 #endif
 }
 
-// Lane bits of the vectors v .. v + kVectorsPerWord - 1 (fewer at the end), lane 0 of vector v
-// in bit 0: a 64-lane word. mask(k) gives the mask of vector k. AVX-512 joins two 32-lane mask
-// registers in one instruction.
+// Lane bits of the vectors v .. v + kVectorsPerWord - 1 (fewer at the end, nv in all), lane 0 of
+// vector v in bit 0: a 64-lane word. mask(k) gives the mask of vector k. AVX-512 joins two
+// 32-lane mask registers in one instruction.
 constexpr int kVectorsPerWord = 64 / static_cast<int>(hn::MaxLanes(DU16())) > 0
                                     ? 64 / static_cast<int>(hn::MaxLanes(DU16()))
                                     : 1;
-template <int NV, class MaskOf>
-HWY_INLINE uint64_t WordBits(int v, MaskOf mask) {
+template <class MaskOf>
+HWY_INLINE uint64_t WordBits(int nv, int v, MaskOf mask) {
   const DU16 du;
 #if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
-  if (v + 1 < NV) {
+  if (v + 1 < nv) {
     return _cvtmask64_u64(_mm512_kunpackd(static_cast<__mmask64>(mask(v + 1).raw),
                                           static_cast<__mmask64>(mask(v).raw)));
   }
@@ -253,7 +261,7 @@ HWY_INLINE uint64_t WordBits(int v, MaskOf mask) {
 #else
   const int n = static_cast<int>(hn::Lanes(du));
   uint64_t word = 0;
-  for (int k = 0; k < kVectorsPerWord && v + k < NV; ++k) {
+  for (int k = 0; k < kVectorsPerWord && v + k < nv; ++k) {
     word |= MaskBits(du, mask(v + k)) << (k * n);
   }
   return word;
@@ -521,17 +529,23 @@ HWY_INLINE VU16 ShiftDownOneLane(DU16 du, VU16 lo, VU16 hi) {
 #endif
 }
 
-// Fast path: the NV window-sum vectors of a pixel (and the right image's best-so-far window for
-// the left-right check) stay in registers.
+// Fast path: the window sums of a pixel and the right image's best-so-far window (for the
+// left-right check) as 3 * nv vectors. NV > 0: nv = NV and the vectors live in registers (the
+// loops unroll completely); NV == 0: nv = padded_disparities / lanes, and they live in the job's
+// `window` scratch (aligned, so each load is forwarded from the previous pixel's store).
+//
+// Registers are the limit (AVX-512 has 32, AVX2 16): besides the 3 * NV state vectors only the
+// first vector's padding penalty is kept, and the right window records the left column of its
+// best (one broadcast per pixel) instead of the lane (a constant vector per sum vector).
 template <int NV>
-void MatchFixed(const MatchJob& j) {
+void MatchShifted(const MatchJob& j) {
   const DU16 du;
   const MatchGeometry g(j);
   const int n = g.n, dp = g.dp, r = g.r, w = g.w;
+  const int nv = NV > 0 ? NV : g.nv;
   const bool use_lr = j.lr_max_diff >= 0;
   const auto vmax = hn::Set(du, static_cast<uint16_t>(kMaxCost));
   const auto entered_max = Decide::Enter(vmax);
-  uint16_t* HWY_RESTRICT colsum = j.colsum;
   uint16_t* HWY_RESTRICT row_costs = j.row_costs;
   uint16_t* HWY_RESTRICT right_lane = j.right_lane;
   int16_t* HWY_RESTRICT left_lane = j.left_lane;
@@ -540,35 +554,42 @@ void MatchFixed(const MatchJob& j) {
   uint16_t* HWY_RESTRICT row_thresh = j.row_thresh;
   const bool use_unique = j.uniqueness_ratio > 0;
   const int ratio = j.uniqueness_ratio;
-  // Interior columns: only the padding lanes are no candidates.
+  // Interior columns: only the padding lanes (all in vector 0) are no candidates.
   const int x_in0 = clamp_int(-g.x_offset - g.pad_lanes, 0, w);
   const int x_in1 = clamp_int(w - g.x_offset - dp + 1, x_in0, w);
   const bool padded = g.pad_lanes > 0;
-  VU16 pad_penalty[NV];
-  VU16 lane_index[NV];
-  for (int v = 0; v < NV; ++v) {
-    pad_penalty[v] = Penalty(du, v, n, g.pad_lanes, dp);
-    lane_index[v] = hn::Iota(du, static_cast<uint16_t>(v * n));
-  }
+  const auto pad_penalty = Penalty(du, 0, n, g.pad_lanes, dp);
+
+  VU16 registers[NV > 0 ? 3 * NV : 1];
+  VU16* const state = NV > 0 ? registers : reinterpret_cast<VU16*>(j.window);
+  VU16* const sums = state;
+  VU16* const right_cost = state + nv;      // lane i: right column x + x_offset + i
+  VU16* const right_best = state + 2 * nv;  // the left column of that best
 
   // First lane holding the minimum (the largest disparity among ties), and the number of lanes
   // within the uniqueness threshold, from the lane bits gathered 64 at a time.
   auto finish = [&](int x, int cost) {
     const uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
-    VU16 m[NV];
-    for (int v = 0; v < NV; ++v) m[v] = Decide::Enter(hn::Load(du, pc + v * n));
+    auto m = [&](int v) { return Decide::Enter(hn::Load(du, pc + v * n)); };
     const auto vcost = Decide::Set(cost);
     const int thresh = UniquenessThreshold(cost, ratio);
     const auto vt = Decide::Set(thresh);
+    // The minimum over the words of (first lane of the word holding the cost, or kMaxCost where
+    // none does), with masks rather than a conditional: the compiler turns that into branches,
+    // which mispredict as the best disparity moves between words.
     int best = kMaxCost;
     int count = 0;
-    for (int v = 0; v < NV; v += kVectorsPerWord) {
-      const uint64_t equal = WordBits<NV>(v, [&](int k) { return hn::Eq(m[k], vcost); });
-      const int first = v * n + hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63));
-      best = best == kMaxCost && equal != 0 ? first : best;
+    SVNAV_UNROLL
+    for (int v = 0; v < nv; v += kVectorsPerWord) {
+      const uint64_t equal = WordBits(nv, v, [&](int k) { return hn::Eq(m(k), vcost); });
+      const auto lane = static_cast<uint32_t>(
+          v * n +
+          static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63))));
+      const uint32_t none = 0u - static_cast<uint32_t>(equal == 0);  // all ones: not here
+      best = std::min(best, static_cast<int>((lane & ~none) | (kMaxCost & none)));
       if (use_unique) {
         count += static_cast<int>(
-            hwy::PopCount(WordBits<NV>(v, [&](int k) { return Decide::LessEqual(m[k], vt); })));
+            hwy::PopCount(WordBits(nv, v, [&](int k) { return Decide::LessEqual(m(k), vt); })));
       }
     }
     left_lane[x] = static_cast<int16_t>(best);
@@ -581,8 +602,8 @@ void MatchFixed(const MatchJob& j) {
   for (int y = j.y0; y < j.y1; ++y) {
     SlideTexture(j, g, y);
     int pending_cost = 0;
-    VU16 sums[NV], right_cost[NV], right_best[NV];
-    for (int v = 0; v < NV; ++v) {
+    SVNAV_UNROLL
+    for (int v = 0; v < nv; ++v) {
       sums[v] = hn::Zero(du);
       right_cost[v] = entered_max;
       right_best[v] = hn::Zero(du);
@@ -590,59 +611,65 @@ void MatchFixed(const MatchJob& j) {
     const ColumnSlider slide(j, g, y);
     for (int xp = -r; xp <= w - 1 + r; ++xp) {
       const ColumnSlider::At at = slide.at(xp);
-      for (int v = 0; v < NV; ++v) sums[v] = hn::Add(sums[v], slide.delta(at, v));
+      SVNAV_UNROLL
+      for (int v = 0; v < nv; ++v) sums[v] = hn::Add(sums[v], slide.delta(at, v));
       const int x = xp - r;
       if (x < 0) continue;
 
-      VU16 m[NV];
-      if (x >= x_in0 && x < x_in1) {
-        for (int v = 0; v < NV; ++v) m[v] = padded ? hn::Or(sums[v], pad_penalty[v]) : sums[v];
-      } else {
-        const int lo = g.lane_lo(x), hi = g.lane_hi(x);
-        for (int v = 0; v < NV; ++v) m[v] = hn::Or(sums[v], Penalty(du, v, n, lo, hi));
-      }
+      const bool interior = x >= x_in0 && x < x_in1;
+      const int lo = g.lane_lo(x), hi = g.lane_hi(x);
       uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
-      for (int v = 0; v < NV; ++v) {
-        hn::Store(m[v], du, pc + v * n);
-        m[v] = Decide::Enter(m[v]);
+      // The column leaving the right window is final.
+      if (use_lr && x > 0) {
+        right_lane[x - 1] = static_cast<uint16_t>(x - 1 - hn::GetLane(right_best[0]));
       }
-      auto vmin = m[0];
-      for (int v = 1; v < NV; ++v) vmin = Decide::Min(vmin, m[v]);
+      const auto vx = hn::Set(du, static_cast<uint16_t>(x));
+      auto vmin = entered_max;
+      SVNAV_UNROLL
+      for (int v = 0; v < nv; ++v) {
+        auto m = sums[v];
+        if (!interior) {
+          m = hn::Or(m, Penalty(du, v, n, lo, hi));
+        } else if (v == 0 && padded) {
+          m = hn::Or(m, pad_penalty);
+        }
+        hn::Store(m, du, pc + v * n);
+        m = Decide::Enter(m);
+        vmin = Decide::Min(vmin, m);
+        if (use_lr) {
+          // Align the right window with column x (lane i <-> right column x + x_offset + i);
+          // vector v + 1 is still the previous pixel's. Ties go to the larger left column, i.e.
+          // the larger disparity, as on the left side.
+          const auto cost_in =
+              ShiftDownOneLane(du, right_cost[v], v + 1 < nv ? right_cost[v + 1] : entered_max);
+          const auto best_in =
+              ShiftDownOneLane(du, right_best[v], v + 1 < nv ? right_best[v + 1] : hn::Zero(du));
+          right_cost[v] = Decide::Min(m, cost_in);
+          right_best[v] = hn::IfThenElse(Decide::LessEqual(m, cost_in), vx, best_in);
+        }
+      }
       const int cost = Decide::Reduce(vmin);
       // The index and uniqueness of the previous pixel, from its stored costs: two shorter
       // dependency chains interleave better than one long one.
       if (x > 0) finish(x - 1, pending_cost);
       pending_cost = cost;
-
-      if (use_lr) {
-        // Align the right window with column x (lane i <-> right column x + x_offset + i); the
-        // column leaving it is final.
-        if (x > 0) right_lane[x - 1] = hn::GetLane(right_best[0]);
-        for (int v = 0; v < NV; ++v) {
-          const auto next_cost = v + 1 < NV ? right_cost[v + 1] : entered_max;
-          const auto next_best = v + 1 < NV ? right_best[v + 1] : hn::Zero(du);
-          right_cost[v] = ShiftDownOneLane(du, right_cost[v], next_cost);
-          right_best[v] = ShiftDownOneLane(du, right_best[v], next_best);
-        }
-        // Ties go to the larger left column, i.e. the larger disparity, as on the left side.
-        for (int v = 0; v < NV; ++v) {
-          const auto take = Decide::LessEqual(m[v], right_cost[v]);
-          right_cost[v] = Decide::Min(m[v], right_cost[v]);
-          right_best[v] = hn::IfThenElse(take, lane_index[v], right_best[v]);
-        }
-      }
     }
     finish(w - 1, pending_cost);
     if (use_lr) {
-      for (int v = 0; v < NV; ++v) hn::StoreU(right_best[v], du, right_lane + (w - 1) + v * n);
+      // right_lane[c] = the lane of right column c + x_offset's best = c - its left column.
+      SVNAV_UNROLL
+      for (int v = 0; v < nv; ++v) {
+        hn::StoreU(hn::Sub(hn::Iota(du, static_cast<uint16_t>(w - 1 + v * n)), right_best[v]), du,
+                   right_lane + (w - 1) + v * n);
+      }
     }
     FinishRow(j, g, y);
   }
 }
 #endif  // SVNAV_FIXED_MATCH
 
-// General path (scalable vectors, or more lanes than MatchFixed is instantiated for): the window
-// sums and the right image's best-so-far live in memory.
+// Path of the scalable (SVE, RVV) and one-lane targets: the window sums and the right image's
+// best-so-far live in memory, indexed by column.
 void MatchGeneric(const MatchJob& j) {
   const DU16 du;
   const MatchGeometry g(j);
@@ -706,32 +733,32 @@ void MatchGeneric(const MatchJob& j) {
 
 void Match(const MatchJob& j) {
 #if SVNAV_FIXED_MATCH
+  // Register-resident up to 8 vectors (24 state vectors: AVX-512 has 32 registers; on the
+  // 16-register targets the compiler spills a few, still faster than the memory-resident loop
+  // for these counts); any other count keeps its state in memory.
   switch (j.padded_disparities / static_cast<int>(hn::Lanes(DU16()))) {
     case 1:
-      return MatchFixed<1>(j);
+      return MatchShifted<1>(j);
     case 2:
-      return MatchFixed<2>(j);
+      return MatchShifted<2>(j);
     case 3:
-      return MatchFixed<3>(j);
+      return MatchShifted<3>(j);
     case 4:
-      return MatchFixed<4>(j);
+      return MatchShifted<4>(j);
     case 5:
-      return MatchFixed<5>(j);
+      return MatchShifted<5>(j);
     case 6:
-      return MatchFixed<6>(j);
+      return MatchShifted<6>(j);
     case 7:
-      return MatchFixed<7>(j);
+      return MatchShifted<7>(j);
     case 8:
-      return MatchFixed<8>(j);
-    case 12:
-      return MatchFixed<12>(j);
-    case 16:
-      return MatchFixed<16>(j);
+      return MatchShifted<8>(j);
     default:
-      break;
+      return MatchShifted<0>(j);
   }
-#endif
+#else
   MatchGeneric(j);
+#endif
 }
 #undef SVNAV_FIXED_MATCH
 
@@ -873,6 +900,7 @@ void for_each_scratch(MatchJob& job, F f) {
   const auto dp = static_cast<std::size_t>(job.padded_disparities);
   f(job.colsum, cols * dp);
   f(job.costs, dp);
+  f(job.window, 3 * dp);
   f(job.texture, cols);
   f(job.row_costs, w * dp);
   f(job.right_cost, w + dp);

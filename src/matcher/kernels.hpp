@@ -61,6 +61,7 @@ struct MatchJob {
   // Scratch (see assign_match_scratch()).
   uint16_t* colsum = nullptr;           ///< (width + 2 radius + 1) * Dp column sums
   uint16_t* costs = nullptr;            ///< Dp window sums of the current pixel (general path)
+  uint16_t* window = nullptr;           ///< 3 Dp: window sums, right costs and bests (shifted path)
   uint16_t* texture = nullptr;          ///< width + 2 radius + 1 texture column sums
   uint16_t* row_costs = nullptr;        ///< width * Dp window sums of the row (65535: no candidate)
   uint16_t* right_cost = nullptr;       ///< width + Dp: best cost per right column (general path)
