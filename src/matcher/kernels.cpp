@@ -230,6 +230,8 @@ struct Decide {
 #else
 #define SVNAV_UNROLL _Pragma("GCC unroll 16")
 #endif
+// For the lambdas that hold a pixel's work: the register arrays they use survive only inlined.
+#define SVNAV_LAMBDA_INLINE __attribute__((always_inline))
 
 // One bit per lane, lane 0 in bit 0 (vectors have at most 64 u16 lanes where this is used).
 HWY_INLINE uint64_t MaskBits(DU16 du, hn::Mask<DU16> m) {
@@ -276,6 +278,8 @@ struct MatchGeometry {
   // Lanes [lo, hi) are real candidates at column x: not padding, right column inside the image.
   int lane_lo(int x) const { return std::max(pad_lanes, -x - x_offset); }
   int lane_hi(int x) const { return std::min(dp, w - x - x_offset); }
+  // Vectors below this one hold no candidate at column x (right columns left of the image).
+  int first_vector(int x) const { return std::min(nv, std::max(0, -x - x_offset) / n); }
   explicit MatchGeometry(const MatchJob& j)
       : n(static_cast<int>(hn::Lanes(DU16()))),
         dp(j.padded_disparities),
@@ -298,7 +302,9 @@ HWY_INLINE VU16 Penalty(DU16 du, int v, int n, int lo, int hi) {
 
 // Column sums for row y0: rows y0-r-1 .. y0+r-1, so that each row step adds row y+r and
 // subtracts row y-r-1. Column x' (from -r-1 to w-1+r) lives at colsum + (x'+r+1)*dp; column
-// -r-1 stays zero so the first window sums need no special case.
+// -r-1 stays zero so the first window sums need no special case. Vectors that no pixel using
+// column x' has a candidate in (below first_vector(x' + r)) stay zero too: the shifted path
+// never updates them, and a window sum that slides over them subtracts zeros.
 void InitColumnSums(const MatchJob& j, const MatchGeometry& g) {
   const DU16 du;
   const hn::RebindToSigned<DU16> di;
@@ -314,7 +320,7 @@ void InitColumnSums(const MatchJob& j, const MatchGeometry& g) {
       const auto vl = hn::Set(di, static_cast<int16_t>(lrow[xp]));
       const uint8_t* rp = rrow + xp + g.x_offset;
       uint16_t* c = j.colsum + static_cast<std::ptrdiff_t>(xp + g.r + 1) * g.dp;
-      for (int v = 0; v < g.nv; ++v) {
+      for (int v = g.first_vector(xp + g.r); v < g.nv; ++v) {
         const auto ad = hn::Abs(hn::Sub(vl, hn::PromoteTo(di, hn::LoadU(d8, rp + v * g.n))));
         hn::Store(hn::Add(hn::Load(du, c + v * g.n), hn::BitCast(du, ad)), du, c + v * g.n);
       }
@@ -557,8 +563,7 @@ void MatchShifted(const MatchJob& j) {
   // Interior columns: only the padding lanes (all in vector 0) are no candidates.
   const int x_in0 = clamp_int(-g.x_offset - g.pad_lanes, 0, w);
   const int x_in1 = clamp_int(w - g.x_offset - dp + 1, x_in0, w);
-  const bool padded = g.pad_lanes > 0;
-  const auto pad_penalty = Penalty(du, 0, n, g.pad_lanes, dp);
+  const auto pad_penalty = Penalty(du, 0, n, g.pad_lanes, dp);  // zero without padding
 
   VU16 registers[NV > 0 ? 3 * NV : 1];
   VU16* const state = NV > 0 ? registers : reinterpret_cast<VU16*>(j.window);
@@ -609,15 +614,22 @@ void MatchShifted(const MatchJob& j) {
       right_best[v] = hn::Zero(du);
     }
     const ColumnSlider slide(j, g, y);
-    for (int xp = -r; xp <= w - 1 + r; ++xp) {
+    // Slides the window sums to column xp (the window of pixel xp - r). kBorder: near the left
+    // border the first vectors hold no candidates; their sums are not needed until a pixel that
+    // uses this column has some there (see InitColumnSums).
+    auto slide_to = [&](int xp, auto border) SVNAV_LAMBDA_INLINE {
+      constexpr bool kBorder = decltype(border)::value;
       const ColumnSlider::At at = slide.at(xp);
+      const int first_delta = kBorder ? g.first_vector(xp + r) : 0;
       SVNAV_UNROLL
-      for (int v = 0; v < nv; ++v) sums[v] = hn::Add(sums[v], slide.delta(at, v));
-      const int x = xp - r;
-      if (x < 0) continue;
-
-      const bool interior = x >= x_in0 && x < x_in1;
-      const int lo = g.lane_lo(x), hi = g.lane_hi(x);
+      for (int v = 0; v < nv; ++v) {
+        if (!kBorder || v >= first_delta) sums[v] = hn::Add(sums[v], slide.delta(at, v));
+      }
+    };
+    // Pixel x; kBorder: some lanes other than the padding are no candidates.
+    auto pixel = [&](int x, auto border) SVNAV_LAMBDA_INLINE {
+      constexpr bool kBorder = decltype(border)::value;
+      slide_to(x + r, border);
       uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
       // The column leaving the right window is final.
       if (use_lr && x > 0) {
@@ -625,12 +637,22 @@ void MatchShifted(const MatchJob& j) {
       }
       const auto vx = hn::Set(du, static_cast<uint16_t>(x));
       auto vmin = entered_max;
+      const int first = kBorder ? g.first_vector(x) : 0;
+      const int lo = kBorder ? g.lane_lo(x) : 0, hi = kBorder ? g.lane_hi(x) : dp;
       SVNAV_UNROLL
       for (int v = 0; v < nv; ++v) {
+        if (kBorder && v < first) {
+          // No candidate: its costs as such for finish() and FinishRow. The right window's
+          // lanes here are right columns left of the image, never read; when the vector gets
+          // candidates, its top lane (the one right column that enters the image) arrives by
+          // the shift from vector v + 1.
+          hn::Store(vmax, du, pc + v * n);
+          continue;
+        }
         auto m = sums[v];
-        if (!interior) {
+        if (kBorder) {
           m = hn::Or(m, Penalty(du, v, n, lo, hi));
-        } else if (v == 0 && padded) {
+        } else if (v == 0) {
           m = hn::Or(m, pad_penalty);
         }
         hn::Store(m, du, pc + v * n);
@@ -653,7 +675,11 @@ void MatchShifted(const MatchJob& j) {
       // dependency chains interleave better than one long one.
       if (x > 0) finish(x - 1, pending_cost);
       pending_cost = cost;
-    }
+    };
+    for (int xp = -r; xp < r; ++xp) slide_to(xp, std::true_type());
+    for (int x = 0; x < x_in0; ++x) pixel(x, std::true_type());
+    for (int x = x_in0; x < x_in1; ++x) pixel(x, std::false_type());
+    for (int x = x_in1; x < w; ++x) pixel(x, std::true_type());
     finish(w - 1, pending_cost);
     if (use_lr) {
       // right_lane[c] = the lane of right column c + x_offset's best = c - its left column.
