@@ -757,31 +757,31 @@ void MatchGeneric(const MatchJob& j) {
   }
 }
 
+#if SVNAV_FIXED_MATCH
+// Runs MatchShifted<NV> for the NV among Counts that equals nv; false if none does.
+template <int... Counts>
+bool MatchShiftedIfOneOf(const MatchJob& j, int nv) {
+  return ((nv == Counts && (MatchShifted<Counts>(j), true)) || ...);
+}
+#endif
+
 void Match(const MatchJob& j) {
 #if SVNAV_FIXED_MATCH
-  // Register-resident up to 8 vectors (24 state vectors: AVX-512 has 32 registers; on the
-  // 16-register targets the compiler spills a few, still faster than the memory-resident loop
-  // for these counts); any other count keeps its state in memory.
-  switch (j.padded_disparities / static_cast<int>(hn::Lanes(DU16()))) {
-    case 1:
-      return MatchShifted<1>(j);
-    case 2:
-      return MatchShifted<2>(j);
-    case 3:
-      return MatchShifted<3>(j);
-    case 4:
-      return MatchShifted<4>(j);
-    case 5:
-      return MatchShifted<5>(j);
-    case 6:
-      return MatchShifted<6>(j);
-    case 7:
-      return MatchShifted<7>(j);
-    case 8:
-      return MatchShifted<8>(j);
-    default:
-      return MatchShifted<0>(j);
+  // Register arrays for the common counts. AVX-512 (32 registers) spills nothing up to 8 vectors
+  // (256 disparities). Beyond the register file the compiler's spills of a local array still beat
+  // state in the job's scratch, which every store through the row pointers may alias (AVX2 at
+  // the drive's 176 disparities, 11 vectors: about 20 % faster; SSE's 22 vectors: about 5 %).
+  // Other counts keep the state in scratch.
+  constexpr int kLanes = static_cast<int>(hn::MaxLanes(DU16()));
+  const int nv = j.padded_disparities / kLanes;
+  if (MatchShiftedIfOneOf<1, 2, 3, 4, 5, 6, 7, 8>(j, nv)) return;
+  if constexpr (kLanes == 16) {  // AVX2: 176, 192 and 256 disparities
+    if (MatchShiftedIfOneOf<11, 12, 16>(j, nv)) return;
   }
+  if constexpr (kLanes == 8) {  // SSE: 88, 96, 128, 176 and 192 disparities
+    if (MatchShiftedIfOneOf<11, 12, 16, 22, 24>(j, nv)) return;
+  }
+  MatchShifted<0>(j);
 #else
   MatchGeneric(j);
 #endif
