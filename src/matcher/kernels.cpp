@@ -590,8 +590,12 @@ void MatchShifted(const MatchJob& j) {
       const auto lane = static_cast<uint32_t>(
           v * n +
           static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63))));
-      const uint32_t none = 0u - static_cast<uint32_t>(equal == 0);  // all ones: not here
-      best = std::min(best, static_cast<int>((lane & ~none) | (kMaxCost & none)));
+      if (nv <= kVectorsPerWord) {
+        best = static_cast<int>(lane);  // one word: it holds the minimum
+      } else {
+        const uint32_t none = 0u - static_cast<uint32_t>(equal == 0);  // all ones: not here
+        best = std::min(best, static_cast<int>((lane & ~none) | (kMaxCost & none)));
+      }
       if (use_unique) {
         count += static_cast<int>(
             hwy::PopCount(WordBits(nv, v, [&](int k) { return Decide::LessEqual(m(k), vt); })));
