@@ -655,7 +655,8 @@ void MatchShifted(const MatchJob& j) {
         }
         auto m = sums[v];
         if (kBorder) {
-          m = hn::Or(m, Penalty(du, v, n, lo, hi));
+          // Left of the right border (hi == dp) only vector `first` is partly no candidate.
+          if (v == first || hi < dp) m = hn::Or(m, Penalty(du, v, n, lo, hi));
         } else if (v == 0) {
           m = hn::Or(m, pad_penalty);
         }
