@@ -536,9 +536,10 @@ HWY_INLINE VU16 ShiftDownOneLane(DU16 du, VU16 lo, VU16 hi) {
 }
 
 // Fast path: the window sums of a pixel and the right image's best-so-far window (for the
-// left-right check) as 3 * nv vectors. NV > 0: nv = NV and the vectors live in registers (the
-// loops unroll completely); NV == 0: nv = padded_disparities / lanes, and they live in the job's
-// `window` scratch (aligned, so each load is forwarded from the previous pixel's store).
+// left-right check) as 3 * nv vectors. NV > 0: nv = NV and the vectors are a local array that
+// the compiler keeps in registers as far as they go (the loops unroll completely); NV == 0:
+// nv = padded_disparities / lanes, and they live in the job's `window` scratch (aligned, so each
+// load is forwarded from the previous pixel's store).
 //
 // Registers are the limit (AVX-512 has 32, AVX2 16): besides the 3 * NV state vectors only the
 // first vector's padding penalty is kept, and the right window records the left column of its
