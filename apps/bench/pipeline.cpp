@@ -2,6 +2,7 @@
 // decide) on VGA stereo pairs rendered by the simulator, 1 thread by default.
 #include <nlohmann/json.hpp>
 
+#include <hwy/targets.h>
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
@@ -31,8 +32,23 @@ struct PipelineOptions {
   int num_disparities = drive_matcher_params().num_disparities;
   int speckle_window = drive_matcher_params().speckle_window;
   bool ideal = false;
+  std::string simd;  // "" = best this CPU supports
   uint64_t seed = 1;
 };
+
+// Restricts Highway's run-time dispatch (the matcher's and the rectifier's kernels) to `name`
+// and the targets below it, as on a CPU whose best instruction set is `name`.
+void force_simd_target(const std::string& name) {
+  std::string known;
+  for (int64_t t : hwy::SupportedAndGeneratedTargets()) {
+    if (name == hwy::TargetName(t)) {
+      hwy::SetSupportedTargetsForTest(hwy::SupportedTargets() & ~(t - 1));
+      return;
+    }
+    known += (known.empty() ? "" : ", ") + std::string(hwy::TargetName(t));
+  }
+  throw Error("--simd: '" + name + "' is not available on this CPU (available: " + known + ")");
+}
 
 double thread_cpu_ms() {
   timespec ts{};
@@ -56,6 +72,7 @@ int run_pipeline(const PipelineOptions& o) {
   require(o.frames >= 1 && o.scenes >= 1 && o.warmup >= 0 && o.threads >= 1,
           "--frames, --scenes, --threads must be >= 1 and --warmup >= 0");
   cv::setNumThreads(o.threads);
+  if (!o.simd.empty()) force_simd_target(o.simd);
   sim::SimParams sp;
   sp.seed = o.seed;
   if (!o.ideal) {
@@ -163,6 +180,10 @@ Runner add_pipeline(CLI::App& root) {
       ->capture_default_str();
   cmd->add_flag("--ideal", o->ideal,
                 "Ideal rig (no distortion): rectification passes through and costs nothing");
+  cmd->add_option("--simd", o->simd,
+                  "SIMD instruction set of the matcher and rectifier kernels (e.g. AVX2; empty = "
+                  "the best this CPU supports)")
+      ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Scene seed")->capture_default_str();
   return [o] { return run_pipeline(*o); };
 }

@@ -4,6 +4,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <string>
 #include <vector>
 
 #include "svnav/camera.hpp"
@@ -11,21 +12,46 @@
 
 namespace svnav {
 
+namespace detail {
+struct PairRowsJob;
+struct RemapJob;
+}  // namespace detail
+
+/// Options of a Rectifier.
+struct RectifierParams {
+  /// SIMD instruction set of the grey remap kernel: empty = the best this CPU supports, or a
+  /// Highway target name listed by available_simd_targets() (matcher.hpp), e.g. "AVX2".
+  std::string simd_target;
+
+  /// Throws svnav::Error naming the field when simd_target is not available on this CPU.
+  void validate() const;
+};
+
 /// Remaps raw stereo pairs into the rectified geometry of a StereoRig (undistortion plus the
 /// rectifying rotations R1/R2 and projections P1/P2). The maps are computed once, in OpenCV's
 /// fixed-point form (CV_16SC2 + CV_16UC1 interpolation table: half the memory of float maps and
 /// the fast remap path). When the rig says rectification is skipped (StereoRig::rectify false)
 /// it passes the images through unchanged. Outputs are written into the caller's buffers, which
 /// are reused: after the first pair of a given size nothing is allocated.
+///
+/// Grey images (CV_8UC1) go through svnav's own SIMD bilinear kernel, which gives cv::remap's
+/// result (tests check at most 1 grey level of difference) in about a sixth of the time; other
+/// types use cv::remap. rectify_grey() also converts BGR pairs to grey on the way.
 class Rectifier {
  public:
-  /// Throws Error when the rig is invalid.
-  explicit Rectifier(const StereoRig& rig);
+  /// Throws Error when the rig or the params are invalid.
+  explicit Rectifier(const StereoRig& rig, const RectifierParams& params = {});
 
   /// Rectifies `left`/`right` (the rig's image size, any depth/channels remap accepts) into
-  /// `left_out`/`right_out` (bilinear). The outputs must not alias the inputs (assert). Throws
-  /// Error when an image's size differs from the rig's.
+  /// `left_out`/`right_out` (bilinear, BORDER_CONSTANT black). The outputs must not alias the
+  /// inputs (assert). Throws Error when an image's size differs from the rig's.
   void rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_out, cv::Mat& right_out);
+
+  /// Rectified grey pair (CV_8UC1) of a grey (CV_8UC1) or BGR (CV_8UC3, converted as
+  /// cv::COLOR_BGR2GRAY) raw pair: the same pixels as cvtColor then rectify(). Throws Error for
+  /// other types or an image size that differs from the rig's. Outputs must not alias inputs.
+  void rectify_grey(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_grey_out,
+                    cv::Mat& right_grey_out);
 
   /// Same for a StereoFrame; copies stamp_ns and sequence.
   void rectify(const StereoFrame& in, StereoFrame& out);
@@ -34,11 +60,25 @@ class Rectifier {
   bool pass_through() const { return pass_through_; }
   /// Image size the rig was calibrated for, px.
   cv::Size image_size() const { return image_size_; }
+  /// Highway target name of the grey remap kernel in use ("AVX3", "AVX2", "NEON", ...).
+  const std::string& simd_target() const { return simd_target_; }
 
  private:
+  /// Grey (or BGR, converted) `in` through `table` into `out` with the SIMD kernel.
+  void remap_grey(const cv::Mat& in, const std::vector<uint32_t>& table, cv::Mat& out);
+
   cv::Size image_size_;
   bool pass_through_;
   cv::Mat map1_left_, map2_left_, map1_right_, map2_right_;
+  std::string simd_target_;
+  void (*pair_rows_kernel_)(const detail::PairRowsJob&) = nullptr;
+  void (*remap_kernel_)(const detail::RemapJob&) = nullptr;
+  /// Per output pixel: source offset and fractions (remap_kernels.hpp); empty when the image is
+  /// too large for the packed offsets (cv::remap is used then).
+  std::vector<uint32_t> table_left_, table_right_;
+  cv::Mat padded_;        ///< source with a one-pixel black border
+  cv::Mat pairs_;         ///< padded_ as interleaved row pairs, the layout the tables address
+  cv::Mat grey_scratch_;  ///< grey copy of a BGR image when the tables are empty
 };
 
 /// Maps raw pixel coordinates of the left (right_camera false) or right camera through the

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <string>
 
+#include "calibration/remap_kernels.hpp"
 #include "svnav/error.hpp"
 
 namespace svnav {
@@ -25,14 +26,94 @@ void check_size(const cv::Mat& image, cv::Size expected, const char* which) {
 
 }  // namespace
 
-Rectifier::Rectifier(const StereoRig& rig)
+void RectifierParams::validate() const {
+  try {
+    detail::remap_kernels_for(simd_target);
+  } catch (const Error& e) {
+    throw Error(std::string("RectifierParams.simd_target: ") + e.what());
+  }
+}
+
+namespace {
+
+/// Row stride of the padded source: the image, a black column on each side and 64 more bytes
+/// the kernel may read past the last neighbour (its permute path reads a vector and 2 bytes; a
+/// 128-byte slack in the pair image allows it for vectors of up to 32 lanes).
+std::ptrdiff_t padded_stride(cv::Size size) {
+  return (size.width + 2 + 64 + 63) / 64 * 64;
+}
+
+/// Kernel table of OpenCV fixed-point maps (CV_16SC2 + CV_16UC1), or empty when the padded
+/// image is too large for the packed offsets.
+std::vector<uint32_t> remap_table(const cv::Mat& map1, const cv::Mat& map2) {
+  const cv::Size size = map1.size();
+  const std::ptrdiff_t stride = padded_stride(size);
+  if (2 * stride * (size.height + 1) > detail::kRemapMaxPairBytes) return {};
+  std::vector<uint32_t> table(static_cast<std::size_t>(size.area()));
+  for (int y = 0; y < size.height; ++y) {
+    const auto* xy = map1.ptr<cv::Vec2s>(y);
+    const auto* frac = map2.ptr<uint16_t>(y);
+    for (int x = 0; x < size.width; ++x)
+      table[static_cast<std::size_t>(y) * size.width + x] = detail::pack_remap_entry(
+          xy[x][0], xy[x][1], frac[x] & (cv::INTER_TAB_SIZE2 - 1), size.width, size.height, stride);
+  }
+  return table;
+}
+
+}  // namespace
+
+Rectifier::Rectifier(const StereoRig& rig, const RectifierParams& params)
     : image_size_(rig.image_size), pass_through_(!rig.rectify) {
   rig.validate();
+  params.validate();
+  const detail::RemapKernels kernels = detail::remap_kernels_for(params.simd_target);
+  simd_target_ = kernels.name;
+  pair_rows_kernel_ = kernels.pair_rows;
+  remap_kernel_ = kernels.remap;
   if (pass_through_) return;
   cv::initUndistortRectifyMap(rig.K1, rig.D1, rig.R1, rig.P1, image_size_, CV_16SC2, map1_left_,
                               map2_left_);
   cv::initUndistortRectifyMap(rig.K2, rig.D2, rig.R2, rig.P2, image_size_, CV_16SC2, map1_right_,
                               map2_right_);
+  table_left_ = remap_table(map1_left_, map2_left_);
+  table_right_ = remap_table(map1_right_, map2_right_);
+  if (!table_left_.empty()) {
+    // Black border and slack, written once: rectification only ever writes the interior.
+    const int stride = static_cast<int>(padded_stride(image_size_));
+    padded_ = cv::Mat::zeros(image_size_.height + 2, stride, CV_8UC1);
+    pairs_ = cv::Mat::zeros(image_size_.height + 1, 2 * stride, CV_8UC1);
+  }
+}
+
+void Rectifier::remap_grey(const cv::Mat& in, const std::vector<uint32_t>& table, cv::Mat& out) {
+  cv::Mat interior = padded_(cv::Rect(1, 1, image_size_.width, image_size_.height));
+  const uchar* interior_data = interior.data;
+  // Written in place: create() in cvtColor/copyTo is a no-op for the interior's size and type.
+  if (in.type() == CV_8UC3) {
+    cv::cvtColor(in, interior, cv::COLOR_BGR2GRAY);
+  } else {
+    in.copyTo(interior);
+  }
+  assert(interior.data == interior_data && "Rectifier: the padded source was reallocated");
+  (void)interior_data;
+  detail::PairRowsJob pairs;
+  pairs.padded = padded_.data;
+  pairs.padded_stride = static_cast<std::ptrdiff_t>(padded_.step);
+  pairs.columns = image_size_.width + 2;
+  pairs.rows = image_size_.height + 1;
+  pairs.pairs = pairs_.data;
+  pair_rows_kernel_(pairs);
+  out.create(image_size_, CV_8UC1);
+  detail::RemapJob job;
+  job.pairs = pairs_.data;
+  job.row_slack = 2 * (pairs.padded_stride - image_size_.width - 1);
+  job.table = table.data();
+  job.width = image_size_.width;
+  job.dst = out.data;
+  job.dst_stride = static_cast<std::ptrdiff_t>(out.step);
+  job.y0 = 0;
+  job.y1 = image_size_.height;
+  remap_kernel_(job);
 }
 
 void Rectifier::rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_out,
@@ -46,9 +127,41 @@ void Rectifier::rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left
     right.copyTo(right_out);
     return;
   }
+  if (!table_left_.empty() && left.type() == CV_8UC1 && right.type() == CV_8UC1) {
+    remap_grey(left, table_left_, left_out);
+    remap_grey(right, table_right_, right_out);
+    return;
+  }
   // remap calls create() on the output: a no-op when size and type are unchanged.
   cv::remap(left, left_out, map1_left_, map2_left_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   cv::remap(right, right_out, map1_right_, map2_right_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+}
+
+void Rectifier::rectify_grey(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_grey_out,
+                             cv::Mat& right_grey_out) {
+  check_size(left, image_size_, "left");
+  check_size(right, image_size_, "right");
+  if (left.type() != right.type() || (left.type() != CV_8UC1 && left.type() != CV_8UC3))
+    throw Error("Rectifier::rectify_grey: images must both be CV_8UC1 or both CV_8UC3 (BGR)");
+  assert(left.data != left_grey_out.data && right.data != right_grey_out.data &&
+         "Rectifier::rectify_grey: outputs must not alias the inputs");
+  if (left.type() == CV_8UC1) {
+    rectify(left, right, left_grey_out, right_grey_out);
+  } else if (!pass_through_ && !table_left_.empty()) {
+    remap_grey(left, table_left_, left_grey_out);
+    remap_grey(right, table_right_, right_grey_out);
+  } else if (pass_through_) {
+    cv::cvtColor(left, left_grey_out, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(right, right_grey_out, cv::COLOR_BGR2GRAY);
+  } else {
+    // Too large for the kernel's tables: grey first, then cv::remap.
+    cv::cvtColor(left, grey_scratch_, cv::COLOR_BGR2GRAY);
+    cv::remap(grey_scratch_, left_grey_out, map1_left_, map2_left_, cv::INTER_LINEAR,
+              cv::BORDER_CONSTANT);
+    cv::cvtColor(right, grey_scratch_, cv::COLOR_BGR2GRAY);
+    cv::remap(grey_scratch_, right_grey_out, map1_right_, map2_right_, cv::INTER_LINEAR,
+              cv::BORDER_CONSTANT);
+  }
 }
 
 void Rectifier::rectify(const StereoFrame& in, StereoFrame& out) {

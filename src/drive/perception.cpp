@@ -73,17 +73,17 @@ const std::vector<Blob>& Perception::perceive(const StereoFrame& raw) {
   const auto t0 = std::chrono::steady_clock::now();
   raw_left_ = raw.left;
   rectified_left_valid_ = false;
-  const StereoFrame* grey = &raw;
-  if (raw.left.type() == CV_8UC3) {
+  if (!rectifier_.pass_through()) {
+    // Converts BGR to grey on the way (no separate grey copy of the raw pair).
+    rectifier_.rectify_grey(raw.left, raw.right, rectified_.left, rectified_.right);
+  } else if (raw.left.type() == CV_8UC3) {
     cv::cvtColor(raw.left, grey_raw_.left, cv::COLOR_BGR2GRAY);
     cv::cvtColor(raw.right, grey_raw_.right, cv::COLOR_BGR2GRAY);
-    grey = &grey_raw_;
-  }
-  if (!rectifier_.pass_through()) {
-    rectifier_.rectify(grey->left, grey->right, rectified_.left, rectified_.right);
+    rectified_.left = grey_raw_.left;  // shares the pixels: nothing to remap
+    rectified_.right = grey_raw_.right;
   } else {
-    rectified_.left = grey->left;  // shares the pixels: nothing to remap
-    rectified_.right = grey->right;
+    rectified_.left = raw.left;
+    rectified_.right = raw.right;
   }
   rectified_.stamp_ns = raw.stamp_ns;
   rectified_.sequence = raw.sequence;

@@ -4,8 +4,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <string>
+#include <vector>
+
 #include "svnav/calibration.hpp"
 #include "svnav/error.hpp"
+#include "svnav/matcher.hpp"
 #include "svnav/rectify.hpp"
 #include "test_util.hpp"
 
@@ -117,5 +122,123 @@ TEST_CASE("pass-through Rectifier and misalignment statistics", "[rectify]") {
     CHECK(m.mean_px == Approx((1.0 - 3.0 + 0.0) / 3.0));
     CHECK(m.rms_px == Approx(std::sqrt((1.0 + 9.0) / 3.0)));
     CHECK(m.max_abs_px == Approx(3.0));
+  }
+}
+
+namespace {
+
+/// A rig with strong lens distortion and a rotated right camera: black borders, source rows that
+/// curve across the image and neighbours outside the image.
+StereoRig distorted_rig(cv::Size size) {
+  StereoRig rig = StereoRig::ideal(size, 0.85 * size.width, 0.063);
+  rig.D1 = (cv::Mat_<double>(1, 5) << -0.3, 0.08, 0.001, -0.0008, 0.0);
+  rig.D2 = (cv::Mat_<double>(1, 5) << 0.15, -0.05, -0.0006, 0.0007, 0.0);
+  const cv::Mat rvec = (cv::Mat_<double>(3, 1) << 0.02, -0.03, 0.05);
+  cv::Rodrigues(rvec, rig.R2);
+  rig.rectify = true;
+  return rig;
+}
+
+/// cvtColor (BGR input) then cv::remap with the rig's fixed-point maps: the reference result.
+cv::Mat opencv_rectified_grey(const StereoRig& rig, bool right, const cv::Mat& image) {
+  cv::Mat grey = image, map1, map2, out;
+  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  if (right)
+    cv::initUndistortRectifyMap(rig.K2, rig.D2, rig.R2, rig.P2, rig.image_size, CV_16SC2, map1,
+                                map2);
+  else
+    cv::initUndistortRectifyMap(rig.K1, rig.D1, rig.R1, rig.P1, rig.image_size, CV_16SC2, map1,
+                                map2);
+  cv::remap(grey, out, map1, map2, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  return out;
+}
+
+/// Largest grey-level difference between the Rectifier and OpenCV, over both images of a pair
+/// given as grey (rectify) and as BGR (rectify_grey).
+double max_difference_to_opencv(Rectifier& rectifier, const StereoRig& rig, const cv::Mat& l_bgr,
+                                const cv::Mat& r_bgr) {
+  cv::Mat l_grey, r_grey, lo, ro;
+  cv::cvtColor(l_bgr, l_grey, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(r_bgr, r_grey, cv::COLOR_BGR2GRAY);
+  const cv::Mat l_ref = opencv_rectified_grey(rig, false, l_grey);
+  const cv::Mat r_ref = opencv_rectified_grey(rig, true, r_grey);
+  rectifier.rectify(l_grey, r_grey, lo, ro);
+  double worst = std::max(cv::norm(lo, l_ref, cv::NORM_INF), cv::norm(ro, r_ref, cv::NORM_INF));
+  rectifier.rectify_grey(l_bgr, r_bgr, lo, ro);
+  CHECK(lo.type() == CV_8UC1);
+  worst = std::max(worst, cv::norm(lo, l_ref, cv::NORM_INF));
+  return std::max(worst, cv::norm(ro, r_ref, cv::NORM_INF));
+}
+
+cv::Mat noise_bgr(cv::Size size, int seed) {
+  cv::Mat m(size, CV_8UC3);
+  cv::RNG rng(static_cast<uint64_t>(seed));
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("grey rectification equals cv::remap on every SIMD target", "[rectify]") {
+  const std::vector<std::string> targets = available_simd_targets();
+  REQUIRE_FALSE(targets.empty());
+  SECTION("calibrated OpenCV pair") {
+    const StereoRig& rig = test::opencv_calibration().rig;
+    const cv::Mat l = cv::imread(test::opencv_image("left", 3));
+    const cv::Mat r = cv::imread(test::opencv_image("right", 3));
+    for (const std::string& target : targets) {
+      INFO("SIMD target " << target);
+      Rectifier rectifier(rig, RectifierParams{target});
+      CHECK(rectifier.simd_target() == target);
+      CHECK(max_difference_to_opencv(rectifier, rig, l, r) <= 1.0);
+    }
+  }
+  SECTION("strong distortion, noise images and widths that are not a multiple of a vector") {
+    for (const cv::Size size : {cv::Size(640, 480), cv::Size(203, 97), cv::Size(7, 5)}) {
+      const StereoRig rig = distorted_rig(size);
+      const cv::Mat l = noise_bgr(size, 1), r = noise_bgr(size, 2);
+      for (const std::string& target : targets) {
+        INFO("SIMD target " << target << ", " << size.width << "x" << size.height);
+        Rectifier rectifier(rig, RectifierParams{target});
+        CHECK(max_difference_to_opencv(rectifier, rig, l, r) <= 1.0);
+      }
+    }
+  }
+  SECTION("images too large for the kernel's tables use cv::remap") {
+    const cv::Size size(3000, 2000);
+    const StereoRig rig = distorted_rig(size);
+    Rectifier rectifier(rig);
+    CHECK(max_difference_to_opencv(rectifier, rig, noise_bgr(size, 3), noise_bgr(size, 4)) == 0.0);
+  }
+  SECTION("rectify_grey reuses its outputs and converts pass-through pairs") {
+    const StereoRig& rig = test::opencv_calibration().rig;
+    Rectifier rectifier(rig);
+    const cv::Mat l = cv::imread(test::opencv_image("left", 3));
+    const cv::Mat r = cv::imread(test::opencv_image("right", 3));
+    cv::Mat lo, ro;
+    rectifier.rectify_grey(l, r, lo, ro);
+    const uchar* data = lo.data;
+    rectifier.rectify_grey(l, r, lo, ro);
+    CHECK(lo.data == data);
+    Rectifier pass(StereoRig::ideal({640, 480}, 550.0, 0.063));
+    pass.rectify_grey(l, r, lo, ro);
+    cv::Mat grey;
+    cv::cvtColor(r, grey, cv::COLOR_BGR2GRAY);
+    CHECK(cv::norm(ro, grey, cv::NORM_INF) == 0.0);
+  }
+  SECTION("bad SIMD targets and image types are rejected") {
+    CHECK_THROWS_WITH(RectifierParams{"NO_SUCH_ISA"}.validate(),
+                      Catch::StartsWith("RectifierParams.simd_target: SIMD target 'NO_SUCH_ISA'"));
+    const StereoRig& rig = test::opencv_calibration().rig;
+    CHECK_THROWS_AS(Rectifier(rig, RectifierParams{"NO_SUCH_ISA"}), Error);
+    Rectifier rectifier(rig);
+    const cv::Mat wide(480, 640, CV_16UC1, cv::Scalar(0)), grey(480, 640, CV_8UC1, cv::Scalar(0)),
+        bgr(480, 640, CV_8UC3, cv::Scalar(0));
+    cv::Mat a, b;
+    CHECK_THROWS_WITH(rectifier.rectify_grey(wide, wide, a, b),
+                      Catch::Contains("both be CV_8UC1 or both CV_8UC3"));
+    CHECK_THROWS_AS(rectifier.rectify_grey(grey, bgr, a, b), Error);
+    CHECK_THROWS_WITH(rectifier.rectify_grey(grey(cv::Rect(0, 0, 320, 240)), grey, a, b),
+                      Catch::Contains("left image is 320x240"));
   }
 }
