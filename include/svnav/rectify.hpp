@@ -35,8 +35,9 @@ struct RectifierParams {
 /// are reused: after the first pair of a given size nothing is allocated.
 ///
 /// Grey images (CV_8UC1) go through svnav's own SIMD bilinear kernel, which gives cv::remap's
-/// result (tests check at most 1 grey level of difference) in about a sixth of the time; other
-/// types use cv::remap. rectify_grey() also converts BGR pairs to grey on the way.
+/// result (tests check at most 1 grey level of difference; measured: none) in a third of the
+/// time or less; other types use cv::remap. rectify_grey() also converts BGR pairs to grey on
+/// the way, strip by strip, so the grey source never leaves the cache.
 class Rectifier {
  public:
   /// Throws Error when the rig or the params are invalid.
@@ -64,8 +65,19 @@ class Rectifier {
   const std::string& simd_target() const { return simd_target_; }
 
  private:
+  /// The SIMD kernel's view of one camera's maps.
+  struct Table {
+    /// Per output pixel: source offset and fractions (remap_kernels.hpp); empty when the image
+    /// is too large for the packed offsets (cv::remap is used then).
+    std::vector<uint32_t> entries;
+    /// Per strip of output rows: the source rows it reads end before this one.
+    std::vector<int> source_rows_end;
+  };
+
+  /// The table of one camera's fixed-point maps (CV_16SC2 + CV_16UC1).
+  static Table make_table(const cv::Mat& map1, const cv::Mat& map2);
   /// Grey (or BGR, converted) `in` through `table` into `out` with the SIMD kernel.
-  void remap_grey(const cv::Mat& in, const std::vector<uint32_t>& table, cv::Mat& out);
+  void remap_grey(const cv::Mat& in, const Table& table, cv::Mat& out);
 
   cv::Size image_size_;
   bool pass_through_;
@@ -73,9 +85,7 @@ class Rectifier {
   std::string simd_target_;
   void (*pair_rows_kernel_)(const detail::PairRowsJob&) = nullptr;
   void (*remap_kernel_)(const detail::RemapJob&) = nullptr;
-  /// Per output pixel: source offset and fractions (remap_kernels.hpp); empty when the image is
-  /// too large for the packed offsets (cv::remap is used then).
-  std::vector<uint32_t> table_left_, table_right_;
+  Table left_table_, right_table_;
   cv::Mat padded_;        ///< source with a one-pixel black border
   cv::Mat pairs_;         ///< padded_ as interleaved row pairs, the layout the tables address
   cv::Mat grey_scratch_;  ///< grey copy of a BGR image when the tables are empty

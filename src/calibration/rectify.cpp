@@ -4,6 +4,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <string>
@@ -43,24 +44,33 @@ std::ptrdiff_t padded_stride(cv::Size size) {
   return (size.width + 2 + 64 + 63) / 64 * 64;
 }
 
-/// Kernel table of OpenCV fixed-point maps (CV_16SC2 + CV_16UC1), or empty when the padded
-/// image is too large for the packed offsets.
-std::vector<uint32_t> remap_table(const cv::Mat& map1, const cv::Mat& map2) {
+/// Output rows the kernel remaps at a time: the source rows a strip reads are converted (BGR to
+/// grey) and interleaved just before, so the kernel reads them from the cache.
+constexpr int kStripRows = 16;
+
+}  // namespace
+
+Rectifier::Table Rectifier::make_table(const cv::Mat& map1, const cv::Mat& map2) {
+  Table t;
   const cv::Size size = map1.size();
   const std::ptrdiff_t stride = padded_stride(size);
-  if (2 * stride * (size.height + 1) > detail::kRemapMaxPairBytes) return {};
-  std::vector<uint32_t> table(static_cast<std::size_t>(size.area()));
+  if (2 * stride * (size.height + 1) > detail::kRemapMaxPairBytes) return t;
+  t.entries.resize(static_cast<std::size_t>(size.area()));
+  int rows_end = 1;
   for (int y = 0; y < size.height; ++y) {
     const auto* xy = map1.ptr<cv::Vec2s>(y);
     const auto* frac = map2.ptr<uint16_t>(y);
-    for (int x = 0; x < size.width; ++x)
-      table[static_cast<std::size_t>(y) * size.width + x] = detail::pack_remap_entry(
-          xy[x][0], xy[x][1], frac[x] & (cv::INTER_TAB_SIZE2 - 1), size.width, size.height, stride);
+    uint32_t* entries = t.entries.data() + static_cast<std::size_t>(y) * size.width;
+    for (int x = 0; x < size.width; ++x) {
+      entries[x] = detail::pack_remap_entry(xy[x][0], xy[x][1], frac[x] & (cv::INTER_TAB_SIZE2 - 1),
+                                            size.width, size.height, stride);
+      // Source rows sy and sy + 1 (none outside the image; row 0 for pixels wholly outside).
+      if (entries[x] != 0) rows_end = std::max(rows_end, std::min(xy[x][1] + 2, size.height));
+    }
+    if ((y + 1) % kStripRows == 0 || y + 1 == size.height) t.source_rows_end.push_back(rows_end);
   }
-  return table;
+  return t;
 }
-
-}  // namespace
 
 Rectifier::Rectifier(const StereoRig& rig, const RectifierParams& params)
     : image_size_(rig.image_size), pass_through_(!rig.rectify) {
@@ -75,9 +85,9 @@ Rectifier::Rectifier(const StereoRig& rig, const RectifierParams& params)
                               map2_left_);
   cv::initUndistortRectifyMap(rig.K2, rig.D2, rig.R2, rig.P2, image_size_, CV_16SC2, map1_right_,
                               map2_right_);
-  table_left_ = remap_table(map1_left_, map2_left_);
-  table_right_ = remap_table(map1_right_, map2_right_);
-  if (!table_left_.empty()) {
+  left_table_ = make_table(map1_left_, map2_left_);
+  right_table_ = make_table(map1_right_, map2_right_);
+  if (!left_table_.entries.empty()) {
     // Black border and slack, written once: rectification only ever writes the interior.
     const int stride = static_cast<int>(padded_stride(image_size_));
     padded_ = cv::Mat::zeros(image_size_.height + 2, stride, CV_8UC1);
@@ -85,35 +95,47 @@ Rectifier::Rectifier(const StereoRig& rig, const RectifierParams& params)
   }
 }
 
-void Rectifier::remap_grey(const cv::Mat& in, const std::vector<uint32_t>& table, cv::Mat& out) {
-  cv::Mat interior = padded_(cv::Rect(1, 1, image_size_.width, image_size_.height));
-  const uchar* interior_data = interior.data;
-  // Written in place: create() in cvtColor/copyTo is a no-op for the interior's size and type.
-  if (in.type() == CV_8UC3) {
-    cv::cvtColor(in, interior, cv::COLOR_BGR2GRAY);
-  } else {
-    in.copyTo(interior);
-  }
-  assert(interior.data == interior_data && "Rectifier: the padded source was reallocated");
-  (void)interior_data;
+void Rectifier::remap_grey(const cv::Mat& in, const Table& table, cv::Mat& out) {
+  const int w = image_size_.width, h = image_size_.height;
+  out.create(image_size_, CV_8UC1);
   detail::PairRowsJob pairs;
   pairs.padded = padded_.data;
   pairs.padded_stride = static_cast<std::ptrdiff_t>(padded_.step);
-  pairs.columns = image_size_.width + 2;
-  pairs.rows = image_size_.height + 1;
+  pairs.columns = w + 2;
   pairs.pairs = pairs_.data;
-  pair_rows_kernel_(pairs);
-  out.create(image_size_, CV_8UC1);
   detail::RemapJob job;
   job.pairs = pairs_.data;
-  job.row_slack = 2 * (pairs.padded_stride - image_size_.width - 1);
-  job.table = table.data();
-  job.width = image_size_.width;
+  job.row_slack = 2 * (pairs.padded_stride - w - 1);
+  job.table = table.entries.data();
+  job.width = w;
   job.dst = out.data;
   job.dst_stride = static_cast<std::ptrdiff_t>(out.step);
-  job.y0 = 0;
-  job.y1 = image_size_.height;
-  remap_kernel_(job);
+  int converted = 0;  // source rows [0, converted) are in padded_ and pairs_
+  for (std::size_t strip = 0; strip < table.source_rows_end.size(); ++strip) {
+    const int rows_end = std::max(converted, table.source_rows_end[strip]);
+    if (rows_end > converted) {
+      // Written in place: create() in cvtColor/copyTo is a no-op for the ROI's size and type.
+      cv::Mat src = in.rowRange(converted, rows_end);
+      cv::Mat dst = padded_(cv::Rect(1, converted + 1, w, rows_end - converted));
+      const uchar* dst_data = dst.data;
+      if (in.type() == CV_8UC3) {
+        cv::cvtColor(src, dst, cv::COLOR_BGR2GRAY);
+      } else {
+        src.copyTo(dst);
+      }
+      assert(dst.data == dst_data && "Rectifier: the padded source was reallocated");
+      (void)dst_data;
+      // Pair row r holds source rows r - 1 and r; the last one (h) the last row and the border.
+      pairs.pairs = pairs_.data + static_cast<std::ptrdiff_t>(pairs_.step) * converted;
+      pairs.padded = padded_.data + static_cast<std::ptrdiff_t>(padded_.step) * converted;
+      pairs.rows = (rows_end == h ? h + 1 : rows_end) - converted;
+      pair_rows_kernel_(pairs);
+      converted = rows_end;
+    }
+    job.y0 = static_cast<int>(strip) * kStripRows;
+    job.y1 = std::min(job.y0 + kStripRows, h);
+    remap_kernel_(job);
+  }
 }
 
 void Rectifier::rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_out,
@@ -127,9 +149,9 @@ void Rectifier::rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left
     right.copyTo(right_out);
     return;
   }
-  if (!table_left_.empty() && left.type() == CV_8UC1 && right.type() == CV_8UC1) {
-    remap_grey(left, table_left_, left_out);
-    remap_grey(right, table_right_, right_out);
+  if (!left_table_.entries.empty() && left.type() == CV_8UC1 && right.type() == CV_8UC1) {
+    remap_grey(left, left_table_, left_out);
+    remap_grey(right, right_table_, right_out);
     return;
   }
   // remap calls create() on the output: a no-op when size and type are unchanged.
@@ -147,9 +169,9 @@ void Rectifier::rectify_grey(const cv::Mat& left, const cv::Mat& right, cv::Mat&
          "Rectifier::rectify_grey: outputs must not alias the inputs");
   if (left.type() == CV_8UC1) {
     rectify(left, right, left_grey_out, right_grey_out);
-  } else if (!pass_through_ && !table_left_.empty()) {
-    remap_grey(left, table_left_, left_grey_out);
-    remap_grey(right, table_right_, right_grey_out);
+  } else if (!pass_through_ && !left_table_.entries.empty()) {
+    remap_grey(left, left_table_, left_grey_out);
+    remap_grey(right, right_table_, right_grey_out);
   } else if (pass_through_) {
     cv::cvtColor(left, left_grey_out, cv::COLOR_BGR2GRAY);
     cv::cvtColor(right, right_grey_out, cv::COLOR_BGR2GRAY);

@@ -70,17 +70,46 @@ HWY_INLINE hn::Vec<DI> Neighbours(DI di, const uint8_t* pairs, hn::Vec<DI> offse
   return hn::GatherOffset(di, reinterpret_cast<const hn::TFromD<DI>*>(pairs), offset);
 }
 
+// Bilinear blend (RemapPixel's arithmetic) of the neighbours `q` from Neighbours with the 1/32
+// fractions `fx`, `fy`: output pixels in 0..255.
+template <class DI>
+HWY_INLINE hn::Vec<DI> Blend(DI di, hn::Vec<DI> q, hn::Vec<DI> fx, hn::Vec<DI> fy) {
+#if HWY_TARGET == HWY_SCALAR
+  const auto byte = hn::Set(di, 0xFF);
+  const auto p00 = hn::And(q, byte), p10 = hn::And(hn::ShiftRight<8>(q), byte);
+  const auto p01 = hn::And(hn::ShiftRight<16>(q), byte), p11 = hn::And(hn::ShiftRight<24>(q), byte);
+  const auto left = hn::Add(hn::ShiftLeft<5>(p00), hn::Mul(hn::Sub(p10, p00), fy));
+  const auto right = hn::Add(hn::ShiftLeft<5>(p01), hn::Mul(hn::Sub(p11, p01), fy));
+#else
+  // Vertical step in 16-bit lanes, both columns of a pixel at once: the halves of a lane of q are
+  // p00 | p10 << 8 and p01 | p11 << 8; column = top * 32 + (bottom - top) * fy <= 8160.
+  const hn::Repartition<int16_t, DI> d16;
+  const hn::RebindToUnsigned<decltype(d16)> du16;
+  const auto q16 = hn::BitCast(du16, q);
+  const auto top = hn::BitCast(d16, hn::And(q16, hn::Set(du16, uint16_t{0xFF})));
+  const auto bottom = hn::BitCast(d16, hn::ShiftRight<8>(q16));
+  const auto fy16 = hn::BitCast(d16, hn::Or(fy, hn::ShiftLeft<16>(fy)));
+  const auto column =
+      hn::BitCast(di, hn::Add(hn::ShiftLeft<5>(top), hn::Mul(hn::Sub(bottom, top), fy16)));
+  const auto left = hn::And(column, hn::Set(di, 0xFFFF)), right = hn::ShiftRight<16>(column);
+#endif
+  // Horizontal step in 32-bit lanes: left * 32 + (right - left) * fx <= 261120.
+  const auto sum = hn::Add(hn::ShiftLeft<5>(left), hn::Mul(hn::Sub(right, left), fx));
+  return hn::ShiftRight<10>(hn::Add(sum, hn::Set(di, 512)));
+}
+
 void Remap(const RemapJob& j) {
   const hn::ScalableTag<int32_t> di;
   const hn::RebindToUnsigned<decltype(di)> du;
   const hn::Rebind<uint8_t, decltype(di)> d8;
   const int n = static_cast<int>(hn::Lanes(di));
-  // The permute path reads up to 4n + 2 bytes from a pixel's neighbours on.
-  const bool permute_ok = j.row_slack >= 4 * n + 2;
+  // The permute path reads up to 4n + 2 bytes from a pixel's neighbours on. On SSSE3/SSE4 a
+  // 32-bit lane permute is a byte shuffle with computed indices, slower than the 4 scalar loads
+  // of an emulated gather (SSE4: 0.38 against 0.27 ms per VGA image).
+  const bool permute_ok =
+      j.row_slack >= 4 * n + 2 && HWY_TARGET != HWY_SSE4 && HWY_TARGET != HWY_SSSE3;
   const auto offset_mask = hn::Set(du, kRemapOffsetMask);
   const auto frac_mask = hn::Set(du, 31u);
-  const auto byte_mask = hn::Set(di, 0xFF);
-  const auto half = hn::Set(di, 512);
   for (int y = j.y0; y < j.y1; ++y) {
     const uint32_t* table = j.table + static_cast<std::ptrdiff_t>(y) * j.width;
     uint8_t* out = j.dst + y * j.dst_stride;
@@ -90,14 +119,7 @@ void Remap(const RemapJob& j) {
       const auto fx = hn::BitCast(di, hn::And(hn::ShiftRight<kRemapOffsetBits>(e), frac_mask));
       const auto fy = hn::BitCast(di, hn::ShiftRight<kRemapOffsetBits + 5>(e));
       const auto q = Neighbours(di, j.pairs, offset, permute_ok);
-      const auto p00 = hn::And(q, byte_mask), p10 = hn::And(hn::ShiftRight<8>(q), byte_mask);
-      const auto p01 = hn::And(hn::ShiftRight<16>(q), byte_mask);
-      const auto p11 = hn::And(hn::ShiftRight<24>(q), byte_mask);
-      const auto left = hn::Add(hn::ShiftLeft<5>(p00), hn::Mul(hn::Sub(p10, p00), fy));
-      const auto right = hn::Add(hn::ShiftLeft<5>(p01), hn::Mul(hn::Sub(p11, p01), fy));
-      const auto v =
-          hn::Add(hn::Add(hn::ShiftLeft<5>(left), hn::Mul(hn::Sub(right, left), fx)), half);
-      hn::StoreU(hn::DemoteTo(d8, hn::ShiftRight<10>(v)), d8, out + x);
+      hn::StoreU(hn::DemoteTo(d8, Blend(di, q, fx, fy)), d8, out + x);
     };
     int x = 0;
     for (; x + n <= j.width; x += n) block(x);

@@ -2,20 +2,20 @@
 // for every instruction set Highway targets on the build architecture (as the matcher's kernels,
 // src/matcher/kernels.hpp); remap_kernels_for() picks one at run time.
 //
-// Why this hand-writes what cv::remap already does: the drive pipeline rectifies a grey VGA pair
-// per decision and cv::remap (CV_16SC2 maps, INTER_LINEAR, BORDER_CONSTANT) measured 0.94 ms per
-// image on the reference machine (AMD EPYC, AVX-512, 1 thread): half of the 2.0 ms rectify stage
-// of a ~10 ms decision that must fit in 8 ms. OpenCV 4.6 computes the four source addresses and
-// the weights from the two maps for every pixel and vectorises only the blend with 128-bit SSE.
-// Here one 32-bit table entry per pixel holds the source offset and both 1/32 px fractions, and
-// the source is stored as interleaved row pairs, so one 32 bits hold all four neighbours of a
-// pixel. A vector of output pixels whose neighbours lie in one source row (two thirds of them
-// for 16 pixels of the bench rig) fetches them with two unaligned loads and two lane permutes;
-// the others use a gather, which is slow on AMD Zen (about 20 cycles for 16 lanes measured
-// here, against 12 cycles for the whole permute path). The blend runs in the widest vectors the
-// CPU has. Rounding is OpenCV's (its 2D weights are exactly products of the 1/32 fractions, see
-// pack_remap_entry), so the output equals cv::remap's; tests/calibration/test_rectify.cpp
-// compares them on every target.
+// Why this hand-writes what cv::remap already does: the drive pipeline rectifies a VGA pair per
+// decision, and with OpenCV (2x cvtColor BGR->grey, then 2x cv::remap with CV_16SC2 maps,
+// INTER_LINEAR, BORDER_CONSTANT) that stage took 2.0 ms of a ~10 ms decision that must fit in
+// 8 ms. Measured on the 2-core AMD EPYC (AVX-512) build machine, 1 thread: cv::remap of one grey
+// VGA image 0.94 ms with cold caches, 0.37 ms warm; this kernel 0.10 ms warm (AVX3; AVX2 0.17 ms,
+// SSE4 0.27 ms), and the pipeline's rectify stage 0.73 ms instead of 2.68 ms under the same load
+// (svnav-bench pipeline). How: one 32-bit table entry per pixel holds the source offset and both
+// 1/32 px fractions; the source is stored as interleaved row pairs, so 32 bits hold all four
+// neighbours of a pixel; a vector of output pixels whose neighbours lie in one source row (two
+// thirds of the 16-pixel vectors of the bench rig) fetches them with two unaligned loads and two
+// lane permutes, the others with a gather (slow on AMD Zen: a 16-lane gather alone took longer
+// than the whole permute path); the blend runs in the widest vectors the CPU has. Rounding is
+// OpenCV's (its 2D weights are exactly products of the 1/32 fractions, see RemapPixel), so the
+// output equals cv::remap's; tests/calibration/test_rectify.cpp compares them on every target.
 #pragma once
 
 #include <cstddef>
