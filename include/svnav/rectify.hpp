@@ -86,9 +86,23 @@ class Rectifier {
   void (*pair_rows_kernel_)(const detail::PairRowsJob&) = nullptr;
   void (*remap_kernel_)(const detail::RemapJob&) = nullptr;
   Table left_table_, right_table_;
-  cv::Mat padded_;        ///< source with a one-pixel black border
-  cv::Mat pairs_;         ///< padded_ as interleaved row pairs, the layout the tables address
-  cv::Mat grey_scratch_;  ///< grey copy of a BGR image when the tables are empty
+  /// Buffers rectify writes. A copied Rectifier gets its own (cv::Mat copies share pixels), so
+  /// copies may run in different threads.
+  struct Scratch {
+    cv::Mat padded;  ///< source with a one-pixel black border
+    cv::Mat pairs;   ///< `padded` as interleaved row pairs, the layout the tables address
+    cv::Mat grey;    ///< grey copy of a BGR image when the tables are empty
+
+    Scratch() = default;
+    Scratch(const Scratch& other) : padded(other.padded.clone()), pairs(other.pairs.clone()) {}
+    Scratch& operator=(const Scratch& other) {
+      if (this != &other) *this = Scratch(other);
+      return *this;
+    }
+    Scratch(Scratch&&) = default;
+    Scratch& operator=(Scratch&&) = default;
+  };
+  Scratch scratch_;
 };
 
 /// Maps raw pixel coordinates of the left (right_camera false) or right camera through the

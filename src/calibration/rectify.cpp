@@ -90,8 +90,8 @@ Rectifier::Rectifier(const StereoRig& rig, const RectifierParams& params)
   if (!left_table_.entries.empty()) {
     // Black border and slack, written once: rectification only ever writes the interior.
     const int stride = static_cast<int>(padded_stride(image_size_));
-    padded_ = cv::Mat::zeros(image_size_.height + 2, stride, CV_8UC1);
-    pairs_ = cv::Mat::zeros(image_size_.height + 1, 2 * stride, CV_8UC1);
+    scratch_.padded = cv::Mat::zeros(image_size_.height + 2, stride, CV_8UC1);
+    scratch_.pairs = cv::Mat::zeros(image_size_.height + 1, 2 * stride, CV_8UC1);
   }
 }
 
@@ -99,24 +99,24 @@ void Rectifier::remap_grey(const cv::Mat& in, const Table& table, cv::Mat& out) 
   const int w = image_size_.width, h = image_size_.height;
   out.create(image_size_, CV_8UC1);
   detail::PairRowsJob pairs;
-  pairs.padded = padded_.data;
-  pairs.padded_stride = static_cast<std::ptrdiff_t>(padded_.step);
+  pairs.padded = scratch_.padded.data;
+  pairs.padded_stride = static_cast<std::ptrdiff_t>(scratch_.padded.step);
   pairs.columns = w + 2;
-  pairs.pairs = pairs_.data;
+  pairs.pairs = scratch_.pairs.data;
   detail::RemapJob job;
-  job.pairs = pairs_.data;
+  job.pairs = scratch_.pairs.data;
   job.row_slack = 2 * (pairs.padded_stride - w - 1);
   job.table = table.entries.data();
   job.width = w;
   job.dst = out.data;
   job.dst_stride = static_cast<std::ptrdiff_t>(out.step);
-  int converted = 0;  // source rows [0, converted) are in padded_ and pairs_
+  int converted = 0;  // source rows [0, converted) are in the scratch buffers
   for (std::size_t strip = 0; strip < table.source_rows_end.size(); ++strip) {
     const int rows_end = std::max(converted, table.source_rows_end[strip]);
     if (rows_end > converted) {
       // Written in place: create() in cvtColor/copyTo is a no-op for the ROI's size and type.
       cv::Mat src = in.rowRange(converted, rows_end);
-      cv::Mat dst = padded_(cv::Rect(1, converted + 1, w, rows_end - converted));
+      cv::Mat dst = scratch_.padded(cv::Rect(1, converted + 1, w, rows_end - converted));
       const uchar* dst_data = dst.data;
       if (in.type() == CV_8UC3) {
         cv::cvtColor(src, dst, cv::COLOR_BGR2GRAY);
@@ -126,8 +126,10 @@ void Rectifier::remap_grey(const cv::Mat& in, const Table& table, cv::Mat& out) 
       assert(dst.data == dst_data && "Rectifier: the padded source was reallocated");
       (void)dst_data;
       // Pair row r holds source rows r - 1 and r; the last one (h) the last row and the border.
-      pairs.pairs = pairs_.data + static_cast<std::ptrdiff_t>(pairs_.step) * converted;
-      pairs.padded = padded_.data + static_cast<std::ptrdiff_t>(padded_.step) * converted;
+      pairs.pairs =
+          scratch_.pairs.data + static_cast<std::ptrdiff_t>(scratch_.pairs.step) * converted;
+      pairs.padded =
+          scratch_.padded.data + static_cast<std::ptrdiff_t>(scratch_.padded.step) * converted;
       pairs.rows = (rows_end == h ? h + 1 : rows_end) - converted;
       pair_rows_kernel_(pairs);
       converted = rows_end;
@@ -177,11 +179,11 @@ void Rectifier::rectify_grey(const cv::Mat& left, const cv::Mat& right, cv::Mat&
     cv::cvtColor(right, right_grey_out, cv::COLOR_BGR2GRAY);
   } else {
     // Too large for the kernel's tables: grey first, then cv::remap.
-    cv::cvtColor(left, grey_scratch_, cv::COLOR_BGR2GRAY);
-    cv::remap(grey_scratch_, left_grey_out, map1_left_, map2_left_, cv::INTER_LINEAR,
+    cv::cvtColor(left, scratch_.grey, cv::COLOR_BGR2GRAY);
+    cv::remap(scratch_.grey, left_grey_out, map1_left_, map2_left_, cv::INTER_LINEAR,
               cv::BORDER_CONSTANT);
-    cv::cvtColor(right, grey_scratch_, cv::COLOR_BGR2GRAY);
-    cv::remap(grey_scratch_, right_grey_out, map1_right_, map2_right_, cv::INTER_LINEAR,
+    cv::cvtColor(right, scratch_.grey, cv::COLOR_BGR2GRAY);
+    cv::remap(scratch_.grey, right_grey_out, map1_right_, map2_right_, cv::INTER_LINEAR,
               cv::BORDER_CONSTANT);
   }
 }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "svnav/calibration.hpp"
@@ -209,6 +210,32 @@ TEST_CASE("grey rectification equals cv::remap on every SIMD target", "[rectify]
     const StereoRig rig = distorted_rig(size);
     Rectifier rectifier(rig);
     CHECK(max_difference_to_opencv(rectifier, rig, noise_bgr(size, 3), noise_bgr(size, 4)) == 0.0);
+  }
+  SECTION("copies of a used Rectifier rectify in parallel threads") {
+    const cv::Size size(640, 480);
+    const StereoRig rig = distorted_rig(size);
+    Rectifier a(rig);
+    const cv::Mat la = noise_bgr(size, 5), ra = noise_bgr(size, 6);
+    const cv::Mat lb = noise_bgr(size, 7), rb = noise_bgr(size, 8);
+    cv::Mat a_left, a_right, b_left, b_right;
+    a.rectify_grey(la, ra, a_left, a_right);
+    Rectifier b = a;
+    const cv::Mat la_ref = opencv_rectified_grey(rig, false, la);
+    const cv::Mat lb_ref = opencv_rectified_grey(rig, false, lb);
+    double worst_a = 0.0, worst_b = 0.0;
+    std::thread other([&] {
+      for (int i = 0; i < 20; ++i) {
+        b.rectify_grey(lb, rb, b_left, b_right);
+        worst_b = std::max(worst_b, cv::norm(b_left, lb_ref, cv::NORM_INF));
+      }
+    });
+    for (int i = 0; i < 20; ++i) {
+      a.rectify_grey(la, ra, a_left, a_right);
+      worst_a = std::max(worst_a, cv::norm(a_left, la_ref, cv::NORM_INF));
+    }
+    other.join();
+    CHECK(worst_a <= 1.0);
+    CHECK(worst_b <= 1.0);
   }
   SECTION("rectify_grey reuses its outputs and converts pass-through pairs") {
     const StereoRig& rig = test::opencv_calibration().rig;
