@@ -62,6 +62,8 @@ struct Options {
   double obstacle_min_height_m = 0.03;
   double obstacle_max_height_m = 0.35;
   int obstacle_min_points = 3;
+  bool pose_correction = false;
+  svnav::PoseCorrectionParams correction;
   bool no_progress = false;
 };
 
@@ -85,6 +87,44 @@ struct Timing {
             {"max", r(s.back())}};
   }
 };
+
+// What the pose correction did over the run.
+struct CorrectionStats {
+  int64_t frames = 0, accepted = 0;
+  Timing ms, step_m, step_deg, overlap;
+  void add(const svnav::PoseCorrection& c, const svnav::Pose2D& /*odometry*/) {
+    ++frames;
+    ms.add(c.ms);
+    overlap.add(c.overlap);
+    if (!c.accepted) return;
+    ++accepted;
+    step_m.add(
+        std::hypot(c.T_world_robot.x_m - c.predicted.x_m, c.T_world_robot.y_m - c.predicted.y_m));
+    step_deg.add(std::abs(
+        svnav::rad_to_deg(svnav::wrap_angle(c.T_world_robot.theta_rad - c.predicted.theta_rad))));
+  }
+};
+
+// Position and heading error of `poses` against the frames' sim.truth poses (null without).
+json pose_error_json(const std::vector<svnav::app::FrameSummary>& frames,
+                     const std::vector<svnav::Pose2D>& poses) {
+  Timing position_m, heading_deg;
+  double final_m = 0.0, final_deg = 0.0;
+  for (std::size_t i = 0; i < frames.size() && i < poses.size(); ++i) {
+    if (!frames[i].T_world_robot_true) continue;
+    const svnav::Pose2D& t = *frames[i].T_world_robot_true;
+    final_m = std::hypot(poses[i].x_m - t.x_m, poses[i].y_m - t.y_m);
+    final_deg = std::abs(svnav::rad_to_deg(svnav::wrap_angle(poses[i].theta_rad - t.theta_rad)));
+    position_m.add(final_m);
+    heading_deg.add(final_deg);
+  }
+  if (position_m.ms.empty()) return nullptr;
+  auto r = [](double v) { return std::round(v * 1e4) / 1e4; };
+  return {{"position_m", position_m.summary()},
+          {"heading_deg", heading_deg.summary()},
+          {"final_position_m", r(final_m)},
+          {"final_heading_deg", r(final_deg)}};
+}
 
 // "x,y,yaw_deg;x,y,yaw_deg;x,y,yaw_deg" (robot frame, metres, degrees CCW).
 std::vector<svnav::SonarMount> parse_mounts(const std::string& text, bool simulated) {
@@ -167,13 +207,17 @@ int reconstruct(const Options& opt) {
   svnav::require(opt.obstacle_min_height_m < opt.obstacle_max_height_m,
                  "--obstacle-min-height must be below --obstacle-max-height");
   svnav::require(opt.obstacle_min_points >= 1, "--obstacle-min-points must be >= 1");
+  svnav::PoseCorrectionParams correction_params = opt.correction;
+  correction_params.obstacle_min_height_m = opt.obstacle_min_height_m;
+  correction_params.obstacle_max_height_m = opt.obstacle_max_height_m;
+  correction_params.validate();
   svnav::require(opt.sonar_update_distance_m >= 0.0, "--sonar-update-distance must be >= 0");
   svnav::require(opt.sonar_update_angle_deg >= 0.0, "--sonar-update-angle must be >= 0");
 
   svnav::require(!fs::exists(opt.out_dir) || fs::is_directory(opt.out_dir),
                  opt.out_dir + ": exists and is not a directory");
 
-  // ---- pass 1: poses and sonar; errors about the run directory surface here ----
+  // ---- pass 1: poses and sonar (no images); errors about the run directory surface here ----
   const svnav::app::RunSummary run = svnav::app::read_run_summary(opt.run_dir);
   const bool want_cloud = !opt.no_cloud;
   if (want_cloud && !run.manifest.rig) {
@@ -193,7 +237,7 @@ int reconstruct(const Options& opt) {
     std::cerr << "svnav-reconstruct: warning: skipped " << d.bytes << " corrupt bytes at byte "
               << d.offset << " (" << d.reason << ")\n";
   }
-  std::vector<svnav::Pose2D> poses;
+  std::vector<svnav::Pose2D> poses;  // replaced by the corrected poses in pass 2
   poses.reserve(run.frames.size());
   for (const auto& f : run.frames) {
     if (opt.pose_source == "truth") {
@@ -206,6 +250,8 @@ int reconstruct(const Options& opt) {
     }
   }
 
+  const std::vector<svnav::Pose2D> logged_poses = poses;
+
   // ---- 2D sonar grid ----
   svnav::OccupancyGridParams grid_params;
   grid_params.resolution_m = opt.resolution_m;
@@ -216,6 +262,71 @@ int reconstruct(const Options& opt) {
   grid_params.points.obstacle_max_height_m = opt.obstacle_max_height_m;
   grid_params.points.min_points = opt.obstacle_min_points;
   svnav::OccupancyGrid grid(grid_params);
+  // ---- pass 2: 3D, the stereo layer and the pose correction ----
+  std::optional<svnav::CloudReconstructor> recon;
+  if (want_cloud) recon.emplace(*run.manifest.rig, opt.recon);
+  Timing per_frame_3d, per_frame_3d_cpu, stage_reproject, stage_cluster, stage_outliers,
+      stage_merge, per_point_frame;
+  json points = {{"valid_disparities", 0}, {"in_range", 0},       {"clusters", 0},
+                 {"clusters_kept", 0},     {"after_clusters", 0}, {"after_outliers", 0}};
+  int64_t frames_3d = 0, frames_without_images = 0;
+  // Pose correction (scan-to-map on the stereo obstacle points) replaces the odometry poses
+  // in `poses` frame by frame; the sonar layer below uses the corrected poses too.
+  const bool correct_poses = want_cloud && opt.pose_correction && opt.pose_source == "odometry";
+  std::optional<svnav::PoseCorrector> corrector;
+  if (correct_poses) corrector.emplace(correction_params);
+  CorrectionStats correction;
+  if (want_cloud && !g_interrupted) {
+    svnav::RunLogReader reader(opt.run_dir);
+    Progress progress(!opt.no_progress && ::isatty(STDOUT_FILENO),
+                      static_cast<int64_t>(run.frames.size()));
+    svnav::RunLogRecord record;
+    std::size_t index = 0;
+    const Eigen::Isometry3f T_robot_cam = run.manifest.rig->T_robot_cam.cast<float>();
+    std::vector<Eigen::Vector3f> points_robot;
+    while (!g_interrupted && index < poses.size() && reader.next(record)) {
+      const auto* f = std::get_if<svnav::FrameRecord>(&record);
+      if (!f) continue;
+      svnav::Pose2D& pose = poses[index++];
+      if (f->disparity_px16.empty()) {
+        ++frames_without_images;
+        // No points: the corrector composes the odometry increment onto its last pose.
+        if (corrector) pose = corrector->correct(pose, {}).T_world_robot;
+        continue;
+      }
+      recon->filter_frame(f->disparity_px16, f->left);
+      if (corrector) {
+        const std::vector<Eigen::Vector3f>& cam = recon->filtered_points_cam();
+        points_robot.resize(cam.size());
+        for (std::size_t i = 0; i < cam.size(); ++i) points_robot[i] = T_robot_cam * cam[i];
+        const svnav::PoseCorrection c = corrector->correct(pose, points_robot);
+        correction.add(c, pose);
+        pose = c.T_world_robot;
+      }
+      const svnav::FrameCloudStats s = recon->merge_filtered(pose);
+      const Clock::time_point t_points = Clock::now();
+      grid.integrate_points(recon->last_frame().xyz_m);
+      per_point_frame.add(ms_since(t_points));
+      ++frames_3d;
+      per_frame_3d.add(s.total_ms);
+      per_frame_3d_cpu.add(s.cpu_ms);
+      stage_reproject.add(s.reproject_ms);
+      stage_cluster.add(s.cluster_ms);
+      if (opt.recon.remove_outliers) stage_outliers.add(s.outlier_ms);
+      stage_merge.add(s.transform_merge_ms);
+      points["valid_disparities"] =
+          points["valid_disparities"].get<int64_t>() + s.valid_disparities;
+      points["in_range"] = points["in_range"].get<int64_t>() + s.in_range;
+      points["clusters"] = points["clusters"].get<int64_t>() + s.clusters;
+      points["clusters_kept"] = points["clusters_kept"].get<int64_t>() + s.clusters_kept;
+      points["after_clusters"] = points["after_clusters"].get<int64_t>() + s.after_clusters;
+      points["after_outliers"] = points["after_outliers"].get<int64_t>() + s.after_outliers;
+      progress.update(static_cast<int64_t>(index));
+    }
+    progress.finish();
+  }
+
+  // ---- 2D sonar layer, at the (corrected) poses ----
   Timing per_reading, per_sonar_frame;
   svnav::require(
       opt.sonar_source == "auto" || opt.sonar_source == "frames" || opt.sonar_source == "status",
@@ -283,50 +394,6 @@ int reconstruct(const Options& opt) {
     }
   }
 
-  // ---- pass 2: 3D ----
-  std::optional<svnav::CloudReconstructor> recon;
-  if (want_cloud) recon.emplace(*run.manifest.rig, opt.recon);
-  Timing per_frame_3d, per_frame_3d_cpu, stage_reproject, stage_cluster, stage_outliers,
-      stage_merge, per_point_frame;
-  json points = {{"valid_disparities", 0}, {"in_range", 0},       {"clusters", 0},
-                 {"clusters_kept", 0},     {"after_clusters", 0}, {"after_outliers", 0}};
-  int64_t frames_3d = 0, frames_without_images = 0;
-  if (want_cloud && !g_interrupted) {
-    svnav::RunLogReader reader(opt.run_dir);
-    Progress progress(!opt.no_progress && ::isatty(STDOUT_FILENO),
-                      static_cast<int64_t>(run.frames.size()));
-    svnav::RunLogRecord record;
-    std::size_t index = 0;
-    while (!g_interrupted && index < poses.size() && reader.next(record)) {
-      const auto* f = std::get_if<svnav::FrameRecord>(&record);
-      if (!f) continue;
-      const svnav::Pose2D& pose = poses[index++];
-      if (f->disparity_px16.empty()) {
-        ++frames_without_images;
-        continue;
-      }
-      const svnav::FrameCloudStats s = recon->add_frame(f->disparity_px16, f->left, pose);
-      const Clock::time_point t_points = Clock::now();
-      grid.integrate_points(recon->last_frame().xyz_m);
-      per_point_frame.add(ms_since(t_points));
-      ++frames_3d;
-      per_frame_3d.add(s.total_ms);
-      per_frame_3d_cpu.add(s.cpu_ms);
-      stage_reproject.add(s.reproject_ms);
-      stage_cluster.add(s.cluster_ms);
-      if (opt.recon.remove_outliers) stage_outliers.add(s.outlier_ms);
-      stage_merge.add(s.transform_merge_ms);
-      points["valid_disparities"] =
-          points["valid_disparities"].get<int64_t>() + s.valid_disparities;
-      points["in_range"] = points["in_range"].get<int64_t>() + s.in_range;
-      points["clusters"] = points["clusters"].get<int64_t>() + s.clusters;
-      points["clusters_kept"] = points["clusters_kept"].get<int64_t>() + s.clusters_kept;
-      points["after_clusters"] = points["after_clusters"].get<int64_t>() + s.after_clusters;
-      points["after_outliers"] = points["after_outliers"].get<int64_t>() + s.after_outliers;
-      progress.update(static_cast<int64_t>(index));
-    }
-    progress.finish();
-  }
   if (g_interrupted) {
     std::cerr << "svnav-reconstruct: interrupted; no output written\n";
     return kExitInterrupted;
@@ -403,6 +470,33 @@ int reconstruct(const Options& opt) {
     return kExitInterrupted;
   }
 
+  json pose_correction = {{"enabled", correct_poses}};
+  if (correct_poses) {
+    const svnav::PoseCorrectionParams& cp = correction_params;
+    pose_correction["frames"] = correction.frames;
+    pose_correction["accepted"] = correction.accepted;
+    pose_correction["step_m"] = correction.step_m.summary();
+    pose_correction["step_deg"] = correction.step_deg.summary();
+    pose_correction["overlap"] = correction.overlap.summary();
+    pose_correction["map_cells"] = corrector->map_cells();
+    pose_correction["params"] = {{"resolution_m", cp.resolution_m},
+                                 {"max_range_m", cp.max_range_m},
+                                 {"search_xy_m", cp.search_xy_m},
+                                 {"step_xy_m", cp.step_xy_m},
+                                 {"search_angle_deg", svnav::rad_to_deg(cp.search_theta_rad)},
+                                 {"step_angle_deg", svnav::rad_to_deg(cp.step_theta_rad)},
+                                 {"sigma_m", cp.sigma_m},
+                                 {"prior_weight", cp.prior_weight},
+                                 {"min_gain", cp.min_gain},
+                                 {"min_cells", cp.min_cells},
+                                 {"min_overlap", cp.min_overlap},
+                                 {"map_min_frames", cp.map_min_frames}};
+  }
+  // Simulated runs: how far the poses used are from the truth (odometry as logged, and the
+  // poses the maps were built with).
+  pose_correction["error_vs_truth"] = {{"logged", pose_error_json(run.frames, logged_poses)},
+                                       {"used", pose_error_json(run.frames, poses)}};
+
   json log = {{"closed_cleanly", stats.closed_cleanly},
               {"truncated_records_skipped", damaged},
               {"tail", stats.tail ? damage_json(*stats.tail) : json(nullptr)},
@@ -452,6 +546,7 @@ int reconstruct(const Options& opt) {
                      {"log_odds_miss", opt.point_layer.log_odds_miss},
                      {"log_odds_min", opt.point_layer.log_odds_min},
                      {"log_odds_max", opt.point_layer.log_odds_max}}}}},
+                 {"pose_correction", pose_correction},
                  {"points", recon ? points : json(nullptr)},
                  {"timing_ms",
                   {{"cloud_per_frame", per_frame_3d.summary()},
@@ -463,7 +558,8 @@ int reconstruct(const Options& opt) {
                      {"transform_merge", stage_merge.summary()}}},
                    {"map2d_per_sonar_reading", per_reading.summary()},
                    {"map2d_per_frame_of_3_readings", per_sonar_frame.summary()},
-                   {"map2d_per_stereo_frame", per_point_frame.summary()}}},
+                   {"map2d_per_stereo_frame", per_point_frame.summary()},
+                   {"pose_correction_per_frame", correction.ms.summary()}}},
                  {"map2d", map2d},
                  {"outputs", outputs}};
   report["outputs"]["report"] = (out / "report.json").string();
@@ -587,10 +683,49 @@ int main(int argc, char** argv) {
   cli.add_option("--stereo-miss", pl.log_odds_miss,
                  "2D stereo layer: log-odds added per frame to a cell with only floor points (< 0)")
       ->capture_default_str();
+  svnav::PoseCorrectionParams& pc = opt.correction;
+  double match_angle_deg = svnav::rad_to_deg(pc.search_theta_rad);
+  cli.add_flag(
+      "--pose-correction", opt.pose_correction,
+      "Experimental: correct each frame's odometry pose by registering its stereo "
+      "obstacle points against the map of the earlier frames (2D correlative "
+      "scan-to-map matching; only with the cloud and --pose odometry). Off by default: "
+      "on the simulated runs it does not raise the map's IoU yet (docs/reconstruction.md)");
+  cli.add_option("--match-search", pc.search_xy_m,
+                 "Pose correction: translation search window, +- m around the odometry")
+      ->capture_default_str();
+  cli.add_option("--match-search-angle", match_angle_deg,
+                 "Pose correction: rotation search window, +- deg around the odometry")
+      ->capture_default_str();
+  cli.add_option("--match-sigma", pc.sigma_m,
+                 "Pose correction: width of the likelihood field around map points, m")
+      ->capture_default_str();
+  cli.add_option("--match-min-overlap", pc.min_overlap,
+                 "Pose correction: share of a frame's obstacle cells that must lie within 2 "
+                 "sigma of the map for the correction to be accepted, 0..1")
+      ->capture_default_str();
+  cli.add_option("--match-prior", pc.prior_weight,
+                 "Pose correction: cost of leaving the odometry at the window's edge, in mean "
+                 "likelihood units")
+      ->capture_default_str();
+  cli.add_option("--match-min-gain", pc.min_gain,
+                 "Pose correction: the registered pose must beat the odometry's by this much "
+                 "(mean likelihood, 0..1), else the odometry stands")
+      ->capture_default_str();
+  cli.add_option("--match-min-cells", pc.min_cells,
+                 "Pose correction: obstacle cells a frame needs to be registered, cells")
+      ->capture_default_str();
+  cli.add_option("--match-max-range", pc.max_range_m,
+                 "Pose correction: frame points farther from the robot are not matched, m")
+      ->capture_default_str();
+  cli.add_option("--match-map-min-frames", pc.map_min_frames,
+                 "Pose correction: frames a map cell needs before frames are matched to it")
+      ->capture_default_str();
   cli.add_flag("--no-progress", opt.no_progress,
                "No progress bar (it is shown only when stdout is a terminal anyway)");
   return svnav::app::run(cli, argc, argv, [&] {
     opt.sonar_model.beam_width_rad = svnav::deg_to_rad(sonar_beam_deg);
+    opt.correction.search_theta_rad = svnav::deg_to_rad(match_angle_deg);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     return reconstruct(opt);

@@ -119,6 +119,18 @@ class CloudReconstructor {
   FrameCloudStats add_frame(const cv::Mat& disparity_px16, const cv::Mat& left,
                             const Eigen::Isometry3d& T_world_cam);
 
+  /// add_frame in two steps, so the pose can be corrected from the frame's own points
+  /// (PoseCorrector) before they are merged: filter_frame reprojects and filters (the returned
+  /// stats have no merge part yet), filtered_points_cam() holds the kept points (camera frame,
+  /// metres), merge_filtered places them at the pose and merges them (returns the full stats of
+  /// the frame, as add_frame). Throws Error as add_frame; merge_filtered throws Error when no
+  /// filtered frame is waiting.
+  FrameCloudStats filter_frame(const cv::Mat& disparity_px16, const cv::Mat& left);
+  /// The points filter_frame kept, camera frame, metres.
+  const std::vector<Eigen::Vector3f>& filtered_points_cam() const;
+  /// See filter_frame.
+  FrameCloudStats merge_filtered(const Pose2D& T_world_robot);
+
   /// The points of the last frame that passed the filters, world frame (range_m filled).
   const ColouredCloud& last_frame() const;
   /// Voxels in the map.
@@ -131,6 +143,108 @@ class CloudReconstructor {
 
   const ReconstructionParams& params() const;
   const StereoRig& rig() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Parameters of PoseCorrector: a 2D correlative scan-to-map matcher (the local matcher of
+/// Hector SLAM / Cartographer, Olson's "real-time correlative scan matching") on the stereo
+/// obstacle points of each frame.
+struct PoseCorrectionParams {
+  /// Cell of the reference map and of its likelihood field, metres, in [0.005, 0.2].
+  double resolution_m = 0.02;
+  double obstacle_min_height_m = 0.03;  ///< lowest point used, m above the floor
+  double obstacle_max_height_m = 0.35;  ///< highest point used (robot height), m
+  /// Frame points farther than this from the robot are not matched, metres (> 0): the stereo
+  /// depth error grows with the square of the range.
+  double max_range_m = 1.5;
+  /// A frame cell needs this many of the frame's points to be matched, >= 1.
+  int min_points_per_cell = 2;
+  /// Translation search: +- this around the pose predicted from the odometry, metres (>= 0).
+  double search_xy_m = 0.06;
+  double step_xy_m = 0.01;  ///< translation step, metres (> 0)
+  /// Rotation search: +- this around the predicted heading, radians (>= 0).
+  double search_theta_rad = deg_to_rad(3.0);
+  double step_theta_rad = deg_to_rad(0.5);  ///< rotation step, radians (> 0)
+  /// The windows grow with the odometry since the last registered frame (the unchecked
+  /// odometry): + search_growth * (metres + radians) in translation and + search_growth *
+  /// radians in rotation, up to max_search_xy_m and max_search_theta_rad; the search then runs
+  /// coarse to fine. >= 0.
+  double search_growth = 0.1;
+  double max_search_xy_m = 0.3;                    ///< translation window limit, metres
+  double max_search_theta_rad = deg_to_rad(12.0);  ///< rotation window limit, radians
+  /// Frames after more unchecked odometry than this (metres or radians) are corrected but not
+  /// added to the reference map: a drift the matcher could not see (a turn in a corner where
+  /// the camera sees nothing) would otherwise be built into the map and locked in.
+  double max_unchecked_m = 0.5;
+  double max_unchecked_rad = deg_to_rad(45.0);  ///< see max_unchecked_m, radians
+  /// Width of the likelihood field exp(-d^2 / (2 sigma^2)) around the map's cells, metres (> 0).
+  double sigma_m = 0.03;
+  /// Cost of leaving the prediction, in units of the mean likelihood, at the edge of the
+  /// search window (quadratic in between), >= 0. Along a single wall the likelihood is flat;
+  /// the odometry then decides.
+  double prior_weight = 0.05;
+  /// The best pose must beat the prediction by this much (mean likelihood, in [0, 1]), else the
+  /// prediction stands: on a flat likelihood (one wall, few points) the maximum is noise.
+  double min_gain = 0.08;
+  /// The optimum must be a peak: 2 sigma away from it in every direction the mean likelihood
+  /// must be lower by this, in [0, 1]; else (one wall: the position along it is unobservable)
+  /// the prediction stands.
+  double min_peak = 0.1;
+  /// A correction is accepted only with at least this many matched frame cells, >= 1 ...
+  int min_cells = 60;
+  /// ... and when at least this share of them lies within 2 sigma of a map cell at the best
+  /// pose, in (0, 1]. Otherwise the frame keeps the odometry pose (composed onto the last
+  /// corrected one).
+  double min_overlap = 0.6;
+  /// Map cells count after this many frames put points in them, >= 1 (a one-frame stereo
+  /// mismatch is not a surface).
+  int map_min_frames = 2;
+
+  /// Throws Error naming the first field that breaks its rule.
+  void validate() const;
+};
+
+/// Outcome of PoseCorrector::correct for one frame.
+struct PoseCorrection {
+  Pose2D T_world_robot;           ///< the corrected pose (= predicted when not accepted)
+  Pose2D predicted;               ///< last corrected pose composed with the odometry increment
+  bool accepted = false;          ///< whether the registration replaced the prediction
+  int cells = 0;                  ///< distinct frame cells matched
+  double overlap = 0.0;           ///< share of them within 2 sigma of the map at the chosen pose
+  double score = 0.0;             ///< mean likelihood at the chosen pose, [0, 1]
+  double search_xy_m = 0.0;       ///< translation window used, +- metres
+  double search_theta_rad = 0.0;  ///< rotation window used, +- radians
+  double ms = 0.0;                ///< time of the call (matching and map update), ms
+};
+
+/// Corrects odometry poses frame by frame by registering each frame's stereo obstacle points
+/// (projected to the floor) against a map of the earlier frames' points placed at their
+/// corrected poses (scan-to-map). Not thread-safe; keeps its buffers between frames.
+class PoseCorrector {
+ public:
+  /// Throws Error for invalid params.
+  explicit PoseCorrector(const PoseCorrectionParams& params = {});
+  ~PoseCorrector();
+  PoseCorrector(PoseCorrector&&) noexcept;
+  PoseCorrector& operator=(PoseCorrector&&) noexcept;
+  PoseCorrector(const PoseCorrector&) = delete;
+  PoseCorrector& operator=(const PoseCorrector&) = delete;
+
+  /// One frame: `odometry` is the logged pose (any drifting odometry, world frame),
+  /// `points_robot_m` the frame's points in the robot frame (z up from the floor; may be
+  /// empty). The prediction is the last corrected pose times the odometry increment since the
+  /// last call; an exhaustive search over the window around it maximises the points' mean
+  /// likelihood in the map's field (minus the prior cost). The frame's points are then added to
+  /// the map at the returned pose.
+  PoseCorrection correct(const Pose2D& odometry,
+                         const std::vector<Eigen::Vector3f>& points_robot_m);
+
+  const PoseCorrectionParams& params() const;
+  /// Map cells with at least map_min_frames frames (for tests and reports).
+  int64_t map_cells() const;
 
  private:
   struct Impl;

@@ -11,7 +11,8 @@ endif()
 add_library(svnav_reconstruction STATIC
   cloud_io.cpp
   cloud_reconstructor.cpp
-  cloud_render.cpp)
+  cloud_render.cpp
+  pose_corrector.cpp)
 add_library(svnav::reconstruction ALIAS svnav_reconstruction)
 set_target_properties(svnav_reconstruction PROPERTIES EXPORT_NAME reconstruction
                                                       OUTPUT_NAME svnav_reconstruction

@@ -76,6 +76,9 @@ struct CloudReconstructor::Impl {
   pcl::StatisticalOutlierRemoval<Point> outlier_filter;
   VoxelMap map;
   ColouredCloud last;
+  std::vector<Eigen::Vector3f> filtered_cam;  // the filtered frame, camera frame
+  const Cloud* pending_cloud = nullptr;       // the filtered frame awaiting merge()
+  FrameCloudStats pending;                    // its statistics so far
 
   Impl(const StereoRig& r, const ReconstructionParams& p) : rig(r), params(p), map(p.voxel_size_m) {
     rig.validate();
@@ -87,6 +90,8 @@ struct CloudReconstructor::Impl {
 
   FrameCloudStats add(const cv::Mat& disparity, const cv::Mat& left,
                       const Eigen::Isometry3d& T_world_cam);
+  FrameCloudStats filter(const cv::Mat& disparity, const cv::Mat& left);
+  FrameCloudStats merge(const Eigen::Isometry3d& T_world_cam);
   void sample(const cv::Mat& disparity, FrameCloudStats& stats);
   void cluster(FrameCloudStats& stats);
 };
@@ -159,6 +164,11 @@ void CloudReconstructor::Impl::cluster(FrameCloudStats& stats) {
 
 FrameCloudStats CloudReconstructor::Impl::add(const cv::Mat& disparity, const cv::Mat& left,
                                               const Eigen::Isometry3d& T_world_cam) {
+  filter(disparity, left);
+  return merge(T_world_cam);
+}
+
+FrameCloudStats CloudReconstructor::Impl::filter(const cv::Mat& disparity, const cv::Mat& left) {
   const Clock::time_point t0 = Clock::now();
   const double cpu0 = thread_cpu_ms();
   FrameCloudStats stats;
@@ -190,8 +200,25 @@ FrameCloudStats CloudReconstructor::Impl::add(const cv::Mat& disparity, const cv
   }
   stats.after_outliers = static_cast<int64_t>(chosen->size());
   stats.outlier_ms = params.remove_outliers ? ms_since(t2) : 0.0;
+  filtered_cam.resize(chosen->size());
+  for (std::size_t i = 0; i < chosen->size(); ++i) {
+    const Point& p = (*chosen)[i];
+    filtered_cam[i] = Eigen::Vector3f(p.x, p.y, p.z);
+  }
+  pending_cloud = chosen;
+  stats.total_ms = ms_since(t0);
+  stats.cpu_ms = thread_cpu_ms() - cpu0;
+  pending = stats;
+  return stats;
+}
 
+FrameCloudStats CloudReconstructor::Impl::merge(const Eigen::Isometry3d& T_world_cam) {
+  require(pending_cloud != nullptr,
+          "CloudReconstructor::merge_filtered: no filtered frame to merge");
+  const Cloud* chosen = pending_cloud;
   const Clock::time_point t3 = Clock::now();
+  const double cpu0 = thread_cpu_ms();
+  FrameCloudStats stats = pending;
   last.xyz_m.resize(chosen->size());
   last.bgr.resize(chosen->size());
   last.range_m.resize(chosen->size());
@@ -214,8 +241,9 @@ FrameCloudStats CloudReconstructor::Impl::add(const cv::Mat& disparity, const cv
   stats.new_voxels = static_cast<int64_t>(map.size() - voxels_before);
   stats.map_voxels = static_cast<int64_t>(map.size());
   stats.transform_merge_ms = ms_since(t3);
-  stats.total_ms = ms_since(t0);
-  stats.cpu_ms = thread_cpu_ms() - cpu0;
+  stats.total_ms += stats.transform_merge_ms;
+  stats.cpu_ms += thread_cpu_ms() - cpu0;
+  pending_cloud = nullptr;
   return stats;
 }
 
@@ -235,6 +263,19 @@ FrameCloudStats CloudReconstructor::add_frame(const cv::Mat& disparity_px16, con
   return impl_->add(disparity_px16, left, T_world_cam);
 }
 
+FrameCloudStats CloudReconstructor::filter_frame(const cv::Mat& disparity_px16,
+                                                 const cv::Mat& left) {
+  return impl_->filter(disparity_px16, left);
+}
+
+const std::vector<Eigen::Vector3f>& CloudReconstructor::filtered_points_cam() const {
+  return impl_->filtered_cam;
+}
+
+FrameCloudStats CloudReconstructor::merge_filtered(const Pose2D& T_world_robot) {
+  return impl_->merge(T_world_robot.to_isometry() * impl_->rig.T_robot_cam);
+}
+
 const ColouredCloud& CloudReconstructor::last_frame() const {
   return impl_->last;
 }
@@ -247,6 +288,8 @@ void CloudReconstructor::merged_cloud(ColouredCloud& out) const {
 void CloudReconstructor::clear() {
   impl_->map.clear();
   impl_->last.clear();
+  impl_->filtered_cam.clear();
+  impl_->pending_cloud = nullptr;
 }
 const ReconstructionParams& CloudReconstructor::params() const {
   return impl_->params;

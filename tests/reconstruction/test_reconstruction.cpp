@@ -336,3 +336,103 @@ TEST_CASE("the fused map writes stereo obstacle cells occupied", "[reconstructio
   fused.overlay_min_points = -1;
   CHECK_THROWS_WITH(fused.validate(), Catch::Contains("MapServerParams.overlay_min_points"));
 }
+
+TEST_CASE("filter_frame and merge_filtered together do what add_frame does", "[reconstruction]") {
+  const StereoRig rig = test_rig();
+  const cv::Mat disparity(480, 640, CV_16S, cv::Scalar(disparity16_at(1.2)));
+  const Pose2D pose{0.5, -1.0, 0.3};
+  CloudReconstructor whole(rig), split(rig);
+  const FrameCloudStats a = whole.add_frame(disparity, cv::Mat(), pose);
+  const FrameCloudStats filtered = split.filter_frame(disparity, cv::Mat());
+  CHECK(filtered.after_outliers == a.after_outliers);
+  CHECK(split.filtered_points_cam().size() == static_cast<std::size_t>(a.after_outliers));
+  CHECK(split.filtered_points_cam().front().z() == Approx(1.2).margin(0.01));
+  CHECK(split.voxel_count() == 0);  // nothing merged yet
+  const FrameCloudStats b = split.merge_filtered(pose);
+  CHECK(b.new_voxels == a.new_voxels);
+  CHECK(split.voxel_count() == whole.voxel_count());
+  CHECK((split.last_frame().xyz_m.front() - whole.last_frame().xyz_m.front()).norm() < 1e-6f);
+  CHECK_THROWS_WITH(split.merge_filtered(pose), Catch::Contains("no filtered frame"));
+}
+
+namespace {
+
+// Obstacle points (two heights) of a room corner with a box, world frame: walls along y = 2
+// (x 0..3) and x = 3 (y 0..2), a 0.3 m box at (1.5, 1.0). 1 cm spacing.
+std::vector<Eigen::Vector2d> corner_world() {
+  std::vector<Eigen::Vector2d> w;
+  for (double t = 0.0; t <= 3.0; t += 0.01) w.emplace_back(t, 2.0);
+  for (double t = 0.0; t <= 2.0; t += 0.01) w.emplace_back(3.0, t);
+  for (double t = 0.0; t <= 0.3; t += 0.01) {
+    w.emplace_back(1.5 + t, 1.0);
+    w.emplace_back(1.5, 1.0 + t);
+  }
+  return w;
+}
+
+// The world points seen from `pose` (robot frame, within 1.5 m), at heights 0.1 and 0.2 m.
+std::vector<Eigen::Vector3f> seen_from(const Pose2D& pose, const std::vector<Eigen::Vector2d>& w) {
+  const Pose2D inv = pose.inverse();
+  std::vector<Eigen::Vector3f> out;
+  for (const Eigen::Vector2d& p : w) {
+    const Pose2D q = inv * Pose2D{p.x(), p.y(), 0.0};
+    if (std::hypot(q.x_m, q.y_m) > 1.45) continue;
+    for (float z : {0.1f, 0.2f}) out.emplace_back(q.x_m, q.y_m, z);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("the pose corrector registers a frame against the map of the earlier frames",
+          "[reconstruction]") {
+  const std::vector<Eigen::Vector2d> world = corner_world();
+  PoseCorrector corrector;
+  const Pose2D t1{1.9, 1.0, deg_to_rad(20.0)}, t2{2.0, 1.05, deg_to_rad(25.0)};
+  // The first frames are the map (nothing to match yet): their odometry poses stand.
+  const PoseCorrection c1 = corrector.correct(t1, seen_from(t1, world));
+  CHECK_FALSE(c1.accepted);
+  CHECK(c1.T_world_robot.x_m == t1.x_m);
+  corrector.correct(t2, seen_from(t2, world));
+  CHECK(corrector.map_cells() > 100);
+  // Frame 3: the odometry drifted by (3 cm, -2 cm, 1.5 deg) since frame 2.
+  const Pose2D t3{2.1, 1.1, deg_to_rad(30.0)};
+  const Pose2D drift{0.03, -0.02, deg_to_rad(1.5)};
+  const PoseCorrection c3 =
+      corrector.correct(t2 * drift * (t2.inverse() * t3), seen_from(t3, world));
+  INFO("corrected " << c3.T_world_robot.x_m << " " << c3.T_world_robot.y_m << " "
+                    << rad_to_deg(c3.T_world_robot.theta_rad));
+  CHECK(c3.accepted);
+  CHECK(c3.overlap > 0.9);
+  CHECK(std::hypot(c3.predicted.x_m - t3.x_m, c3.predicted.y_m - t3.y_m) > 0.03);
+  CHECK(std::hypot(c3.T_world_robot.x_m - t3.x_m, c3.T_world_robot.y_m - t3.y_m) < 0.012);
+  CHECK(std::abs(rad_to_deg(wrap_angle(c3.T_world_robot.theta_rad - t3.theta_rad))) < 0.6);
+
+  // A frame that sees one straight wall only: the position along it is not observable, so the
+  // odometry's stands (no slide along the wall); a frame that sees nothing keeps the odometry.
+  PoseCorrector wall;
+  std::vector<Eigen::Vector2d> one_wall;
+  for (double t = 0.0; t <= 4.0; t += 0.01) one_wall.emplace_back(t, 2.0);
+  const Pose2D w1{2.0, 1.0, kPi / 2};
+  wall.correct(w1, seen_from(w1, one_wall));
+  wall.correct(w1, seen_from(w1, one_wall));
+  const Pose2D w_true{2.0, 1.0, kPi / 2};
+  const Pose2D w_odo{2.04, 1.0, kPi / 2};  // 4 cm off along the wall
+  const PoseCorrection cw = wall.correct(w_odo, seen_from(w_true, one_wall));
+  CHECK(std::abs(cw.T_world_robot.x_m - cw.predicted.x_m) < 1e-9);
+  const PoseCorrection empty = wall.correct(Pose2D{2.1, 1.0, kPi / 2}, {});
+  CHECK_FALSE(empty.accepted);
+  CHECK(empty.cells == 0);
+  CHECK(empty.T_world_robot.x_m == Approx(empty.predicted.x_m));
+
+  PoseCorrectionParams bad;
+  bad.sigma_m = 0.0;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("PoseCorrectionParams.sigma_m"));
+  bad = PoseCorrectionParams{};
+  bad.max_search_xy_m = 0.01;
+  CHECK_THROWS_WITH(PoseCorrector(bad), Catch::Contains("PoseCorrectionParams.max_search_xy_m"));
+  bad = PoseCorrectionParams{};
+  bad.min_overlap = 1.5;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("min_overlap"));
+  CHECK_THROWS_WITH(corrector.correct(Pose2D{NAN, 0.0, 0.0}, {}), Catch::Contains("not finite"));
+}
