@@ -90,7 +90,7 @@ struct Timing {
 
 // What the pose correction did over the run.
 struct CorrectionStats {
-  int64_t frames = 0, accepted = 0;
+  int64_t frames = 0, accepted = 0, moved = 0;
   Timing ms, step_m, step_deg, overlap;
   void add(const svnav::PoseCorrection& c, const svnav::Pose2D& /*odometry*/) {
     ++frames;
@@ -98,6 +98,9 @@ struct CorrectionStats {
     overlap.add(c.overlap);
     if (!c.accepted) return;
     ++accepted;
+    const svnav::Pose2D& a = c.T_world_robot;
+    const svnav::Pose2D& b = c.predicted;
+    moved += a.x_m != b.x_m || a.y_m != b.y_m || a.theta_rad != b.theta_rad;
     step_m.add(
         std::hypot(c.T_world_robot.x_m - c.predicted.x_m, c.T_world_robot.y_m - c.predicted.y_m));
     step_deg.add(std::abs(
@@ -474,7 +477,8 @@ int reconstruct(const Options& opt) {
   if (correct_poses) {
     const svnav::PoseCorrectionParams& cp = correction_params;
     pose_correction["frames"] = correction.frames;
-    pose_correction["accepted"] = correction.accepted;
+    pose_correction["accepted"] = correction.accepted;  // registered (overlap test passed)
+    pose_correction["moved"] = correction.moved;        // ... and the pose changed
     pose_correction["step_m"] = correction.step_m.summary();
     pose_correction["step_deg"] = correction.step_deg.summary();
     pose_correction["overlap"] = correction.overlap.summary();

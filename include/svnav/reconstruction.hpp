@@ -209,9 +209,12 @@ struct PoseCorrectionParams {
 
 /// Outcome of PoseCorrector::correct for one frame.
 struct PoseCorrection {
-  Pose2D T_world_robot;           ///< the corrected pose (= predicted when not accepted)
-  Pose2D predicted;               ///< last corrected pose composed with the odometry increment
-  bool accepted = false;          ///< whether the registration replaced the prediction
+  Pose2D T_world_robot;  ///< the corrected pose (= predicted when not accepted)
+  Pose2D predicted;      ///< last corrected pose composed with the odometry increment
+  /// The frame registered: at the chosen pose at least min_overlap of its cells lie on the
+  /// map. The chosen pose is the prediction itself unless a pose in the window beat it by
+  /// min_gain and passed the peak test.
+  bool accepted = false;
   int cells = 0;                  ///< distinct frame cells matched
   double overlap = 0.0;           ///< share of them within 2 sigma of the map at the chosen pose
   double score = 0.0;             ///< mean likelihood at the chosen pose, [0, 1]
