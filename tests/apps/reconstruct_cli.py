@@ -83,21 +83,27 @@ def case_reconstruct(t):
     check(r["map2d"]["stereo_obstacle_cells"] > 0, "stereo obstacle layer has cells")
     pc = r["pose_correction"]
     err = pc["error_vs_truth"]
-    check(not pc["enabled"] and err["logged"]["position_m"]["count"] == 60
-          and err["used"] == err["logged"], "odometry error against sim.truth reported")
+    print(json.dumps({k: pc[k] for k in ["frames", "accepted", "moved", "error_vs_truth"]}))
+    check(err["logged"]["position_m"]["count"] == 60 and err["used"]["position_m"]["count"] == 60,
+          "odometry and used pose errors against sim.truth reported")
     check(0 < err["logged"]["final_position_m"] < 0.5, "the odometry drifts, but not wildly")
-    # The experimental pose correction: statistics in the report, cloud and maps still written.
-    corr_dir = os.path.join(t["work"], "out-corrected")
-    shutil.rmtree(corr_dir, ignore_errors=True)
-    p = reconstruct(t, run_dir, corr_dir, "--pose-correction")
-    check(p.returncode == 0, "svnav-reconstruct --pose-correction exits 0")
-    rc = json.load(open(os.path.join(corr_dir, "report.json")))
-    pcc = rc["pose_correction"]
-    print(json.dumps({k: pcc[k] for k in ["frames", "accepted", "error_vs_truth"]}))
-    check(pcc["enabled"] and pcc["frames"] == 60 and 0 <= pcc["accepted"] <= 60
-          and pcc["map_cells"] > 0, "pose correction statistics reported")
-    check(rc["timing_ms"]["pose_correction_per_frame"]["count"] == 60,
+    # The pose correction (on by default): statistics in the report, its own timing, and it
+    # does not take the poses farther from the truth than the odometry on this run.
+    check(pc["enabled"] and pc["frames"] == 60 and 0 <= pc["moved"] <= pc["accepted"] <= 60
+          and pc["map_cells"] > 0, "pose correction statistics reported")
+    check(r["timing_ms"]["pose_correction_per_frame"]["count"] == 60,
           "pose correction timed as its own stage")
+    check(err["used"]["position_m"]["mean"] <= err["logged"]["position_m"]["mean"] + 0.005,
+          "corrected poses not worse than the odometry")
+    pcc = pc
+    # --no-pose-correction uses the logged poses.
+    plain_dir = os.path.join(t["work"], "out-plain")
+    shutil.rmtree(plain_dir, ignore_errors=True)
+    p = reconstruct(t, run_dir, plain_dir, "--no-pose-correction")
+    check(p.returncode == 0, "svnav-reconstruct --no-pose-correction exits 0")
+    rp = json.load(open(os.path.join(plain_dir, "report.json")))["pose_correction"]
+    check(not rp["enabled"] and rp["error_vs_truth"]["used"] == rp["error_vs_truth"]["logged"],
+          "--no-pose-correction: the logged poses")
     # Corrections are bounded by the search window limits (0.3 m, 12 deg per frame).
     check(pcc["step_m"] is None or pcc["step_m"]["max"] <= 0.31, "bounded correction steps")
 
@@ -215,7 +221,7 @@ def case_errors(t):
     check(p.returncode != 0 and "not a simulated run" in p.stderr,
           "svnav-bench map refuses a run without ground truth")
     fails([run_dir, out, "--pose", "gps"], "--pose", "bad pose source named")
-    fails([run_dir, out, "--pose-correction", "--match-min-overlap", "2"],
+    fails([run_dir, out, "--match-min-overlap", "2"],
           "PoseCorrectionParams.min_overlap", "bad pose correction parameter named")
 
 
