@@ -194,7 +194,7 @@ struct PoseCorrectionParams {
   /// the prediction stands.
   double min_peak = 0.1;
   /// A correction is accepted only with at least this many matched frame cells, >= 1 ...
-  int min_cells = 60;
+  int min_cells = 30;
   /// ... and when at least this share of them lies within 2 sigma of a map cell at the best
   /// pose, in (0, 1]. Otherwise the frame keeps the odometry pose (composed onto the last
   /// corrected one).
