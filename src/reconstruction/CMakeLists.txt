@@ -11,7 +11,8 @@ endif()
 svnav_add_library(svnav_reconstruction STATIC EXPORT_NAME reconstruction SOURCES
   cloud_io.cpp
   cloud_reconstructor.cpp
-  cloud_render.cpp)
+  cloud_render.cpp
+  pose_corrector.cpp)
 # PCL's include directories as SYSTEM: its headers are not warning-clean under -Wpedantic.
 target_include_directories(svnav_reconstruction SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(svnav_reconstruction PRIVATE ${PCL_DEFINITIONS})
