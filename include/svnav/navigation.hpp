@@ -191,6 +191,7 @@ class NavigationPolicy {
                 const SensorSnapshot& s);
   Decision make(Action action, Reason reason, bool continuing, const SensorSnapshot& s) const;
   bool turn90_left(const VisionVerdict& vision, const SensorSnapshot& s) const;
+  bool side_blocked(int sonar_mm) const;  ///< an echo nearer than avoid_distance_mm
   int free_range_mm(int sonar_mm) const;
 
   NavigationParams params_;

@@ -296,13 +296,24 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
   const NearestSonar sonar = nearest_sonar(s);
   if (sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm) {
     const Sensor sensor = sonar_sensor(sonar.index);
-    if (sonar.index == kSonarCentre) {
+    const Action away = sonar.index == kSonarLeft ? Action::TurnRight : Action::TurnLeft;
+    // Boxed in (a narrow gap, a corner): both side sonars inside the avoid distance, or the
+    // opposite side's sonar triggering right after a sonar step away from the first side. A
+    // 20 degree step away from the nearer side brings the other side nearer, and stepping away
+    // from whichever is nearer swings the robot back and forth on the spot forever. Turn 90
+    // degrees instead, with the TURN_90 hysteresis: the same way round as the previous turn.
+    const bool both_sides =
+        side_blocked(s.sonar_mm[kSonarLeft]) && side_blocked(s.sonar_mm[kSonarRight]);
+    const bool reversal = after_turn && params_.keep_turn_direction &&
+                          reason_ == Reason::SonarAvoid && is_step(turn_action_) &&
+                          away != turn_action_;
+    if (sonar.index == kSonarCentre || both_sides || reversal) {
       return start_turn90(Reason::SonarAvoid, sensor, sonar.range_mm, vision, s, after_turn);
     }
-    // No direction hysteresis here: a side sonar measures where the obstacle is, it does not
-    // flicker across the image split like a blob centroid.
-    return start_step(sonar.index == kSonarLeft ? Action::TurnRight : Action::TurnLeft,
-                      Reason::SonarAvoid, sensor, sonar.range_mm, s, false);
+    // Otherwise no direction hysteresis: a side sonar measures where the obstacle is, it does
+    // not flicker across the image split like a blob centroid (after a turn made for a blob,
+    // the robot steps away from the side the sonar measured).
+    return start_step(away, Reason::SonarAvoid, sensor, sonar.range_mm, s, false);
   }
   if (clear_frames_ >= params_.clear_frames) {
     mode_ = Mode::Forward;
@@ -392,6 +403,10 @@ Decision NavigationPolicy::make(Action action, Reason reason, bool continuing,
   d.sensor = sensor_;
   d.sensor_value_mm = sensor_value_mm_;
   return d;
+}
+
+bool NavigationPolicy::side_blocked(int sonar_mm) const {
+  return sonar_mm != kSonarNoEcho && sonar_mm >= 0 && sonar_mm < params_.avoid_distance_mm;
 }
 
 int NavigationPolicy::free_range_mm(int sonar_mm) const {

@@ -332,6 +332,66 @@ TEST_CASE("navigation: sonar avoidance turns away even right after a turn the ot
   CHECK(d.sensor == Sensor::SonarLeft);
 }
 
+TEST_CASE("navigation: boxed in by both side sonars, the robot turns 90 degrees one way round",
+          "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  // A narrow gap: both side sonars inside the avoid distance (300 mm), the left one nearer.
+  // A 20 degree step away from the nearer side would bring the other side nearer, and stepping
+  // away from whichever is nearer would swing the robot on the spot.
+  drv.s.sonar_mm = {210, kSonarNoEcho, 280};
+  Decision d = drv.step(kNone);
+  CHECK(d.action == Action::Turn90Left);  // the sides differ by less than side_margin_mm:
+  CHECK(d.reason == Reason::SonarAvoid);  // the previous turn's way round (initially left)
+  CHECK(d.sensor == Sensor::SonarLeft);
+  // The turn completes, the sides have swapped (the right one is nearer now): the same way
+  // round again, not back.
+  drv.s.heading_rad = deg(90);
+  drv.s.sonar_mm = {280, kSonarNoEcho, 210};
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Turn90Left);
+  CHECK(d.reason == Reason::SonarAvoid);
+  // One side only, right after that turn: step away from it (the measured side wins).
+  drv.s.heading_rad = deg(180);
+  drv.s.sonar_mm = {250, kSonarNoEcho, kSonarNoEcho};
+  d = drv.step(kNone);
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.reason == Reason::SonarAvoid);
+}
+
+TEST_CASE("navigation: sides that trigger in turn do not swing the robot back and forth",
+          "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  // In a narrow spot only one side sonar sees its wall at a time: the left first...
+  drv.s.sonar_mm = {211, kSonarNoEcho, kSonarNoEcho};
+  Decision d = drv.step(kNone);
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.reason == Reason::SonarAvoid);
+  // ...then, the 20 degree step done, the right one. Stepping left would undo the step and
+  // bring the left wall back; the robot keeps turning right, a whole 90 degrees.
+  drv.s.heading_rad = -deg(20);
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, 276};
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Turn90Right);
+  CHECK(d.reason == Reason::SonarAvoid);
+  CHECK(d.sensor == Sensor::SonarRight);
+  // Without the hysteresis it steps back (the paper's per-frame rule).
+  NavigationParams q = p;
+  q.keep_turn_direction = false;
+  Driver plain(q);
+  REQUIRE(plain.start_forward() > 0);
+  plain.s.sonar_mm = {211, kSonarNoEcho, kSonarNoEcho};
+  REQUIRE(plain.step(kNone).action == Action::TurnRight);
+  plain.s.heading_rad = -deg(20);
+  plain.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, 276};
+  CHECK(plain.step(kNone).action == Action::TurnLeft);
+}
+
 TEST_CASE("navigation: no-echo sonars do not block", "[navigation]") {
   Driver drv;
   drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
