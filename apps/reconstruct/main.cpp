@@ -62,7 +62,7 @@ struct Options {
   double obstacle_min_height_m = 0.03;
   double obstacle_max_height_m = 0.35;
   int obstacle_min_points = 3;
-  bool pose_correction = true;
+  bool pose_correction = false;  // --pose-correction
   svnav::PoseCorrectionParams correction;
   bool no_progress = false;
 };
@@ -689,12 +689,15 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   svnav::PoseCorrectionParams& pc = opt.correction;
   double match_angle_deg = svnav::rad_to_deg(pc.search_theta_rad);
-  bool no_pose_correction = false;
+  bool pose_correction = false, no_pose_correction = false;
+  cli.add_flag("--pose-correction", pose_correction,
+               "Correct each frame's odometry pose by registering its stereo obstacle points "
+               "against the map of the earlier frames (2D correlative scan-to-map matching), when "
+               "the registration is unambiguous (only with the cloud and --pose odometry). Off by "
+               "default: on simulated runs it helps as often as it hurts (docs/reconstruction.md)");
   cli.add_flag("--no-pose-correction", no_pose_correction,
-               "Use the logged odometry poses as they are. Default: each frame's odometry pose "
-               "is corrected by registering its stereo obstacle points against the map of the "
-               "earlier frames (2D correlative scan-to-map matching), when the registration is "
-               "unambiguous (only with the cloud and --pose odometry)");
+               "Use the logged odometry poses as they are (the default)")
+      ->excludes("--pose-correction");
   cli.add_option("--match-search", pc.search_xy_m,
                  "Pose correction: translation search window, +- m around the odometry")
       ->capture_default_str();
@@ -730,7 +733,7 @@ int main(int argc, char** argv) {
   return svnav::app::run(cli, argc, argv, [&] {
     opt.sonar_model.beam_width_rad = svnav::deg_to_rad(sonar_beam_deg);
     opt.correction.search_theta_rad = svnav::deg_to_rad(match_angle_deg);
-    opt.pose_correction = !no_pose_correction;
+    opt.pose_correction = pose_correction && !no_pose_correction;
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     return reconstruct(opt);

@@ -54,7 +54,7 @@ def reconstruct(t, run_dir, out_dir, *extra):
 def case_reconstruct(t):
     run_dir, out_dir = os.path.join(t["work"], "run"), os.path.join(t["work"], "out")
     shutil.rmtree(out_dir, ignore_errors=True)
-    p = reconstruct(t, run_dir, out_dir)
+    p = reconstruct(t, run_dir, out_dir, "--pose-correction")
     print(p.stdout, p.stderr)
     check(p.returncode == 0, "svnav-reconstruct exits 0")
     check("\r" not in p.stdout and "[#" not in p.stdout, "no progress bar when stdout is a pipe")
@@ -87,7 +87,7 @@ def case_reconstruct(t):
     check(err["logged"]["position_m"]["count"] == 60 and err["used"]["position_m"]["count"] == 60,
           "odometry and used pose errors against sim.truth reported")
     check(0 < err["logged"]["final_position_m"] < 0.5, "the odometry drifts, but not wildly")
-    # The pose correction (on by default): statistics in the report, its own timing, and it
+    # The pose correction (--pose-correction): statistics in the report, its own timing, and it
     # does not take the poses farther from the truth than the odometry on this run.
     check(pc["enabled"] and pc["frames"] == 60 and 0 <= pc["moved"] <= pc["accepted"] <= 60
           and pc["map_cells"] > 0, "pose correction statistics reported")
@@ -96,14 +96,15 @@ def case_reconstruct(t):
     check(err["used"]["position_m"]["mean"] <= err["logged"]["position_m"]["mean"] + 0.005,
           "corrected poses not worse than the odometry")
     pcc = pc
-    # --no-pose-correction uses the logged poses.
+    # By default (and with --no-pose-correction) the logged poses are used.
     plain_dir = os.path.join(t["work"], "out-plain")
-    shutil.rmtree(plain_dir, ignore_errors=True)
-    p = reconstruct(t, run_dir, plain_dir, "--no-pose-correction")
-    check(p.returncode == 0, "svnav-reconstruct --no-pose-correction exits 0")
-    rp = json.load(open(os.path.join(plain_dir, "report.json")))["pose_correction"]
-    check(not rp["enabled"] and rp["error_vs_truth"]["used"] == rp["error_vs_truth"]["logged"],
-          "--no-pose-correction: the logged poses")
+    for flags in [(), ("--no-pose-correction",)]:
+        shutil.rmtree(plain_dir, ignore_errors=True)
+        p = reconstruct(t, run_dir, plain_dir, *flags)
+        check(p.returncode == 0, "svnav-reconstruct %s exits 0" % " ".join(flags))
+        rp = json.load(open(os.path.join(plain_dir, "report.json")))["pose_correction"]
+        check(not rp["enabled"] and rp["error_vs_truth"]["used"] == rp["error_vs_truth"]["logged"],
+              "%s: the logged poses" % (" ".join(flags) or "default"))
     # Corrections are bounded by the search window limits (0.3 m, 12 deg per frame).
     check(pcc["step_m"] is None or pcc["step_m"]["max"] <= 0.31, "bounded correction steps")
 
