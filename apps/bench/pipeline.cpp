@@ -31,6 +31,7 @@ struct PipelineOptions {
   int min_disparity = drive_matcher_params().min_disparity;
   int num_disparities = drive_matcher_params().num_disparities;
   int speckle_window = drive_matcher_params().speckle_window;
+  int window = drive_matcher_params().window;
   bool ideal = false;
   std::string simd;  // "" = best this CPU supports
   uint64_t seed = 1;
@@ -108,6 +109,7 @@ int run_pipeline(const PipelineOptions& o) {
   pp.matcher.min_disparity = o.min_disparity;
   pp.matcher.num_disparities = o.num_disparities;
   pp.matcher.speckle_window = o.speckle_window;
+  pp.matcher.window = o.window;
   Perception perception(sim.rig(), pp);
   SensorSnapshot s;
   std::vector<double> total, rectify, match, segment, decide, cpu;
@@ -140,6 +142,7 @@ int run_pipeline(const PipelineOptions& o) {
       {"min_disparity", o.min_disparity},
       {"num_disparities", o.num_disparities},
       {"speckle_window", o.speckle_window},
+      {"window", o.window},
       {"simd", perception.matcher().simd_target()},
       {"median_ms", median_of(total)},
       {"p90_ms", quantile_of(total, 0.9)},
@@ -177,6 +180,8 @@ Runner add_pipeline(CLI::App& root) {
   cmd->add_option("--num-disparities", o->num_disparities, "Matcher: disparities searched")
       ->capture_default_str();
   cmd->add_option("--speckle-window", o->speckle_window, "Matcher: speckle filter (0 = off), px")
+      ->capture_default_str();
+  cmd->add_option("--window", o->window, "Matcher: SAD window side, px (odd)")
       ->capture_default_str();
   cmd->add_flag("--ideal", o->ideal,
                 "Ideal rig (no distortion): rectification passes through and costs nothing");

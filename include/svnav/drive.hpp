@@ -43,7 +43,9 @@ namespace svnav {
 /// would cost 10 % less but makes far surfaces match falsely inside the band: 8.7 false blobs
 /// per frame against 1.2). 1 thread, no speckle filter: at 20-30 cm it cuts the matched
 /// surfaces of near walls into pieces the segmenter then sees as separate blobs on both sides
-/// (docs/drive.md, decision quality). Other fields as MatcherParams.
+/// (docs/drive.md, decision quality). A 7x7 window (the paper: 9x9) copes better with surfaces
+/// seen at a glancing angle, whose disparity changes fast across the window: obstacle recall
+/// 99.75 % against 98.25 % on the decision-quality frames. Other fields as MatcherParams.
 MatcherParams drive_matcher_params();
 
 /// Segmenter parameters svnav-drive uses by default: the paper's band 0.20-0.40 m, a 9x9

@@ -35,6 +35,7 @@ MatcherParams drive_matcher_params() {
   MatcherParams p;
   p.min_disparity = 0;
   p.num_disparities = 176;
+  p.window = 7;
   p.speckle_window = 0;
   p.threads = 1;
   return p;

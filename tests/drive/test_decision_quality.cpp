@@ -153,9 +153,9 @@ TEST_CASE("decision quality: recall, false turns and agreement with the true dec
     all.add(s);
   }
   print("all", all);
-  // The target is 99 % recall; measured 98.25 % (7 of 400 missed, all obstacles that only
-  // show as a strip at the image border). Asserted at what is achieved, so a regression fails.
-  CHECK(double(all.detected) / all.positives >= 0.98);
+  // Targets: recall >= 99 %, false <= 1 %, agreement >= 95 % (measured with svnav-drive's 7x7
+  // window: 99.75 %, 0.5 %, 97.1 %; the paper's 9x9 gave 98.25 % recall).
+  CHECK(double(all.detected) / all.positives >= 0.99);
   CHECK(double(all.false_actions) / all.negatives <= 0.01);
   CHECK(double(all.agree) / all.frames >= 0.95);
 }
