@@ -2,7 +2,6 @@
 // decide) on VGA stereo pairs rendered by the simulator, 1 thread by default.
 #include <nlohmann/json.hpp>
 
-#include <hwy/targets.h>
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
@@ -37,20 +36,6 @@ struct PipelineOptions {
   uint64_t seed = 1;
 };
 
-// Restricts Highway's run-time dispatch (the matcher's and the rectifier's kernels) to `name`
-// and the targets below it, as on a CPU whose best instruction set is `name`.
-void force_simd_target(const std::string& name) {
-  std::string known;
-  for (int64_t t : hwy::SupportedAndGeneratedTargets()) {
-    if (name == hwy::TargetName(t)) {
-      hwy::SetSupportedTargetsForTest(hwy::SupportedTargets() & ~(t - 1));
-      return;
-    }
-    known += (known.empty() ? "" : ", ") + std::string(hwy::TargetName(t));
-  }
-  throw Error("--simd: '" + name + "' is not available on this CPU (available: " + known + ")");
-}
-
 double thread_cpu_ms() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -73,7 +58,6 @@ int run_pipeline(const PipelineOptions& o) {
   require(o.frames >= 1 && o.scenes >= 1 && o.warmup >= 0 && o.threads >= 1,
           "--frames, --scenes, --threads must be >= 1 and --warmup >= 0");
   cv::setNumThreads(o.threads);
-  if (!o.simd.empty()) force_simd_target(o.simd);
   sim::SimParams sp;
   sp.seed = o.seed;
   if (!o.ideal) {
@@ -110,6 +94,8 @@ int run_pipeline(const PipelineOptions& o) {
   pp.matcher.num_disparities = o.num_disparities;
   pp.matcher.speckle_window = o.speckle_window;
   pp.matcher.window = o.window;
+  pp.matcher.simd_target = o.simd;  // validated by Perception: unknown names throw
+  pp.rectifier.simd_target = o.simd;
   Perception perception(sim.rig(), pp);
   SensorSnapshot s;
   std::vector<double> total, rectify, match, segment, decide, cpu;

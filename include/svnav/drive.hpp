@@ -56,6 +56,7 @@ SegmenterParams drive_segmenter_params();
 
 /// Parameters of Perception.
 struct PerceptionParams {
+  RectifierParams rectifier;                       ///< rectification kernels (SIMD target)
   MatcherParams matcher = drive_matcher_params();  ///< block matcher (see drive_matcher_params)
   SegmenterParams segmenter = drive_segmenter_params();  ///< band and blob rules (see above)
   NavigationParams navigation;                           ///< decision policy

@@ -49,6 +49,7 @@ SegmenterParams drive_segmenter_params() {
 }
 
 void PerceptionParams::validate() const {
+  rectifier.validate();
   matcher.validate();
   segmenter.validate();
   navigation.validate();
@@ -57,7 +58,7 @@ void PerceptionParams::validate() const {
 Perception::Perception(const StereoRig& rig, const PerceptionParams& params)
     : rig_(rig),
       params_(params),
-      rectifier_((params.validate(), rig)),
+      rectifier_((params.validate(), rig), params.rectifier),
       matcher_(params.matcher),
       segmenter_(rig, params.segmenter),
       policy_(params.navigation) {
