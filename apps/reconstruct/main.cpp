@@ -540,7 +540,8 @@ int reconstruct(const Options& opt) {
                      {"log_odds_hit", opt.sonar_model.log_odds_hit},
                      {"hit_full_range_m", opt.sonar_model.hit_full_range_m},
                      {"hit_concentration_max", opt.sonar_model.hit_concentration_max},
-                     {"log_odds_miss", opt.sonar_model.log_odds_miss}}},
+                     {"log_odds_miss", opt.sonar_model.log_odds_miss},
+                     {"occluder_log_odds", opt.sonar_model.occluder_log_odds}}},
                    {"obstacle_min_height_m", opt.obstacle_min_height_m},
                    {"obstacle_max_height_m", opt.obstacle_max_height_m},
                    {"obstacle_min_points", opt.obstacle_min_points},
@@ -654,6 +655,10 @@ int main(int argc, char** argv) {
                  "confidently free (1 = off)")
       ->capture_default_str();
   cli.add_option("--sonar-miss", sm.log_odds_miss, "2D: log-odds added to free cells (< 0)")
+      ->capture_default_str();
+  cli.add_option("--sonar-occluder", sm.occluder_log_odds,
+                 "2D: stereo-layer log-odds from which a cell blocks the sonar cone (the cone "
+                 "clears neither it nor what lies behind it); 0 = off")
       ->capture_default_str();
   cli.add_option("--sonar-update-distance", opt.sonar_update_distance_m,
                  "2D: a sensor's reading is used after the robot moved this far since its last "

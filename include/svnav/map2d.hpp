@@ -74,8 +74,15 @@ struct SonarModelParams {
   /// ones (Elfes' normalisation over the arc). In [1, 100]; 1 = off.
   double hit_concentration_max = 3.0;
   double log_odds_miss = -0.4;  ///< added to free cells (< 0; -0.4 = p 0.40)
-  double log_odds_min = -2.0;   ///< lower clamp (< 0), keeps cells able to change again
-  double log_odds_max = 3.5;    ///< upper clamp (> 0)
+  /// Point-layer (stereo) log-odds from which a cell blocks the cone, in [0, 30]; 0 = off. The
+  /// cone neither clears such a cell nor anything behind it as seen from the sensor, and puts no
+  /// arc there: sound does not pass through a surface the camera saw, so an echo from beyond it
+  /// means that surface reflected its part of the beam away (a glancing face). Without it the
+  /// cone of a reading past a box's glancing face clears the inside of the box. Integrate the
+  /// point layer first (svnav-reconstruct does) to use it fully.
+  double occluder_log_odds = 2.0;
+  double log_odds_min = -2.0;  ///< lower clamp (< 0), keeps cells able to change again
+  double log_odds_max = 3.5;   ///< upper clamp (> 0)
 
   /// Throws Error naming the first field out of range.
   void validate() const;
@@ -180,7 +187,9 @@ class OccupancyGrid {
 
   /// Integrates one reading of sensor `sonar_index` (0-based, in params().mounts order) taken
   /// with the robot at T_world_robot. range_m <= 0, NaN or >= max_range_m means no echo (clear
-  /// only). Throws Error for a bad index, a non-finite pose or growth beyond max_extent_m.
+  /// only). Cells the point layer already holds as surfaces (SonarModelParams::
+  /// occluder_log_odds) block the cone: neither they nor their shadow are updated. Throws Error
+  /// for a bad index, a non-finite pose or growth beyond max_extent_m.
   void integrate(const Pose2D& T_world_robot, std::size_t sonar_index, double range_m);
   /// Integrates one reading per sensor (ranges_m[i] for mount i). Requires exactly three mounts.
   void integrate(const Pose2D& T_world_robot, const std::array<double, 3>& ranges_m);
@@ -242,14 +251,23 @@ class OccupancyGrid {
 
   OccupancyGridParams params_;
   Eigen::Vector2d origin_m_ = Eigen::Vector2d::Zero();
-  cv::Mat log_odds_;                                // CV_16SC1
-  cv::Mat observed_;                                // CV_8UC1
-  cv::Mat overlay_;                                 // CV_16UC1
-  cv::Mat point_log_odds_;                          // CV_16SC1
-  cv::Mat point_observed_;                          // CV_8UC1
-  cv::Mat point_counts_;                            // CV_16UC2 scratch: obstacle, floor points
-  std::vector<cv::Point> point_touched_;            // scratch: cells with counts this frame
-  std::vector<std::pair<int16_t*, int32_t>> arc_;   // scratch: arc cells of a reading, hits
+  cv::Mat log_odds_;                               // CV_16SC1
+  cv::Mat observed_;                               // CV_8UC1
+  cv::Mat overlay_;                                // CV_16UC1
+  cv::Mat point_log_odds_;                         // CV_16SC1
+  cv::Mat point_observed_;                         // CV_8UC1
+  cv::Mat point_counts_;                           // CV_16UC2 scratch: obstacle, floor points
+  std::vector<cv::Point> point_touched_;           // scratch: cells with counts this frame
+  std::vector<std::pair<int16_t*, int32_t>> arc_;  // scratch: arc cells of a reading, hits
+  struct ConeCell {
+    int row, col;
+    float d_m;      // distance from the sensor
+    float bearing;  // off the beam axis, radians
+    bool free;      // closer than the echo (else on the arc)
+  };
+  static constexpr int kShadowBins = 256;           // bearing bins across the beam
+  std::vector<ConeCell> cone_;                      // scratch: the sector's cells of a reading
+  std::vector<float> shadow_;                       // scratch: nearest blocking distance per bin
   int16_t hit_ = 0, miss_ = 0, min_ = 0, max_ = 0;  // scaled log-odds
   int64_t readings_ = 0;
 };

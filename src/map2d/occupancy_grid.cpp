@@ -4,7 +4,9 @@
 // sector's x-interval is solved in closed form (the circle and the two edge half-planes), so
 // the cost is proportional to the sector's area and the sensor's sub-cell position and exact
 // heading are honoured (a table of precomputed masks would quantise both). Log-odds are int16
-// fixed point, updated with saturating integer adds.
+// fixed point, updated with saturating integer adds. A reading is applied in two passes over
+// its sector: the first finds the point-layer surfaces inside the free range (per bearing bin,
+// the nearest), the second updates the cells not in their shadow.
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -79,6 +81,8 @@ void SonarModelParams::validate() const {
           "SonarModelParams.log_odds_hit must be in (0, 30], got " + num(log_odds_hit));
   require(log_odds_miss < 0.0 && log_odds_miss >= -30.0,
           "SonarModelParams.log_odds_miss must be in [-30, 0), got " + num(log_odds_miss));
+  require(occluder_log_odds >= 0.0 && occluder_log_odds <= 30.0,
+          "SonarModelParams.occluder_log_odds must be in [0, 30], got " + num(occluder_log_odds));
   require(log_odds_min < 0.0 && log_odds_min >= -30.0,
           "SonarModelParams.log_odds_min must be in [-30, 0), got " + num(log_odds_min));
   require(log_odds_max > 0.0 && log_odds_max <= 30.0,
@@ -227,7 +231,13 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
   // A longer arc spreads the same single echo over more cells: beyond hit_full_range_m the hit
   // shrinks in proportion to the range.
   const double hit_range = hit_ * std::min(1.0, model.hit_full_range_m / std::max(r, 1e-9));
-  arc_.clear();
+  // Pass 1: the sector's cells, and the point-layer (stereo) cells inside the free range that
+  // block the cone: per bearing bin, the nearest blocking distance.
+  const bool occlusion = model.occluder_log_odds > 0.0;
+  const int32_t occluder_limit = scaled(model.occluder_log_odds);
+  if (occlusion) shadow_.assign(kShadowBins, std::numeric_limits<float>::infinity());
+  const double bin_scale = kShadowBins / (2.0 * half);
+  cone_.clear();
   for (int row = row0; row <= row1; ++row) {
     const double dy = oy + (row + 0.5) * res - sy;
     const double rem = reach2 - dy * dy;
@@ -252,30 +262,48 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
     if (lo > hi) continue;
     const int col0 = std::max(0, static_cast<int>(std::ceil((sx + lo - ox) / res - 0.5)));
     const int col1 = std::min(cols() - 1, static_cast<int>(std::floor((sx + hi - ox) / res - 0.5)));
-    int16_t* L = log_odds_.ptr<int16_t>(row);
-    uint8_t* O = observed_.ptr<uint8_t>(row);
+    const int16_t* P = point_log_odds_.ptr<int16_t>(row);
     for (int col = col0; col <= col1; ++col) {
       const double dx = ox + (col + 0.5) * res - sx;
       const double d2 = dx * dx + dy * dy;
-      int32_t delta;
-      if (d2 < free2) {
-        delta = miss_;
-      } else if (echo) {
-        // The echo more likely came from near the axis: the hit falls off quadratically with
-        // the bearing off the axis, to hit_edge_weight at the beam's edge.
-        const double along = dx * ax + dy * ay, across = dy * ax - dx * ay;
-        // |t| <= 1 inside the sector; the guard covers a cell centre at the apex itself.
-        const double t = along > 1e-12 ? std::clamp(across / (along * tan_half), -1.0, 1.0) : 0.0;
-        delta = static_cast<int32_t>(std::lround(hit_range * (1.0 - edge_falloff * t * t)));
-        arc_.emplace_back(&L[col], delta);  // applied below, once the whole arc is known
-        O[col] = 1;
-        continue;
-      } else {
-        continue;
+      const bool free_cell = d2 < free2;
+      if (!free_cell && !echo) continue;
+      const double along = dx * ax + dy * ay, across = dy * ax - dx * ay;
+      const double d = std::sqrt(d2);
+      // Bearing off the axis, radians; 0 for a cell centre at the apex itself.
+      const double bearing = d > 1e-9 ? std::atan2(across, along) : 0.0;
+      cone_.push_back({row, col, static_cast<float>(d), static_cast<float>(bearing), free_cell});
+      if (occlusion && free_cell && P[col] >= occluder_limit && d > 1e-9) {
+        // The cell's angular extent (half its diagonal, so a staircase wall has no gaps).
+        const double w = std::atan(0.7072 * res / d);
+        const int b0 = std::max(0, static_cast<int>(std::floor((bearing - w + half) * bin_scale)));
+        const int b1 = std::min(kShadowBins - 1,
+                                static_cast<int>(std::floor((bearing + w + half) * bin_scale)));
+        for (int b = b0; b <= b1; ++b) shadow_[b] = std::min(shadow_[b], static_cast<float>(d));
       }
-      L[col] = static_cast<int16_t>(std::clamp<int32_t>(L[col] + delta, lo_clamp, hi_clamp));
-      O[col] = 1;
     }
+  }
+  // Pass 2: free space up to the echo, the arc at it, neither in a blocking cell's shadow
+  // (sound does not pass through a surface the camera saw: an echo from beyond it means the
+  // surface reflected its part of the beam away, a glancing face).
+  arc_.clear();
+  for (const ConeCell& cell : cone_) {
+    if (occlusion) {
+      const int b = std::clamp(static_cast<int>(std::floor((cell.bearing + half) * bin_scale)), 0,
+                               kShadowBins - 1);
+      if (cell.d_m >= shadow_[b]) continue;
+    }
+    int16_t* L = log_odds_.ptr<int16_t>(cell.row) + cell.col;
+    observed_.at<uint8_t>(cell.row, cell.col) = 1;
+    if (cell.free) {
+      *L = static_cast<int16_t>(std::clamp<int32_t>(*L + miss_, lo_clamp, hi_clamp));
+      continue;
+    }
+    // The echo more likely came from near the axis: the hit falls off quadratically with the
+    // bearing off the axis, to hit_edge_weight at the beam's edge.
+    const double t = std::clamp(std::tan(cell.bearing) / tan_half, -1.0, 1.0);
+    arc_.emplace_back(L,
+                      static_cast<int32_t>(std::lround(hit_range * (1.0 - edge_falloff * t * t))));
   }
   // The echo came from one point of the arc, and not from a cell the map already holds as
   // confidently free (Elfes): the arc's evidence is concentrated on its other cells, by up to

@@ -179,6 +179,48 @@ TEST_CASE("an echo's arc evidence goes to the arc cells not already free", "[map
   CHECK(log_odds_at(plain, left) == -1200 + base_left);
 }
 
+TEST_CASE("a surface the point layer holds blocks the cone: no clearing through or behind it",
+          "[map2d]") {
+  // A stereo-seen face 1 m ahead covering the beam's left half (bearings +1..+9 deg); the echo
+  // comes from 2 m (the face is glancing, so its part of the beam went elsewhere).
+  std::vector<Eigen::Vector3f> face;
+  for (double deg = 1.0; deg <= 9.0; deg += 0.5) {
+    const Eigen::Vector2d p = polar(1.0, deg);
+    for (int i = 0; i < 5; ++i) face.emplace_back(p.x(), p.y(), 0.10f + 0.01f * i);
+  }
+  auto run = [&](double occluder_log_odds) {
+    OccupancyGridParams params = single_sonar();
+    params.sonar.occluder_log_odds = occluder_log_odds;
+    OccupancyGrid g(params);
+    for (int i = 0; i < 3; ++i) g.integrate_points(face);  // point layer +3.0
+    for (int i = 0; i < 4; ++i) g.integrate({}, 0, 2.0);
+    return g;
+  };
+  const OccupancyGrid blocked = run(2.0), open = run(0.0);
+  const int miss = static_cast<int>(std::lround(blocked.params().sonar.log_odds_miss * 1000));
+  const Eigen::Vector2d before = polar(0.6, 5.0), face_cell = polar(1.0, 5.0);
+  const Eigen::Vector2d behind = polar(1.5, 5.0), beside = polar(1.5, -4.0);
+  const Eigen::Vector2d arc_behind = polar(2.0, 5.0), arc_beside = polar(2.0, -4.0);
+  // In front of the face and in the unblocked half the cone clears as before.
+  CHECK(log_odds_at(blocked, before) == 4 * miss);
+  CHECK(log_odds_at(blocked, beside) == 4 * miss);
+  CHECK(log_odds_at(blocked, arc_beside) > 0);
+  // The face and its shadow are untouched: not cleared, no arc, not even marked observed.
+  CHECK(log_odds_at(blocked, face_cell) == 0);
+  CHECK(log_odds_at(blocked, behind) == 0);
+  CHECK_FALSE(observed_at(blocked, behind));
+  CHECK(log_odds_at(blocked, arc_behind) == 0);
+  // occluder_log_odds = 0 turns it off: the cone clears the face and what lies behind it.
+  CHECK(log_odds_at(open, face_cell) == 4 * miss);
+  CHECK(log_odds_at(open, behind) == 4 * miss);
+  CHECK(log_odds_at(open, arc_behind) > 0);
+  // A weaker point-layer cell (one frame, +1.0) does not block.
+  OccupancyGrid weak(single_sonar());
+  weak.integrate_points(face);
+  weak.integrate({}, 0, 2.0);
+  CHECK(log_odds_at(weak, behind) == miss);
+}
+
 TEST_CASE("max-range and no-echo readings clear only", "[map2d]") {
   OccupancyGridParams full_clear = single_sonar();
   full_clear.sonar.no_echo_clear_range_m = 4.0;
@@ -210,7 +252,10 @@ TEST_CASE("max-range and no-echo readings clear only", "[map2d]") {
 
 TEST_CASE("the point layer: obstacle points hit, floor-only cells are freed, once per frame",
           "[map2d]") {
-  OccupancyGrid g(single_sonar());
+  // The sonar reading below passes the obstacle cell: no blocking here (tested on its own).
+  OccupancyGridParams params = single_sonar();
+  params.sonar.occluder_log_odds = 0.0;
+  OccupancyGrid g(params);
   const PointLayerParams& m = g.params().points;
   std::vector<Eigen::Vector3f> frame;
   auto add = [&](float x, float y, float z, int n) {
@@ -500,6 +545,7 @@ TEST_CASE("map2d rejects bad parameters and arguments", "[map2d][badarg]") {
   fails([](OccupancyGridParams& p) { p.sonar.log_odds_miss = 0.1; }, "log_odds_miss");
   fails([](OccupancyGridParams& p) { p.sonar.hit_concentration_max = 0.5; },
         "hit_concentration_max");
+  fails([](OccupancyGridParams& p) { p.sonar.occluder_log_odds = -1.0; }, "occluder_log_odds");
   fails([](OccupancyGridParams& p) { p.sonar.log_odds_min = 0.0; }, "log_odds_min");
   fails([](OccupancyGridParams& p) { p.sonar.log_odds_max = 40.0; }, "log_odds_max");
   fails([](OccupancyGridParams& p) { p.points.obstacle_max_height_m = 0.0; },
