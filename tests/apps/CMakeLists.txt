@@ -31,6 +31,14 @@ if(TARGET svnav::reconstruction)
     endif()
   endforeach()
   set_tests_properties("apps/svnav-reconstruct interop" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+  # The accuracy targets (3D median <= 2 cm, fused 2D IoU >= 0.8) on a 90 s fixture run and on
+  # the demo's four-minute svnav-drive office run, with the tools' defaults.
+  foreach(case target-wander target-drive)
+    set(name "apps/svnav-reconstruct ${case}")
+    add_test(NAME "${name}" COMMAND /usr/bin/python3 ${_recon_script} ${case} ${_recon_tools}
+                                    --drive $<TARGET_FILE:svnav-drive>)
+    set_tests_properties("${name}" PROPERTIES LABELS "apps;sim" TIMEOUT 900)
+  endforeach()
 endif()
 
 # svnav-drive end to end: a dry run with log, annotation and summary; bad arguments; SIGINT

@@ -2,7 +2,8 @@
 """Command-line tests of svnav-reconstruct and svnav-bench map on a short simulated run.
 
 reconstruct_cli.py CASE --reconstruct EXE --bench EXE --make-run EXE --work DIR
-CASE is one of: make-run, reconstruct, score, interop, map-yaml, errors, truncated, interrupt.
+CASE is one of: make-run, reconstruct, score, interop, map-yaml, errors, truncated, interrupt,
+target-wander, target-drive (the last needs --drive EXE).
 """
 import argparse
 import json
@@ -120,13 +121,12 @@ def case_score(t):
     check(near["median_distance_m"] <= 0.02, "median distance to the true surface <= 2 cm")
     sonar, fused = s["map2d"]["mapped"]["iou"], s["map2d_fused"]["mapped"]["iou"]
     print("2D occupied-cell IoU over the mapped floor plan: sonar %.3f, sonar + stereo %.3f "
-          "(target 0.8, not reached with odometry poses: see docs/reconstruction.md)"
+          "(target 0.8 on paper-length runs; this 30 s run: see docs/reconstruction.md)"
           % (sonar, fused))
-    # Floors below the measured values on this run (sonar 0.37, fused 0.53; they were 0.29 and
-    # 0.50 before the limited no-echo clearing, the repeat gating and the stereo layer's own
-    # log-odds with floor free space).
-    check(sonar >= 0.33, "sonar map IoU >= 0.33")
-    check(fused >= 0.5 and fused > sonar + 0.1, "the stereo layer raises the IoU to >= 0.5")
+    # Floors below the measured values on this run (sonar 0.58, fused 0.73; 0.37 and 0.53
+    # before the stereo layer blocked the sonar cones and the fixture fused the compass).
+    check(sonar >= 0.5, "sonar map IoU >= 0.5")
+    check(fused >= 0.68 and fused > sonar + 0.1, "the stereo layer raises the IoU to >= 0.68")
     check(s["map2d_fused"]["mapped"]["false_positive"] < s["map2d"]["mapped"]["false_positive"],
           "the stereo floor clears sonar false positives")
     check(s["map2d"]["floor_plan"]["iou"] <= sonar, "whole-floor-plan IoU is not above it")
@@ -281,13 +281,58 @@ def case_interrupt(t):
     check(not leftovers, "no temporary files after Ctrl-C")
 
 
+def score_against_target(t, run_dir, out_dir):
+    """svnav-reconstruct with its defaults, then svnav-bench map: the issue's accuracy targets
+    (3D median <= 2 cm within 1 m of the camera, fused 2D IoU >= 0.8 over the mapped part)."""
+    shutil.rmtree(out_dir, ignore_errors=True)
+    p = reconstruct(t, run_dir, out_dir)
+    check(p.returncode == 0, "svnav-reconstruct exits 0")
+    p = run([t["bench"], "map", run_dir, out_dir])
+    check(p.returncode == 0, "svnav-bench map exits 0")
+    s = json.loads(p.stdout)
+    near, fused = s["cloud"]["near"], s["map2d_fused"]["mapped"]
+    print("3D median %.4f m over %d points within 1 m; fused 2D IoU %.3f (TP %d FP %d FN %d), "
+          "sonar alone %.3f" % (near["median_distance_m"], near["points"], fused["iou"],
+                                fused["true_positive"], fused["false_positive"],
+                                fused["false_negative"], s["map2d"]["mapped"]["iou"]))
+    check(near["points"] > 10000 and near["median_distance_m"] <= 0.02,
+          "3D: median distance to the true surface <= 2 cm")
+    check(fused["iou"] >= 0.8, "2D: fused occupied-cell IoU >= 0.8")
+
+
+def case_target_wander(t):
+    # 90 s of sonar-driven wandering in the office with encoder + compass odometry (measured
+    # 0.816 fused IoU, 0.81 with the true poses).
+    work = os.path.join(t["work"], "target-wander")
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    run_dir = os.path.join(work, "run")
+    p = run([t["make_run"], run_dir, "90", "2", "wander", "office"])
+    check(p.returncode == 0, "make_sim_run wrote the 90 s run")
+    score_against_target(t, run_dir, os.path.join(work, "out"))
+
+
+def case_target_drive(t):
+    # The demo: four minutes of svnav-drive in the simulated office, logged, with its defaults.
+    work = os.path.join(t["work"], "target-drive")
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    run_dir = os.path.join(work, "run")
+    p = run([t["drive"], "--sim", "office", "--duration", "240", "--log", run_dir, "--quiet"])
+    check(p.returncode == 0, "svnav-drive --sim office --duration 240 --log exits 0")
+    score_against_target(t, run_dir, os.path.join(work, "out"))
+    shutil.rmtree(work, ignore_errors=True)  # ~1 GB of frames
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("case")
     for key in ["reconstruct", "bench", "make-run", "work"]:
         ap.add_argument("--" + key, required=True)
+    ap.add_argument("--drive")
     a = ap.parse_args()
-    t = {"reconstruct": a.reconstruct, "bench": a.bench, "make_run": a.make_run, "work": a.work}
+    t = {"reconstruct": a.reconstruct, "bench": a.bench, "make_run": a.make_run, "work": a.work,
+         "drive": a.drive}
     globals()["case_" + a.case.replace("-", "_")](t)
 
 

@@ -97,9 +97,8 @@ SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& option
   writer_params.block_when_full = true;
   RunLogWriter log(run_dir, manifest, writer_params);
 
-  OdometryParams odometry_params;
-  odometry_params.use_compass = false;
-  Odometry odometry(odometry_params, sim.true_pose());
+  // Encoders and compass, fused as svnav-drive does (OdometryParams defaults).
+  Odometry odometry(OdometryParams{}, sim.true_pose());
 
   // Control ticks at the status rate (or the frame rate without status records); a frame is
   // taken at the first tick at or after its time.
@@ -128,14 +127,22 @@ SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& option
       ranges[i] = s.echo ? s.range_m : 9.0;
       sonar_mm[i] = s.echo ? static_cast<int32_t>(std::lround(s.range_m * 1000.0)) : kSonarNoEchoMm;
     }
-    if (status_ns > 0 && t >= next_status_ns) {
+    // The sensor board's compass heading arrives with each status (every tick without status
+    // records), clockwise from north like the firmware's.
+    const bool status_tick = status_ns > 0 && t >= next_status_ns;
+    double compass_cw_rad = 0.0;
+    if (status_tick || status_ns == 0) {
+      compass_cw_rad = std::fmod(2.0 * kPi - sim.compass().heading_rad, 2.0 * kPi);
+      odometry.update_compass(compass_cw_rad);
+    }
+    if (status_tick) {
       next_status_ns += status_ns;
       StatusRecord status;
       status.host_stamp_ns = sim.time_ns();
       status.board_time_ms = static_cast<uint32_t>(sim.time_ns() / 1'000'000);
       status.board = 2;
       status.sonar_mm = sonar_mm;
-      status.heading_rad = sim.true_pose().theta_rad;
+      status.heading_rad = compass_cw_rad;
       log.append(status);
     }
     Action action;
