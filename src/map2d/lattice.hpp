@@ -1,11 +1,14 @@
-// The world-anchored cell lattice shared by OccupancyGrid and OccupancyRaster (map2d.hpp).
+// The world-anchored cell lattice shared by OccupancyGrid and OccupancyRaster (map2d.hpp), and
+// growing a stack of rasters on it (also used by the reconstruction's PoseCorrector).
 #pragma once
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 
 namespace svnav::map2d {
 
@@ -34,6 +37,25 @@ inline CellIndex lattice_index(const Eigen::Vector2d& origin_m, double res) {
 inline bool on_lattice(const Eigen::Vector2d& origin_m, double res) {
   const Eigen::Vector2d q = origin_m / res;
   return std::abs(q.x() - std::round(q.x())) < 1e-6 && std::abs(q.y() - std::round(q.y())) < 1e-6;
+}
+
+/// One raster of a stack that grows together: the matrix, its type and the value new cells get.
+struct GrowingLayer {
+  cv::Mat* cells;
+  int type;
+  cv::Scalar fill;
+};
+
+/// Re-allocates every layer at `size` (filled with its fill value) and copies what it held to
+/// the rectangle at `old_at` (where the old top-left cell lies in the new raster). All layers
+/// must have the same size before the call (or all be empty, then they just start filled).
+inline void grow_layers(std::initializer_list<GrowingLayer> layers, cv::Size size,
+                        cv::Point old_at) {
+  for (const GrowingLayer& layer : layers) {
+    cv::Mat grown(size, layer.type, layer.fill);
+    if (!layer.cells->empty()) layer.cells->copyTo(grown(cv::Rect(old_at, layer.cells->size())));
+    *layer.cells = grown;
+  }
 }
 
 }  // namespace svnav::map2d

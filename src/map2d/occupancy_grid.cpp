@@ -165,27 +165,15 @@ void OccupancyGrid::ensure_contains(double min_x, double min_y, double max_x, do
                 " m, beyond OccupancyGridParams.max_extent_m = " + num(params_.max_extent_m));
   }
   const int new_cols = static_cast<int>(c1 - c0 + 1), new_rows = static_cast<int>(r1 - r0 + 1);
-  cv::Mat log_odds(new_rows, new_cols, CV_16SC1, cv::Scalar(0));
-  cv::Mat observed(new_rows, new_cols, CV_8UC1, cv::Scalar(0));
-  cv::Mat overlay(new_rows, new_cols, CV_16UC1, cv::Scalar(0));
-  cv::Mat point_log_odds(new_rows, new_cols, CV_16SC1, cv::Scalar(0));
-  cv::Mat point_observed(new_rows, new_cols, CV_8UC1, cv::Scalar(0));
-  point_counts_.create(new_rows, new_cols, CV_16UC2);
+  const cv::Point old_at(static_cast<int>(origin.col - c0), static_cast<int>(origin.row - r0));
+  map2d::grow_layers({{&log_odds_, CV_16SC1, cv::Scalar(0)},
+                      {&observed_, CV_8UC1, cv::Scalar(0)},
+                      {&overlay_, CV_16UC1, cv::Scalar(0)},
+                      {&point_log_odds_, CV_16SC1, cv::Scalar(0)},
+                      {&point_observed_, CV_8UC1, cv::Scalar(0)}},
+                     {new_cols, new_rows}, old_at);
+  point_counts_.create(new_rows, new_cols, CV_16UC2);  // scratch, all zero between frames
   point_counts_.setTo(cv::Scalar::all(0));
-  if (!empty()) {
-    const cv::Rect old(static_cast<int>(origin.col - c0), static_cast<int>(origin.row - r0), cols(),
-                       rows());
-    log_odds_.copyTo(log_odds(old));
-    observed_.copyTo(observed(old));
-    overlay_.copyTo(overlay(old));
-    point_log_odds_.copyTo(point_log_odds(old));
-    point_observed_.copyTo(point_observed(old));
-  }
-  point_log_odds_ = point_log_odds;
-  point_observed_ = point_observed;
-  log_odds_ = log_odds;
-  observed_ = observed;
-  overlay_ = overlay;
   origin_m_ = Eigen::Vector2d(static_cast<double>(c0) * res, static_cast<double>(r0) * res);
 }
 

@@ -18,6 +18,7 @@
 #include <limits>
 #include <sstream>
 
+#include "../map2d/lattice.hpp"  // map2d::grow_layers (internal, header-only)
 #include "svnav/error.hpp"
 #include "svnav/reconstruction.hpp"
 
@@ -113,17 +114,10 @@ struct PoseCorrector::Impl {
     }
     require(nc1 - nc0 < 40000 && nr1 - nr0 < 40000,
             "PoseCorrector: the map would grow beyond 40000 cells (broken poses)");
-    cv::Mat counts =
-        cv::Mat::zeros(static_cast<int>(nr1 - nr0 + 1), static_cast<int>(nc1 - nc0 + 1), CV_16UC1);
-    cv::Mat last(counts.size(), CV_32SC1, cv::Scalar(-1));
-    if (!none) {
-      const cv::Rect old(static_cast<int>(col0 - nc0), static_cast<int>(row0 - nr0),
-                         frames_per_cell.cols, frames_per_cell.rows);
-      frames_per_cell.copyTo(counts(old));
-      last_frame_of_cell.copyTo(last(old));
-    }
-    frames_per_cell = counts;
-    last_frame_of_cell = last;
+    map2d::grow_layers({{&frames_per_cell, CV_16UC1, cv::Scalar(0)},
+                        {&last_frame_of_cell, CV_32SC1, cv::Scalar(-1)}},
+                       {static_cast<int>(nc1 - nc0 + 1), static_cast<int>(nr1 - nr0 + 1)},
+                       {static_cast<int>(col0 - nc0), static_cast<int>(row0 - nr0)});
     col0 = nc0;
     row0 = nr0;
   }
