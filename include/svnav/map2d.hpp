@@ -261,9 +261,9 @@ class OccupancyGrid {
   std::vector<std::pair<int16_t*, int32_t>> arc_;  // scratch: arc cells of a reading, hits
   struct ConeCell {
     int row, col;
-    float d_m;      // distance from the sensor
-    float bearing;  // off the beam axis, radians
-    bool free;      // closer than the echo (else on the arc)
+    double along, across;  // cell centre along and across the beam axis from the sensor, m
+    double d2;             // squared distance from the sensor, m^2
+    bool free;             // closer than the echo (else on the arc)
   };
   static constexpr int kShadowBins = 256;           // bearing bins across the beam
   std::vector<ConeCell> cone_;                      // scratch: the sector's cells of a reading

@@ -220,11 +220,22 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
   // shrinks in proportion to the range.
   const double hit_range = hit_ * std::min(1.0, model.hit_full_range_m / std::max(r, 1e-9));
   // Pass 1: the sector's cells, and the point-layer (stereo) cells inside the free range that
-  // block the cone: per bearing bin, the nearest blocking distance.
+  // block the cone: per bearing bin, the nearest blocking distance. Distances and bearings are
+  // only computed where needed: for blocking cells here, and in pass 2 for arc cells and, when
+  // this reading has a shadow at all, for free cells.
   const bool occlusion = model.occluder_log_odds > 0.0;
   const int32_t occluder_limit = scaled(model.occluder_log_odds);
-  if (occlusion) shadow_.assign(kShadowBins, std::numeric_limits<float>::infinity());
   const double bin_scale = kShadowBins / (2.0 * half);
+  // Distance (float, as the shadow holds it) and bearing off the axis of a cell; bearing 0 for
+  // a cell centre at the apex itself.
+  auto polar_of = [](const ConeCell& cell, float& d_m, double& bearing) {
+    const double d = std::sqrt(cell.d2);
+    d_m = static_cast<float>(d);
+    bearing = d > 1e-9
+                  ? static_cast<double>(static_cast<float>(std::atan2(cell.across, cell.along)))
+                  : 0.0;
+  };
+  bool shadowed = false;
   cone_.clear();
   for (int row = row0; row <= row1; ++row) {
     const double dy = oy + (row + 0.5) * res - sy;
@@ -256,18 +267,19 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
       const double d2 = dx * dx + dy * dy;
       const bool free_cell = d2 < free2;
       if (!free_cell && !echo) continue;
-      const double along = dx * ax + dy * ay, across = dy * ax - dx * ay;
-      const double d = std::sqrt(d2);
-      // Bearing off the axis, radians; 0 for a cell centre at the apex itself.
-      const double bearing = d > 1e-9 ? std::atan2(across, along) : 0.0;
-      cone_.push_back({row, col, static_cast<float>(d), static_cast<float>(bearing), free_cell});
-      if (occlusion && free_cell && P[col] >= occluder_limit && d > 1e-9) {
+      cone_.push_back({row, col, dx * ax + dy * ay, dy * ax - dx * ay, d2, free_cell});
+      if (occlusion && free_cell && P[col] >= occluder_limit && d2 > 1e-18) {
+        if (!shadowed) shadow_.assign(kShadowBins, std::numeric_limits<float>::infinity());
+        shadowed = true;
+        float d_m;
+        double bearing;
+        polar_of(cone_.back(), d_m, bearing);
         // The cell's angular extent (half its diagonal, so a staircase wall has no gaps).
-        const double w = std::atan(0.7072 * res / d);
+        const double w = std::atan(0.7072 * res / std::sqrt(d2));
         const int b0 = std::max(0, static_cast<int>(std::floor((bearing - w + half) * bin_scale)));
         const int b1 = std::min(kShadowBins - 1,
                                 static_cast<int>(std::floor((bearing + w + half) * bin_scale)));
-        for (int b = b0; b <= b1; ++b) shadow_[b] = std::min(shadow_[b], static_cast<float>(d));
+        for (int b = b0; b <= b1; ++b) shadow_[b] = std::min(shadow_[b], d_m);
       }
     }
   }
@@ -276,10 +288,13 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
   // surface reflected its part of the beam away, a glancing face).
   arc_.clear();
   for (const ConeCell& cell : cone_) {
-    if (occlusion) {
-      const int b = std::clamp(static_cast<int>(std::floor((cell.bearing + half) * bin_scale)), 0,
+    float d_m = 0.0f;
+    double bearing = 0.0;
+    if (shadowed || !cell.free) polar_of(cell, d_m, bearing);
+    if (shadowed) {
+      const int b = std::clamp(static_cast<int>(std::floor((bearing + half) * bin_scale)), 0,
                                kShadowBins - 1);
-      if (cell.d_m >= shadow_[b]) continue;
+      if (d_m >= shadow_[b]) continue;
     }
     int16_t* L = log_odds_.ptr<int16_t>(cell.row) + cell.col;
     observed_.at<uint8_t>(cell.row, cell.col) = 1;
@@ -289,7 +304,7 @@ void OccupancyGrid::integrate(const Pose2D& T_world_robot, std::size_t sonar_ind
     }
     // The echo more likely came from near the axis: the hit falls off quadratically with the
     // bearing off the axis, to hit_edge_weight at the beam's edge.
-    const double t = std::clamp(std::tan(cell.bearing) / tan_half, -1.0, 1.0);
+    const double t = std::clamp(std::tan(bearing) / tan_half, -1.0, 1.0);
     arc_.emplace_back(L,
                       static_cast<int32_t>(std::lround(hit_range * (1.0 - edge_falloff * t * t))));
   }
