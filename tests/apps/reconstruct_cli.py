@@ -110,12 +110,17 @@ def case_reconstruct(t):
     check(pcc["step_m"] is None or pcc["step_m"]["max"] <= 0.31, "bounded correction steps")
 
 
-def case_score(t):
-    run_dir, out_dir = os.path.join(t["work"], "run"), os.path.join(t["work"], "out")
+def bench_map(t, run_dir, out_dir):
+    """svnav-bench map RUN_DIR OUT_DIR: checks the exit code, returns the parsed score."""
     p = run([t["bench"], "map", run_dir, out_dir])
     print(p.stdout, p.stderr)
     check(p.returncode == 0, "svnav-bench map exits 0")
-    s = json.loads(p.stdout)
+    return json.loads(p.stdout)
+
+
+def case_score(t):
+    run_dir, out_dir = os.path.join(t["work"], "run"), os.path.join(t["work"], "out")
+    s = bench_map(t, run_dir, out_dir)
     near = s["cloud"]["near"]
     check(near["points"] > 1000, "enough points within 1 m of the camera")
     check(near["median_distance_m"] <= 0.02, "median distance to the true surface <= 2 cm")
@@ -287,9 +292,7 @@ def score_against_target(t, run_dir, out_dir):
     shutil.rmtree(out_dir, ignore_errors=True)
     p = reconstruct(t, run_dir, out_dir)
     check(p.returncode == 0, "svnav-reconstruct exits 0")
-    p = run([t["bench"], "map", run_dir, out_dir])
-    check(p.returncode == 0, "svnav-bench map exits 0")
-    s = json.loads(p.stdout)
+    s = bench_map(t, run_dir, out_dir)
     near, fused = s["cloud"]["near"], s["map2d_fused"]["mapped"]
     print("3D median %.4f m over %d points within 1 m; fused 2D IoU %.3f (TP %d FP %d FN %d), "
           "sonar alone %.3f" % (near["median_distance_m"], near["points"], fused["iou"],
