@@ -112,12 +112,54 @@ class Mcu {
   std::uint64_t cycles_at(std::int64_t t_ns) const;
   std::int64_t ns_at(std::uint64_t cycle) const;
 
+  // ---- firmware symbols, fault injection, resets -----------------------------------------
+  /// Address of a symbol of the ELF, by its mangled or demangled name (e.g.
+  /// "(anonymous namespace)::g_millis", "svnav::fw::hal::watchdog_feed()"): a byte address in
+  /// flash for code, a data-space address (0x100..) for variables. Throws svnav::Error when the
+  /// ELF has no such symbol (for instance after the compiler inlined a function).
+  std::uint32_t symbol_address(const std::string& name) const;
+  /// Writes one byte of data space (RAM or an I/O register) as the firmware would, between two
+  /// instructions. Changing a multi-byte variable the firmware reads with interrupts off is only
+  /// consistent while the core sleeps (sleeping()) or before the code that uses it ran.
+  void write_data(std::uint16_t address, std::uint8_t value);
+  /// Writes a little-endian 32-bit variable of the firmware (write_data() per byte).
+  void write_u32(const std::string& variable, std::uint32_t value);
+  /// Reads a little-endian 32-bit variable of the firmware.
+  std::uint32_t read_u32(const std::string& variable) const;
+  /// True while the core is in a sleep mode (between two main-loop passes of the firmware).
+  bool sleeping() const;
+  /// Executes instructions until the program counter enters `function` (symbol_address() and
+  /// its size), or until simulated time `limit_ns`; false if the limit came first. Lets a test
+  /// change a variable after the C runtime initialised it but before main() uses it.
+  bool run_to_function(const std::string& function, std::int64_t limit_ns);
+
+  /// Fault injection, for tests of the hardware watchdog: overwrites the first instruction(s) of
+  /// firmware function `function` in the simulated flash with a jump to itself, so the next call
+  /// never returns, as a firmware bug would hang it. With `interrupts_enabled` false the loop is
+  /// `cli; rjmp .-4` (interrupt handlers stop too), else `rjmp .-2` (they keep running). The
+  /// ELF on disk and the firmware image are not changed: the original instructions come back at
+  /// the next reset of the MCU. Throws svnav::Error if the function is too short to patch.
+  void hang_in(const std::string& function, bool interrupts_enabled = true);
+  /// Resets of the MCU since it was created (watchdog resets; the power-on reset is not
+  /// counted).
+  int resets() const { return resets_; }
+  /// Simulated time of the last reset counted by resets(), or -1.
+  std::int64_t last_reset_ns() const { return last_reset_ns_; }
+
  private:
   struct PinWatch;
   PinWatch& watch(Pin pin);  // finds or creates the watch of a pin
   static std::uint64_t dispatch_trampoline(avr_t* avr, std::uint64_t when, void* param);
   std::uint64_t dispatch(std::uint64_t when);
   void arm_dispatch();
+  void step();         // one avr_run(), throwing when the firmware crashed
+  void on_reset();     // from simavr's avr_reset(), while it resets the I/O modules
+  void after_reset();  // once avr_reset() returned
+  struct Symbol {
+    std::uint32_t address = 0;
+    std::uint32_t size = 0;
+  };
+  const Symbol& find_symbol(const std::string& name) const;
   void uart_tick();
   void flush_uart_out();
 
@@ -140,6 +182,18 @@ class Mcu {
   std::uint64_t cycles_per_byte_ = 1389;
 
   std::vector<std::unique_ptr<PinWatch>> watches_;
+
+  std::map<std::string, Symbol> symbols_;  // mangled and demangled names
+  struct Patch {
+    std::uint32_t address;
+    std::vector<std::uint8_t> original;
+  };
+  std::vector<Patch> patches_;  // undone at the next reset
+  struct ResetHook;
+  std::unique_ptr<ResetHook> reset_hook_;
+  bool rearm_after_reset_ = false;
+  int resets_ = 0;
+  std::int64_t last_reset_ns_ = -1;
 };
 
 /// Left / right motor or wheel.
@@ -151,6 +205,10 @@ struct MotorReadback {
   double duty = 0.0;  ///< fraction of time the enable pin is high, 0..1
   int pwm = 0;        ///< duty in firmware counts 0..255 (255 = always on)
   int direction = 0;  ///< +1 forward (IN1 high), -1 reverse (IN2 high), 0 off/brake
+  /// The enable pin and both direction pins are outputs. False while the MCU is in reset or has
+  /// not yet run its I/O set-up: the pins float, and what the driver does then depends on its
+  /// input pull resistors, not on the firmware (pwm and direction above read 0 then).
+  bool driven = false;
   /// Signed PWM (direction * pwm), the value STATUS reports.
   int signed_pwm() const { return direction * pwm; }
 };
@@ -200,13 +258,15 @@ class EncoderBoardSim {
 
 /// One HC-SR04: a trigger pulse >= 10 us starts a measurement; after `echo_delay_us` the echo
 /// pin goes high for 5.8 us per mm of range (the firmware's us/58 = cm), or for
-/// `no_echo_pulse_us` when nothing is in range.
+/// `no_echo_pulse_us` when nothing is in range. Like the real module it ignores triggers until
+/// the echo pin of its measurement dropped.
 struct SonarModel {
   double range_mm = -1.0;        ///< distance to the obstacle; < 0: no echo
   bool present = true;           ///< false: never answers (missing sensor)
   double echo_delay_us = 450.0;  ///< trigger end to echo start (8-cycle 40 kHz burst)
   double no_echo_pulse_us = 38000.0;
   std::int64_t triggers = 0;          ///< trigger pulses seen
+  std::int64_t ignored_triggers = 0;  ///< of those, arrived while the last echo was not over
   std::int64_t last_trigger_ns = -1;  ///< end of the last trigger pulse
 };
 
@@ -263,6 +323,7 @@ class MotionBoardSim {
   SonarModel sonars_[3];
   EchoSource echo_source_;
   std::int64_t trigger_rise_ns_[3] = {-1, -1, -1};
+  std::int64_t busy_until_ns_[3] = {-1, -1, -1};  // end of the echo pulse in progress
   std::uint64_t sonar_generation_[3] = {0, 0, 0};
   CompassModel compass_;
   std::unique_ptr<TwiSlave> twi_;

@@ -19,7 +19,9 @@ Pin to_pin(const fw::PinDef& p) {
   return Pin{p.port, p.bit};
 }
 
+constexpr std::uint16_t kRegDdrB = 0x24;
 constexpr std::uint16_t kRegPortB = 0x25;
+constexpr std::uint16_t kRegDdrD = 0x2A;
 constexpr std::uint16_t kRegPortD = 0x2B;
 constexpr std::uint16_t kRegTccr0a = 0x44;
 constexpr std::uint16_t kRegTccr0b = 0x45;
@@ -306,6 +308,10 @@ void MotionBoardSim::on_trigger(int i, bool level, std::int64_t t_ns) {
   SonarModel& s = sonars_[i];
   ++s.triggers;
   s.last_trigger_ns = t_ns;
+  if (t_ns < busy_until_ns_[i]) {  // the HC-SR04 ignores triggers until its echo line drops
+    ++s.ignored_triggers;
+    return;
+  }
   double pulse_us;
   if (echo_source_) {
     pulse_us = echo_source_(i, t_ns);
@@ -317,6 +323,7 @@ void MotionBoardSim::on_trigger(int i, bool level, std::int64_t t_ns) {
   const Pin echo = to_pin(fw::motion_pins::kSonarEcho[i]);
   const std::int64_t rise = t_ns + static_cast<std::int64_t>(s.echo_delay_us * 1000.0);
   const std::int64_t fall = rise + static_cast<std::int64_t>(pulse_us * 1000.0);
+  busy_until_ns_[i] = fall;
   const std::uint64_t gen = ++sonar_generation_[i];
   mcu_.schedule(rise, [this, i, echo, gen] {
     if (gen == sonar_generation_[i]) mcu_.set_input(echo, true);
@@ -376,6 +383,12 @@ MotorReadback MotionBoardSim::motor(Side side) const {
   const bool in1 = (portd >> (left ? mp::kLeftIn1.bit : mp::kRightIn1.bit)) & 1;
   const bool in2 = (portb >> (left ? mp::kLeftIn2.bit : mp::kRightIn2.bit)) & 1;
   m.direction = in1 == in2 ? 0 : (in1 ? 1 : -1);
+  const std::uint8_t ddrd = mcu_.read_data(kRegDdrD);
+  const std::uint8_t ddrb = mcu_.read_data(kRegDdrB);
+  m.driven = ((ddrd >> (left ? mp::kLeftPwm.bit : mp::kRightPwm.bit)) & 1) &&
+             ((ddrd >> (left ? mp::kLeftIn1.bit : mp::kRightIn1.bit)) & 1) &&
+             ((ddrb >> (left ? mp::kLeftIn2.bit : mp::kRightIn2.bit)) & 1);
+  if (!m.driven) m = MotorReadback{};
   return m;
 }
 

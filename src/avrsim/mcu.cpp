@@ -1,4 +1,5 @@
 // Mcu: one simavr ATmega328P in simulated time.
+#include <cxxabi.h>
 #include <fcntl.h>
 #include <gelf.h>
 #include <libelf.h>
@@ -17,6 +18,7 @@
 #include "avrsim.hpp"
 #include "sim_avr.h"
 #include "sim_elf.h"
+#include "sim_io.h"
 #include "svnav/error.hpp"
 
 namespace svnav::avrsim {
@@ -50,10 +52,34 @@ std::uint16_t pin_register(char port) {
   }
 }
 
+struct ElfSymbol {
+  std::string name;
+  std::uint32_t value;
+  std::uint32_t size;
+};
+
+// Adds the symbols of a .symtab section to `out`.
+void read_symbols(Elf* e, Elf_Scn* scn, const GElf_Shdr& h, std::vector<ElfSymbol>& out) {
+  Elf_Data* d = elf_getdata(scn, nullptr);
+  if (!d || h.sh_entsize == 0) return;
+  const std::size_t n = h.sh_size / h.sh_entsize;
+  for (std::size_t i = 0; i < n; ++i) {
+    GElf_Sym sym;
+    if (!gelf_getsym(d, static_cast<int>(i), &sym)) continue;
+    const int type = GELF_ST_TYPE(sym.st_info);
+    if (type != STT_FUNC && type != STT_OBJECT) continue;
+    const char* name = elf_strptr(e, h.sh_link, sym.st_name);
+    if (!name || !*name) continue;
+    out.push_back(
+        {name, static_cast<std::uint32_t>(sym.st_value), static_cast<std::uint32_t>(sym.st_size)});
+  }
+}
+
 // Reads the ELF with libelf: false unless it is an AVR executable; else the bytes of the
-// sections that occupy SRAM (.data, .bss, .noinit). Checked before simavr's loader, which
-// prints to stderr on bad files.
-bool inspect_elf(const std::string& path, std::size_t& static_ram) {
+// sections that occupy SRAM (.data, .bss, .noinit) and the function and variable symbols.
+// Checked before simavr's loader, which prints to stderr on bad files.
+bool inspect_elf(const std::string& path, std::size_t& static_ram,
+                 std::vector<ElfSymbol>& symbols) {
   static_ram = 0;
   if (elf_version(EV_CURRENT) == EV_NONE) return false;
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -68,6 +94,7 @@ bool inspect_elf(const std::string& path, std::size_t& static_ram) {
       for (Elf_Scn* s = elf_nextscn(e, nullptr); s; s = elf_nextscn(e, s)) {
         GElf_Shdr h;
         if (!gelf_getshdr(s, &h)) continue;
+        if (h.sh_type == SHT_SYMTAB) read_symbols(e, s, h, symbols);
         const char* name = elf_strptr(e, shstrndx, h.sh_name);
         if (name && (!std::strcmp(name, ".data") || !std::strcmp(name, ".bss") ||
                      !std::strcmp(name, ".noinit"))) {
@@ -141,6 +168,15 @@ void Mcu::PinWatch::notify(avr_irq_t*, std::uint32_t value, void* param) {
   }
 }
 
+/// An I/O module without registers whose reset() simavr calls at every reset of the core, after
+/// it cleared all cycle timers: how the harness learns of a watchdog reset. Standard layout with
+/// the avr_io_t first, so the pointer simavr hands back is the hook's.
+struct Mcu::ResetHook {
+  avr_io_t io;
+  Mcu* mcu;
+  static void reset(avr_io_t* io) { reinterpret_cast<ResetHook*>(io)->mcu->on_reset(); }
+};
+
 Mcu::Mcu(const std::string& elf_path, std::uint32_t frequency_hz) : frequency_hz_(frequency_hz) {
   require(
       frequency_hz >= 1'000'000 && frequency_hz <= 20'000'000,
@@ -149,8 +185,19 @@ Mcu::Mcu(const std::string& elf_path, std::uint32_t frequency_hz) : frequency_hz
   if (::access(elf_path.c_str(), R_OK) != 0) {
     throw Error("firmware ELF " + elf_path + ": " + std::strerror(errno));
   }
-  if (!inspect_elf(elf_path, static_ram_bytes_)) {
+  std::vector<ElfSymbol> symbols;
+  if (!inspect_elf(elf_path, static_ram_bytes_, symbols)) {
     throw Error("firmware ELF " + elf_path + ": not an AVR ELF executable");
+  }
+  for (const ElfSymbol& sym : symbols) {
+    // AVR ELFs place data space at 0x800000 (avr-ld's convention); code addresses are bytes.
+    Symbol v{sym.value >= 0x800000 ? sym.value - 0x800000 : sym.value, sym.size};
+    symbols_[sym.name] = v;
+    int status = 0;
+    if (char* d = abi::__cxa_demangle(sym.name.c_str(), nullptr, nullptr, &status)) {
+      if (status == 0) symbols_[d] = v;
+      std::free(d);
+    }
   }
   auto* f = static_cast<elf_firmware_t*>(std::calloc(1, sizeof(elf_firmware_t)));
   if (!f) throw Error("avrsim: out of memory");
@@ -180,6 +227,12 @@ Mcu::Mcu(const std::string& elf_path, std::uint32_t frequency_hz) : frequency_hz
   avr_extint_set_strict_lvl_trig(avr_, 0, 0);
   avr_extint_set_strict_lvl_trig(avr_, 1, 0);
   ram_end_ = avr_->ramend;
+  reset_hook_ = std::make_unique<ResetHook>();
+  std::memset(&reset_hook_->io, 0, sizeof reset_hook_->io);
+  reset_hook_->io.kind = "svnav-reset-hook";
+  reset_hook_->io.reset = &ResetHook::reset;
+  reset_hook_->mcu = this;
+  avr_register_io(avr_, &reset_hook_->io);
   // 10 bit times per byte at 115200 baud.
   cycles_per_byte_ = static_cast<std::uint64_t>(frequency_hz) * 10 / 115200;
 
@@ -234,23 +287,46 @@ std::int64_t Mcu::now_ns() const {
   return ns_at(avr_->cycle);
 }
 
+void Mcu::step() {
+  const std::uint64_t before = avr_->cycle;
+  const int state = avr_run(avr_);
+  if (state == cpu_Done || state == cpu_Crashed) {
+    throw Error(std::string("avrsim: firmware ") +
+                (state == cpu_Done ? "stopped (slept with interrupts disabled)" : "crashed") +
+                " at " + std::to_string(now_ns() / 1000) + " us, pc 0x" + [](unsigned pc) {
+                  char b[16];
+                  std::snprintf(b, sizeof b, "%04x", pc);
+                  return std::string(b);
+                }(avr_->pc));
+  }
+  // simavr 1.6 keeps counting cycles across a reset; later versions zero the counter in
+  // avr_reset(), which would break simulated time here.
+  require(avr_->cycle >= before, "avrsim: simavr reset its cycle counter");
+  if (rearm_after_reset_) after_reset();
+}
+
 void Mcu::run_until(std::int64_t t_ns) {
   const std::uint64_t target = cycles_at(t_ns);
   if (target <= avr_->cycle) return;
   schedule(t_ns, [] {});  // a sleeping core wakes exactly here instead of overshooting
-  while (avr_->cycle < target) {
-    const int state = avr_run(avr_);
-    if (state == cpu_Done || state == cpu_Crashed) {
-      throw Error(std::string("avrsim: firmware ") +
-                  (state == cpu_Done ? "stopped (slept with interrupts disabled)" : "crashed") +
-                  " at " + std::to_string(now_ns() / 1000) + " us, pc 0x" + [](unsigned pc) {
-                    char b[16];
-                    std::snprintf(b, sizeof b, "%04x", pc);
-                    return std::string(b);
-                  }(avr_->pc));
+  while (avr_->cycle < target) step();
+  flush_uart_out();
+}
+
+bool Mcu::run_to_function(const std::string& function, std::int64_t limit_ns) {
+  const Symbol& f = find_symbol(function);
+  const std::uint32_t end = f.address + std::max<std::uint32_t>(f.size, 2);
+  const std::uint64_t limit = cycles_at(limit_ns);
+  schedule(limit_ns, [] {});
+  while (avr_->cycle < limit) {
+    if (avr_->pc >= f.address && avr_->pc < end) {
+      flush_uart_out();
+      return true;
     }
+    step();
   }
   flush_uart_out();
+  return false;
 }
 
 // ---- events --------------------------------------------------------------------------------
@@ -283,6 +359,84 @@ void Mcu::schedule(std::int64_t t_ns, std::function<void()> fn) {
   const std::uint64_t c = std::max(cycles_at(t_ns), static_cast<std::uint64_t>(avr_->cycle));
   events_.emplace(c, std::move(fn));
   if (!in_dispatch_ && (armed_at_ == 0 || c < armed_at_)) arm_dispatch();
+}
+
+// ---- symbols, fault injection, resets ------------------------------------------------------
+
+const Mcu::Symbol& Mcu::find_symbol(const std::string& name) const {
+  const auto it = symbols_.find(name);
+  if (it == symbols_.end()) throw Error("avrsim: the firmware ELF has no symbol '" + name + "'");
+  return it->second;
+}
+
+std::uint32_t Mcu::symbol_address(const std::string& name) const {
+  return find_symbol(name).address;
+}
+
+void Mcu::write_data(std::uint16_t address, std::uint8_t value) {
+  require(address >= 0x100 && address <= ram_end_, "avrsim: write_data() address outside SRAM");
+  avr_->data[address] = value;
+}
+
+void Mcu::write_u32(const std::string& variable, std::uint32_t value) {
+  const Symbol& v = find_symbol(variable);
+  require(v.size == 4, "avrsim: '" + variable + "' is not a 4-byte variable");
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    write_data(static_cast<std::uint16_t>(v.address + i),
+               static_cast<std::uint8_t>(value >> (8 * i)));
+  }
+}
+
+std::uint32_t Mcu::read_u32(const std::string& variable) const {
+  const Symbol& v = find_symbol(variable);
+  require(v.size == 4, "avrsim: '" + variable + "' is not a 4-byte variable");
+  std::uint32_t x = 0;
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    x |= static_cast<std::uint32_t>(read_data(static_cast<std::uint16_t>(v.address + i)))
+         << (8 * i);
+  }
+  return x;
+}
+
+bool Mcu::sleeping() const {
+  return avr_->state == cpu_Sleeping;
+}
+
+void Mcu::hang_in(const std::string& function, bool interrupts_enabled) {
+  const Symbol& f = find_symbol(function);
+  // rjmp .-2 (0xCFFF); cli (0x94F8) + rjmp .-4 (0xCFFE); little-endian words.
+  static const std::uint8_t kSelfLoop[2] = {0xFF, 0xCF};
+  static const std::uint8_t kCliLoop[4] = {0xF8, 0x94, 0xFE, 0xCF};
+  const std::uint32_t n = interrupts_enabled ? 2 : 4;
+  require(f.size >= n && f.address + f.size <= avr_->flashend + 1,
+          "avrsim: '" + function + "' is not a function of at least " + std::to_string(n) +
+              " bytes in flash");
+  patches_.push_back(
+      {f.address, std::vector<std::uint8_t>(avr_->flash + f.address, avr_->flash + f.address + n)});
+  std::memcpy(avr_->flash + f.address, interrupts_enabled ? kSelfLoop : kCliLoop, n);
+}
+
+void Mcu::after_reset() {
+  rearm_after_reset_ = false;
+  // The reset restored simavr's level-triggered INT0/INT1 emulation, which fills the cycle
+  // timer pool within milliseconds (see the constructor).
+  avr_extint_set_strict_lvl_trig(avr_, 0, 0);
+  avr_extint_set_strict_lvl_trig(avr_, 1, 0);
+  armed_at_ = 0;
+  if (!events_.empty()) arm_dispatch();
+}
+
+void Mcu::on_reset() {
+  ++resets_;
+  last_reset_ns_ = now_ns();
+  for (auto it = patches_.rbegin(); it != patches_.rend(); ++it) {
+    std::memcpy(avr_->flash + it->address, it->original.data(), it->original.size());
+  }
+  patches_.clear();
+  uart_xoff_ = false;  // simavr emptied the receive FIFO
+  // avr_reset() cancelled every cycle timer, the event dispatch among them: re-arm it once the
+  // reset is over and the extint emulation is tamed again (after_reset()).
+  rearm_after_reset_ = true;
 }
 
 // ---- UART ----------------------------------------------------------------------------------
