@@ -2,8 +2,9 @@
 // L298N-style motor driver. Thin glue: the state machine, e-stop, watchdog, heading PID, turns
 // and the sonar schedule are in fwlogic/motion_controller.hpp, shared with the host.
 //
-// Timers: Timer0 fast PWM (976 Hz) on OC0A/OC0B for the motors; Timer1 free-running at 2 MHz
-// timestamps the sonar echo edges (pin-change interrupt on A0..A2); Timer2 is the 1 ms clock.
+// Timers: Timer0 fast PWM (976 Hz) on OC0A/OC0B for the motors; Timer1 at 250 kHz, restarted at
+// every sonar trigger, timestamps the echo edges (pin-change interrupt on A0..A2); Timer2 is the
+// 1 ms clock.
 // The compass is polled over I2C (400 kHz) every 20 ms with bounded waits, so a missing compass
 // costs ~1 ms and sets the compass-fault flag instead of hanging the board.
 #include <avr/interrupt.h>
@@ -41,13 +42,34 @@ namespace {
 
 fw::MotionController g_ctrl;
 
-// ---- sonar echo timing (PCINT1 on PC0..PC2, Timer1 at 2 MHz) -------------------------------
+// ---- sonar echo timing (PCINT1 on PC0..PC2, Timer1 at 250 kHz) -----------------------------
+//
+// Timer1 runs at clk/64: 4 us per tick, 0.69 mm of range per tick (sound takes 5.8 us per mm
+// there and back), finer than the HC-SR04 resolves (~3 mm) and than the pin-change interrupt's
+// latency behind another handler (a few us). Every trigger restarts it, so TCNT1 is the time
+// since the trigger; it wraps after 262 ms, longer than any slot (<= 100 ms) plus the main
+// loop's worst delay, and the overflow flag marks an echo that ended later anyway, so an echo
+// length can never wrap into a short one. (The former clk/8, 0.5 us per tick, wrapped after
+// 32.77 ms: shorter than the 38 ms no-echo pulse, which slots of 39 ms or more then read as
+// ~0.9 m. Counting overflows would keep 0.5 us ticks at the cost of another interrupt and the
+// race between TCNT1 and the overflow count, for a resolution the sensor does not have.)
+static_assert(F_CPU % 1000000UL == 0 && 64 % (F_CPU / 1000000UL) == 0,
+              "F_CPU must be a whole number of MHz dividing 64");
+constexpr uint8_t kUsPerTick = 64 / (F_CPU / 1000000UL);  // 4 at 16 MHz
 
-enum EchoState : uint8_t { kEchoWaitRise, kEchoHigh, kEchoDone, kEchoReported };
+enum EchoState : uint8_t {
+  kEchoWaitRise,  // triggered, echo line low
+  kEchoHigh,      // echo line high since g_echo_start
+  kEchoDone,      // g_echo_ticks holds the pulse
+  kEchoBusy,      // echo line was still high at the trigger: the sensor ignored it
+  kEchoStuck,     // ... for the second trigger in a row: no HC-SR04 pulse lasts that long
+  kEchoReported
+};
 volatile uint8_t g_echo_sensor = 0xFF;  // sensor being measured, 0xFF = none
 volatile uint8_t g_echo_state = kEchoReported;
 volatile uint16_t g_echo_start = 0;
-volatile uint16_t g_echo_ticks = 0;  // Timer1 ticks (0.5 us)
+volatile uint16_t g_echo_ticks = 0;  // Timer1 ticks, 0xFFFF = longer than Timer1 covers
+uint8_t g_busy_mask = 0;             // sensors whose last trigger found the echo line high
 
 }  // namespace
 
@@ -60,12 +82,20 @@ ISR(PCINT1_vect) {
     g_echo_start = t;
     g_echo_state = kEchoHigh;
   } else if (g_echo_state == kEchoHigh && !high) {
-    g_echo_ticks = static_cast<uint16_t>(t - g_echo_start);
+    // TOV1: Timer1 wrapped since the trigger, the echo is longer than 262 ms.
+    g_echo_ticks = (TIFR1 & _BV(TOV1)) ? 0xFFFF : static_cast<uint16_t>(t - g_echo_start);
     g_echo_state = kEchoDone;
   }
 }
 
 namespace {
+
+// Echo length in microseconds for MotionController::sonar_echo(): saturates at kEchoNone (any
+// pulse over 65.5 ms is far beyond the sensor's range), never 0 (that means "no pulse").
+uint16_t echo_us(uint16_t ticks) {
+  if (ticks >= 0xFFFF / kUsPerTick) return fw::MotionController::kEchoNone;
+  return ticks == 0 ? 1 : static_cast<uint16_t>(ticks * kUsPerTick);
+}
 
 // Reports a finished measurement, or at the end of a slot the one that did not finish.
 void sonar_poll(uint32_t now, bool slot_over) {
@@ -78,22 +108,35 @@ void sonar_poll(uint32_t now, bool slot_over) {
   }
   if (s > 2 || state == kEchoReported) return;
   if (state == kEchoDone) {
-    g_ctrl.sonar_echo(s, static_cast<uint16_t>(ticks / 2), now);
+    g_ctrl.sonar_echo(s, echo_us(ticks), now);
   } else if (slot_over) {
-    g_ctrl.sonar_echo(
-        s, state == kEchoHigh ? fw::MotionController::kEchoNone : fw::MotionController::kEchoAbsent,
-        now);
+    // Still high, or busy with a pulse that outlasted the whole round robin (> 3 slots, so
+    // beyond 4 m): nothing in range. Never high, or high for two triggers in a row: no sensor.
+    const bool none = state == kEchoHigh || state == kEchoBusy;
+    g_ctrl.sonar_echo(s, none ? fw::MotionController::kEchoNone : fw::MotionController::kEchoAbsent,
+                      now);
   } else {
     return;
   }
   g_echo_state = kEchoReported;
 }
 
+// Starts a measurement of sensor `s`. An HC-SR04 ignores a trigger until its echo line of the
+// previous measurement dropped: with slots under 13 ms the 38 ms no-echo pulse outlasts the
+// round robin, and a rising edge timed from then on would be another sensor's pin change.
 void sonar_trigger(uint8_t s) {
+  const uint8_t mask = static_cast<uint8_t>(1u << s);
+  const bool busy = PINC & static_cast<uint8_t>(_BV(PC0) << s);
+  uint8_t state = kEchoWaitRise;
+  if (busy) state = (g_busy_mask & mask) ? kEchoStuck : kEchoBusy;
+  g_busy_mask = static_cast<uint8_t>(busy ? (g_busy_mask | mask) : (g_busy_mask & ~mask));
   ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
     g_echo_sensor = s;
-    g_echo_state = kEchoWaitRise;
+    g_echo_state = state;
+    TCNT1 = 0;  // 16-bit access through TEMP: not while the echo interrupt may read TCNT1
+    TIFR1 = _BV(TOV1);
   }
+  if (busy) return;
   const uint8_t bit = static_cast<uint8_t>(_BV(PB2) << s);
   PORTB |= bit;
   _delay_us(12);  // HC-SR04 wants >= 10 us
@@ -217,10 +260,10 @@ void io_init() {
   // Cliff sensors: inputs with pull-ups (an unplugged sensor reads "no floor": fail safe).
   DDRD &= static_cast<uint8_t>(~(_BV(PD2) | _BV(PD3)));
   PORTD |= _BV(PD2) | _BV(PD3);
-  // Sonar echoes: inputs, pin-change interrupt; Timer1 free-running at 2 MHz.
+  // Sonar echoes: inputs, pin-change interrupt; Timer1 normal mode at clk/64 (250 kHz).
   DDRC &= static_cast<uint8_t>(~(_BV(PC0) | _BV(PC1) | _BV(PC2)));
   TCCR1A = 0;
-  TCCR1B = _BV(CS11);
+  TCCR1B = _BV(CS11) | _BV(CS10);
   PCMSK1 = _BV(PCINT8) | _BV(PCINT9) | _BV(PCINT10);
   PCIFR = _BV(PCIF1);
   PCICR = _BV(PCIE1);

@@ -22,12 +22,14 @@ foreach(board ${SVNAV_FIRMWARE_BOARDS})
 endforeach()
 
 if(TARGET svnav_avrsim)
+  # test_firmware_sonar.cpp: echo timing at every sonar slot length.
   # test_firmware_faults.cpp: timers at their limits, counter wraps, watchdog resets of a hung
   # main loop (fault injected by the harness, the ELFs are the production ones).
   # test_firmware_in_loop.cpp: the simulator drives the firmware (shares the closed-loop
   # scenarios of tests/sim/robot_scenarios.hpp with the host-side board model).
   svnav_add_test(firmware
-                 SOURCES test_firmware_sim.cpp test_firmware_faults.cpp test_firmware_in_loop.cpp
+                 SOURCES test_firmware_sim.cpp test_firmware_sonar.cpp test_firmware_faults.cpp
+                         test_firmware_in_loop.cpp
                  LIBS svnav_avrsim svnav::sim LABELS firmware)
   target_include_directories(test_firmware PRIVATE ${SVNAV_FWLOGIC_INCLUDE_DIR}
                                                    ${PROJECT_SOURCE_DIR}/tests/sim)
