@@ -24,17 +24,21 @@ static_assert(pins::kLed.port == 'B' && pins::kLed.bit == PB5, "LED wiring");
 
 namespace {
 
-volatile int32_t g_left = 0;
-volatile int32_t g_right = 0;
+// Cumulative ticks, unsigned so that they wrap modulo 2^32 (signed overflow would be undefined);
+// reported as int32, so the host's int32 differences stay right across the wrap.
+volatile uint32_t g_left = 0;
+volatile uint32_t g_right = 0;
 fw::EncoderReporter g_reporter;
 
 }  // namespace
 
 ISR(INT0_vect) {
-  g_left = g_left + fw::quadrature_step(PIND & _BV(PD4));
+  g_left =
+      g_left + static_cast<uint32_t>(static_cast<int32_t>(fw::quadrature_step(PIND & _BV(PD4))));
 }
 ISR(INT1_vect) {
-  g_right = g_right + fw::quadrature_step(PIND & _BV(PD5));
+  g_right =
+      g_right + static_cast<uint32_t>(static_cast<int32_t>(fw::quadrature_step(PIND & _BV(PD5))));
 }
 
 int main() {
@@ -58,12 +62,15 @@ int main() {
     const uint32_t now = fw::hal::millis();
     uint8_t b;
     while (fw::hal::uart_read(b)) g_reporter.receive(b, now);
-    int32_t left, right;
+    uint32_t left, right;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
       left = g_left;
       right = g_right;
     }
-    if (g_reporter.update(now, left, right)) PORTB ^= _BV(PB5);
+    // Two's complement: GCC converts modulo 2^32.
+    if (g_reporter.update(now, static_cast<int32_t>(left), static_cast<int32_t>(right))) {
+      PORTB ^= _BV(PB5);
+    }
     fw::hal::uart_kick();
     fw::hal::idle();
   }
