@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "fwlogic/encoder_reporter.hpp"
@@ -28,18 +29,22 @@ struct Bench {
   std::uint16_t range_mm[3] = {1000, 1000, 1000};
   std::uint16_t heading = 9000;
   std::uint32_t now = 0;
+  std::uint32_t last_heartbeat = 0;
   std::vector<int> triggered;
 
-  Bench() {
-    c.begin(0, 1);
-    c.set_heading(heading, 0);
+  // Board clock starting at `start_ms` (the controller only takes differences, so it may wrap).
+  explicit Bench(std::uint32_t start_ms = 0) : now(start_ms) {
+    c.begin(now, 1);
+    c.set_heading(heading, now);
   }
-  void run_to(std::uint32_t t, bool feed_host = true) {
-    for (; now < t; ++now) {
+  void run_to(std::uint32_t t, bool feed_host = true) { run_for(t > now ? t - now : 0, feed_host); }
+  void run_for(std::uint32_t ms, bool feed_host = true) {
+    for (std::uint32_t end = now + ms; now != end; ++now) {
       if (feed_host && now % 50 == 0) {
         proto::Heartbeat hb;
         hb.host_ms = now;
         deliver(c, hb, now);
+        last_heartbeat = now;
       }
       c.set_heading(heading, now);
       c.update(now);
@@ -295,6 +300,38 @@ TEST_CASE("MotionController: watchdog stops at exactly watchdog_ms and resumes o
   b.send(drive(proto::kActionForward, 150, 3, 9000));
   CHECK(b.c.state() == proto::kStateForward);
   CHECK(b.events(proto::kEventWatchdogCleared).size() == 1);
+}
+
+TEST_CASE("MotionController: sonar slots, STATUS and the watchdog keep time across the clock wrap",
+          "[fwlogic]") {
+  Bench b(std::numeric_limits<std::uint32_t>::max() - 999);  // wraps 1 s in
+  b.run_for(100);
+  b.send(drive(proto::kActionForward, 150, 1, 9000));
+  const std::size_t triggers0 = b.triggered.size();
+  const std::uint32_t t0 = b.now;
+  const std::size_t status0 = messages<proto::Status>(b.frames).size();
+  b.run_for(650);
+  CHECK(b.triggered.size() - triggers0 == 26);  // 650 ms / 25 ms slots
+  for (std::size_t i = 1; i < b.triggered.size(); ++i) {
+    CHECK(b.triggered[i] == (b.triggered[i - 1] + 1) % 3);
+  }
+  CHECK(messages<proto::Status>(b.frames).size() - status0 == 13);  // 650 ms / 50 ms
+  CHECK(b.c.outputs().left.pwm > 0);
+  // The host falls silent 250 ms before the wrap; the watchdog counts 500 ms across it.
+  const std::uint32_t last_frame = b.last_heartbeat;
+  b.run_for(last_frame + 499 - b.now, false);
+  CHECK(b.c.state() == proto::kStateForward);
+  b.run_for(2, false);
+  CHECK(b.c.state() == proto::kStateWatchdog);
+  const auto trips = b.events(proto::kEventWatchdogStop);
+  REQUIRE(trips.size() == 1);
+  CHECK(trips[0].board_ms == last_frame + 500u);
+  CHECK(trips[0].board_ms < 1000u);  // after the wrap
+  CHECK(trips[0].value == 500);
+  b.run_for(200);
+  const std::uint32_t elapsed = b.now - t0;  // across the wrap
+  CHECK(elapsed > 1300u);
+  CHECK(b.triggered.size() - triggers0 == Approx(elapsed / 25.0).margin(1.0));
 }
 
 TEST_CASE("MotionController: 90 degree turn by the compass ends within tolerance", "[fwlogic]") {
