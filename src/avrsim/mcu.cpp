@@ -301,7 +301,7 @@ void Mcu::step() {
   }
   // simavr 1.6 keeps counting cycles across a reset; later versions zero the counter in
   // avr_reset(), which would break simulated time here.
-  require(avr_->cycle >= before, "avrsim: simavr reset its cycle counter");
+  if (avr_->cycle < before) throw Error("avrsim: simavr reset its cycle counter");
   if (rearm_after_reset_) after_reset();
 }
 
