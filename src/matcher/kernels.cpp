@@ -535,6 +535,44 @@ HWY_INLINE VU16 ShiftDownOneLane(DU16 du, VU16 lo, VU16 hi) {
 #endif
 }
 
+// First lane holding the minimum `cost` of pixel x's stored costs (the largest disparity among
+// ties), and the number of lanes within the uniqueness threshold, from the lane bits gathered 64
+// at a time; into the row arrays FinishRow reads.
+HWY_INLINE void FinishPixel(const MatchJob& j, int nv, int dp, int x, int cost) {
+  const DU16 du;
+  const int n = static_cast<int>(hn::Lanes(du));
+  const uint16_t* HWY_RESTRICT pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+  auto m = [&](int v) { return Decide::Enter(hn::Load(du, pc + v * n)); };
+  const auto vcost = Decide::Set(cost);
+  const int thresh = UniquenessThreshold(cost, j.uniqueness_ratio);
+  const auto vt = Decide::Set(thresh);
+  // The minimum over the words of (first lane of the word holding the cost, or kMaxCost where
+  // none does), with masks rather than a conditional: the compiler turns that into branches,
+  // which mispredict as the best disparity moves between words.
+  int best = kMaxCost;
+  int count = 0;
+  SVNAV_UNROLL
+  for (int v = 0; v < nv; v += kVectorsPerWord) {
+    const uint64_t equal = WordBits(nv, v, [&](int k) { return hn::Eq(m(k), vcost); });
+    const auto lane = static_cast<uint32_t>(
+        v * n + static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63))));
+    if (nv <= kVectorsPerWord) {
+      best = static_cast<int>(lane);  // one word: it holds the minimum
+    } else {
+      const uint32_t none = 0u - static_cast<uint32_t>(equal == 0);  // all ones: not here
+      best = std::min(best, static_cast<int>((lane & ~none) | (kMaxCost & none)));
+    }
+    if (j.uniqueness_ratio > 0) {
+      count += static_cast<int>(
+          hwy::PopCount(WordBits(nv, v, [&](int k) { return Decide::LessEqual(m(k), vt); })));
+    }
+  }
+  j.left_lane[x] = static_cast<int16_t>(best);
+  j.row_cost[x] = static_cast<uint16_t>(cost);
+  j.row_count[x] = static_cast<uint16_t>(count);
+  j.row_thresh[x] = static_cast<uint16_t>(thresh);
+}
+
 // Fast path: the window sums of a pixel and the right image's best-so-far window (for the
 // left-right check) as 3 * nv vectors. NV > 0: nv = NV and the vectors are a local array that
 // the compiler keeps in registers as far as they go (the loops unroll completely); NV == 0:
@@ -555,12 +593,6 @@ void MatchShifted(const MatchJob& j) {
   const auto entered_max = Decide::Enter(vmax);
   uint16_t* HWY_RESTRICT row_costs = j.row_costs;
   uint16_t* HWY_RESTRICT right_lane = j.right_lane;
-  int16_t* HWY_RESTRICT left_lane = j.left_lane;
-  uint16_t* HWY_RESTRICT row_cost = j.row_cost;
-  uint16_t* HWY_RESTRICT row_count = j.row_count;
-  uint16_t* HWY_RESTRICT row_thresh = j.row_thresh;
-  const bool use_unique = j.uniqueness_ratio > 0;
-  const int ratio = j.uniqueness_ratio;
   // Interior columns: only the padding lanes (all in vector 0) are no candidates.
   const int x_in0 = clamp_int(-g.x_offset - g.pad_lanes, 0, w);
   const int x_in1 = clamp_int(w - g.x_offset - dp + 1, x_in0, w);
@@ -572,41 +604,7 @@ void MatchShifted(const MatchJob& j) {
   VU16* const right_cost = state + nv;      // lane i: right column x + x_offset + i
   VU16* const right_best = state + 2 * nv;  // the left column of that best
 
-  // First lane holding the minimum (the largest disparity among ties), and the number of lanes
-  // within the uniqueness threshold, from the lane bits gathered 64 at a time.
-  auto finish = [&](int x, int cost) {
-    const uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
-    auto m = [&](int v) { return Decide::Enter(hn::Load(du, pc + v * n)); };
-    const auto vcost = Decide::Set(cost);
-    const int thresh = UniquenessThreshold(cost, ratio);
-    const auto vt = Decide::Set(thresh);
-    // The minimum over the words of (first lane of the word holding the cost, or kMaxCost where
-    // none does), with masks rather than a conditional: the compiler turns that into branches,
-    // which mispredict as the best disparity moves between words.
-    int best = kMaxCost;
-    int count = 0;
-    SVNAV_UNROLL
-    for (int v = 0; v < nv; v += kVectorsPerWord) {
-      const uint64_t equal = WordBits(nv, v, [&](int k) { return hn::Eq(m(k), vcost); });
-      const auto lane = static_cast<uint32_t>(
-          v * n +
-          static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63))));
-      if (nv <= kVectorsPerWord) {
-        best = static_cast<int>(lane);  // one word: it holds the minimum
-      } else {
-        const uint32_t none = 0u - static_cast<uint32_t>(equal == 0);  // all ones: not here
-        best = std::min(best, static_cast<int>((lane & ~none) | (kMaxCost & none)));
-      }
-      if (use_unique) {
-        count += static_cast<int>(
-            hwy::PopCount(WordBits(nv, v, [&](int k) { return Decide::LessEqual(m(k), vt); })));
-      }
-    }
-    left_lane[x] = static_cast<int16_t>(best);
-    row_cost[x] = static_cast<uint16_t>(cost);
-    row_count[x] = static_cast<uint16_t>(count);
-    row_thresh[x] = static_cast<uint16_t>(thresh);
-  };
+  auto finish = [&](int x, int cost) SVNAV_LAMBDA_INLINE { FinishPixel(j, nv, dp, x, cost); };
 
   InitColumnSums(j, g);
   for (int y = j.y0; y < j.y1; ++y) {
@@ -698,6 +696,279 @@ void MatchShifted(const MatchJob& j) {
     FinishRow(j, g, y);
   }
 }
+
+// Disparity-blocked path, for 128-bit vectors beyond 64 disparities (SSE4, NEON; see Match()).
+// MatchShifted keeps a pixel's whole state (window sums, right window's costs and bests: 3 * nv
+// vectors) in registers, which only AVX-512's 32 registers hold at the drive's 176 disparities; at
+// 11 AVX2 or 22 SSE vectors the compiler spills and reloads most of it in every pixel (perf: a
+// fifth of the SSE4 kernel's cycles went to register moves and reloads). Here a row is swept once
+// per block of kBlockVectors vectors, whose 3 * kBlockVectors state vectors stay in registers with
+// the temporaries. What a block cannot finish alone is passed on through memory:
+// - each block stores the pixel's costs (row_costs, as before) and their minimum (block_min);
+//   after the last block FinishBlocks takes the pixel's minimum from the block minima, finds
+//   the first lane holding it in the first block whose minimum it is, and counts the lanes
+//   within the uniqueness threshold only in the blocks whose minimum is within it (usually one
+//   or two): a fifth of the vector work of searching all costs;
+// - a right column's best spans blocks: each block's right window hands the column leaving its
+//   lowest lane to exit_cost / exit_best (one unaligned store per pixel, the overwritten lanes
+//   being the ones not final yet), and after the sweep the block's exits are merged into the
+//   row's (right_cost, merged_best). Blocks run from the lowest lanes (the largest disparities,
+//   later pixels of a right column) up, so a later block replaces only a strictly smaller cost:
+//   ties keep the larger left column, as in MatchShifted.
+// The left pixels' broadcasts are computed once per row (left_bcast) and read as memory
+// operands by every block. The column sums keep their layout (dp lanes per column); a block
+// reads its slice of each column and the hardware prefetcher follows the stride.
+// Two vectors: 6 state vectors and the temporaries fit SSE's 16 registers.
+constexpr int kBlockVectors = 2;
+
+// Block minima per pixel: lanes rounded up to whole vectors, the rest kMaxCost.
+HWY_INLINE int BlockStride(int nblocks, int n) {
+  return (nblocks + n - 1) / n * n;
+}
+
+// One row of one block of NB vectors starting at vector vb (block index bi).
+template <int NB>
+HWY_INLINE void SweepBlock(const MatchJob& j, const MatchGeometry& g, int y, int bi, int x_in0,
+                           int x_in1, int bstride) {
+  const DU16 du;
+  const hn::RebindToSigned<DU16> di;
+  const hn::Rebind<uint8_t, decltype(di)> d8;
+  const int n = g.n, dp = g.dp, r = g.r, w = g.w, vb = bi * kBlockVectors;
+  const bool use_lr = j.lr_max_diff >= 0;
+  const auto vmax = hn::Set(du, static_cast<uint16_t>(kMaxCost));
+  const auto entered_max = Decide::Enter(vmax);
+  uint16_t* HWY_RESTRICT row_costs = j.row_costs + vb * n;
+  uint16_t* HWY_RESTRICT exit_cost = j.exit_cost;
+  uint16_t* HWY_RESTRICT exit_best = j.exit_best;
+  uint16_t* HWY_RESTRICT block_min = j.block_min + bi;
+  const int16_t* HWY_RESTRICT bnew = j.left_bcast + (r + 1) * n;  // column x' at (x' + r + 1) n
+  const int16_t* HWY_RESTRICT bold = bnew + (w + 2 * r + 1) * n;
+  const uint8_t* right_new = j.right + (y + r) * j.stride + g.x_offset + vb * n;
+  const uint8_t* right_old = j.right + (y - r - 1) * j.stride + g.x_offset + vb * n;
+  uint16_t* HWY_RESTRICT colsum = j.colsum + vb * n;
+  const auto pad_penalty = Penalty(du, 0, n, g.pad_lanes, dp);  // used by vector 0 only
+
+  VU16 sums[NB], right_cost[NB], right_best[NB];
+  SVNAV_UNROLL
+  for (int v = 0; v < NB; ++v) {
+    sums[v] = hn::Zero(du);
+    right_cost[v] = entered_max;
+    right_best[v] = hn::Zero(du);
+  }
+  // As ColumnSlider, for this block's lanes and with the broadcasts from memory.
+  auto slide_to = [&](int xp, auto border) SVNAV_LAMBDA_INLINE {
+    constexpr bool kBorder = decltype(border)::value;
+    const auto ln = hn::Load(di, bnew + (xp + r + 1) * n);
+    const auto lo = hn::Load(di, bold + (xp + r + 1) * n);
+    uint16_t* column = colsum + static_cast<std::ptrdiff_t>(xp + r + 1) * dp;
+    const uint16_t* leaving = colsum + static_cast<std::ptrdiff_t>(std::max(xp - r, 0)) * dp;
+    const int first_delta = kBorder ? g.first_vector(xp + r) - vb : 0;
+    SVNAV_UNROLL
+    for (int v = 0; v < NB; ++v) {
+      if (kBorder && v < first_delta) continue;
+      const int o = v * n;
+      const auto an = hn::Abs(hn::Sub(ln, hn::PromoteTo(di, hn::LoadU(d8, right_new + xp + o))));
+      const auto ao = hn::Abs(hn::Sub(lo, hn::PromoteTo(di, hn::LoadU(d8, right_old + xp + o))));
+      const auto cn = hn::Add(hn::Load(du, column + o), hn::BitCast(du, hn::Sub(an, ao)));
+      hn::Store(cn, du, column + o);
+      sums[v] = hn::Add(sums[v], hn::Sub(cn, hn::Load(du, leaving + o)));
+    }
+  };
+  auto vx = hn::Zero(du);
+  const auto one = hn::Set(du, uint16_t{1});
+  auto pixel = [&](int x, auto border) SVNAV_LAMBDA_INLINE {
+    constexpr bool kBorder = decltype(border)::value;
+    slide_to(x + r, border);
+    uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+    const int first = kBorder ? g.first_vector(x) - vb : 0;
+    const int lo = kBorder ? g.lane_lo(x) : 0, hi = kBorder ? g.lane_hi(x) : dp;
+    auto vmin = entered_max;
+    SVNAV_UNROLL
+    for (int v = 0; v < NB; ++v) {
+      if (kBorder && v < first) {
+        hn::Store(vmax, du, pc + v * n);  // no candidate (see MatchShifted)
+        continue;
+      }
+      auto m = sums[v];
+      if (kBorder) {
+        if (v == first || hi < dp) m = hn::Or(m, Penalty(du, vb + v, n, lo, hi));
+      } else if (vb + v == 0) {
+        m = hn::Or(m, pad_penalty);
+      }
+      hn::Store(m, du, pc + v * n);
+      m = Decide::Enter(m);
+      vmin = Decide::Min(vmin, m);
+      if (use_lr) {
+        const auto cost_in =
+            ShiftDownOneLane(du, right_cost[v], v + 1 < NB ? right_cost[v + 1] : entered_max);
+        const auto best_in =
+            ShiftDownOneLane(du, right_best[v], v + 1 < NB ? right_best[v + 1] : hn::Zero(du));
+        right_cost[v] = Decide::Min(m, cost_in);
+        right_best[v] = hn::IfThenElse(Decide::LessEqual(m, cost_in), vx, best_in);
+      }
+    }
+    block_min[static_cast<std::ptrdiff_t>(x) * bstride] =
+        static_cast<uint16_t>(Decide::Reduce(vmin));
+    if (use_lr) {
+      // Lane 0 is final for this block; the other lanes are overwritten by later pixels.
+      hn::StoreU(right_cost[0], du, exit_cost + x);
+      hn::StoreU(right_best[0], du, exit_best + x);
+    }
+    vx = hn::Add(vx, one);
+  };
+  for (int xp = -r; xp < r; ++xp) slide_to(xp, std::true_type());
+  for (int x = 0; x < x_in0; ++x) pixel(x, std::true_type());
+  for (int x = x_in0; x < x_in1; ++x) pixel(x, std::false_type());
+  for (int x = x_in1; x < w; ++x) pixel(x, std::true_type());
+  if (!use_lr) return;
+  SVNAV_UNROLL
+  for (int v = 0; v < NB; ++v) {
+    hn::StoreU(right_cost[v], du, exit_cost + (w - 1) + v * n);
+    hn::StoreU(right_best[v], du, exit_best + (w - 1) + v * n);
+  }
+  // Merge exits [0, w - 1 + NB * n) into the row's right columns from vb * n on.
+  const int count = w - 1 + NB * n;
+  uint16_t* HWY_RESTRICT merged_cost = j.right_cost + vb * n;
+  uint16_t* HWY_RESTRICT merged_best = j.merged_best + vb * n;
+  int c = 0;
+  for (; c + n <= count; c += n) {
+    const auto e = hn::LoadU(du, exit_cost + c);
+    const auto old = hn::LoadU(du, merged_cost + c);
+    const auto keep = Decide::LessEqual(old, e);
+    hn::StoreU(hn::IfThenElse(keep, old, e), du, merged_cost + c);
+    hn::StoreU(hn::IfThenElse(keep, hn::LoadU(du, merged_best + c), hn::LoadU(du, exit_best + c)),
+               du, merged_best + c);
+  }
+  const int flip = Decide::kFlip ? 0x8000 : 0;
+  for (; c < count; ++c) {
+    if ((exit_cost[c] ^ flip) < (merged_cost[c] ^ flip)) {
+      merged_cost[c] = exit_cost[c];
+      merged_best[c] = exit_best[c];
+    }
+  }
+}
+
+// SweepBlock<nb> for a block of nb <= NB vectors.
+template <int NB>
+HWY_INLINE void SweepBlockOf(int nb, const MatchJob& j, const MatchGeometry& g, int y, int bi,
+                             int x_in0, int x_in1, int bstride) {
+  if constexpr (NB > 1) {
+    if (nb < NB) return SweepBlockOf<NB - 1>(nb, j, g, y, bi, x_in0, x_in1, bstride);
+  }
+  SweepBlock<NB>(j, g, y, bi, x_in0, x_in1, bstride);
+}
+
+// FinishPixel's results for pixel x from the block minima (see above); nv vectors in nblocks
+// blocks (at most 64).
+HWY_INLINE void FinishBlocks(const MatchJob& j, int nv, int dp, int nblocks, int bstride, int x) {
+  const DU16 du;
+  const int n = static_cast<int>(hn::Lanes(du));
+  const uint16_t* HWY_RESTRICT bm = j.block_min + static_cast<std::ptrdiff_t>(x) * bstride;
+  const uint16_t* HWY_RESTRICT pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+  auto vmin = Decide::Enter(hn::Load(du, bm));
+  for (int k = n; k < bstride; k += n)
+    vmin = Decide::Min(vmin, Decide::Enter(hn::Load(du, bm + k)));
+  const int cost = Decide::Reduce(vmin);
+  const auto vcost = Decide::Set(cost);
+  const int thresh = UniquenessThreshold(cost, j.uniqueness_ratio);
+  const auto vt = Decide::Set(thresh);
+  const bool use_unique = j.uniqueness_ratio > 0;
+  uint64_t equal = 0, within = 0;
+  for (int k = 0; k < bstride; k += n) {
+    const auto m = Decide::Enter(hn::Load(du, bm + k));
+    equal |= MaskBits(du, hn::Eq(m, vcost)) << k;
+    if (use_unique) within |= MaskBits(du, Decide::LessEqual(m, vt)) << k;
+  }
+  // Lanes of the block-minimum padding hold kMaxCost: not blocks.
+  const uint64_t blocks = nblocks >= 64 ? ~uint64_t{0} : (uint64_t{1} << nblocks) - 1;
+  equal &= blocks;
+  within &= blocks;
+  auto block_vectors = [&](int b) { return std::min(kBlockVectors, nv - b * kBlockVectors); };
+  auto m = [&](int v) { return Decide::Enter(hn::Load(du, pc + v * n)); };
+  const int b = static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(equal));
+  uint64_t bits = 0;
+  SVNAV_UNROLL
+  for (int v = 0; v < kBlockVectors; ++v) {
+    if (v < block_vectors(b)) {
+      bits |= MaskBits(du, hn::Eq(m(b * kBlockVectors + v), vcost)) << (v * n);
+    }
+  }
+  const int best =
+      b * kBlockVectors * n + static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(bits));
+  int count = 0;
+  while (within != 0) {
+    const int bb = static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(within));
+    within &= within - 1;
+    SVNAV_UNROLL
+    for (int v = 0; v < kBlockVectors; ++v) {
+      if (v < block_vectors(bb)) {
+        count +=
+            static_cast<int>(hn::CountTrue(du, Decide::LessEqual(m(bb * kBlockVectors + v), vt)));
+      }
+    }
+  }
+  j.left_lane[x] = static_cast<int16_t>(best);
+  j.row_cost[x] = static_cast<uint16_t>(cost);
+  j.row_count[x] = static_cast<uint16_t>(count);
+  j.row_thresh[x] = static_cast<uint16_t>(thresh);
+}
+
+// NV > 0: nv = NV, so that the per-pixel loops over the vectors unroll; 0: any count.
+template <int NV>
+void MatchBlocked(const MatchJob& j) {
+  const DU16 du;
+  const hn::RebindToSigned<DU16> di;
+  const MatchGeometry g(j);
+  const int n = g.n, dp = g.dp, nv = NV > 0 ? NV : g.nv, w = g.w, r = g.r;
+  const bool use_lr = j.lr_max_diff >= 0;
+  const int x_in0 = clamp_int(-g.x_offset - g.pad_lanes, 0, w);
+  const int x_in1 = clamp_int(w - g.x_offset - dp + 1, x_in0, w);
+  const auto entered_max = Decide::Enter(hn::Set(du, static_cast<uint16_t>(kMaxCost)));
+  const int nblocks = (nv + kBlockVectors - 1) / kBlockVectors;
+  const int bstride = BlockStride(nblocks, n);
+  std::fill(j.block_min, j.block_min + static_cast<std::ptrdiff_t>(w) * bstride,
+            static_cast<uint16_t>(kMaxCost));
+  InitColumnSums(j, g);
+  for (int y = j.y0; y < j.y1; ++y) {
+    SlideTexture(j, g, y);
+    if (use_lr) {
+      std::fill(j.right_cost, j.right_cost + w + dp, hn::GetLane(entered_max));
+      std::fill(j.merged_best, j.merged_best + w + dp, uint16_t{0});
+    }
+    // The left pixels entering and leaving the window, broadcast.
+    const uint8_t* lnew = j.left + (y + r) * j.stride;
+    const uint8_t* lold = j.left + (y - r - 1) * j.stride;
+    int16_t* bnew = j.left_bcast + (r + 1) * n;
+    int16_t* bold = bnew + (w + 2 * r + 1) * n;
+    for (int xp = -r; xp <= w - 1 + r; ++xp) {
+      hn::Store(hn::Set(di, static_cast<int16_t>(lnew[xp])), di, bnew + (xp + r + 1) * n);
+      hn::Store(hn::Set(di, static_cast<int16_t>(lold[xp])), di, bold + (xp + r + 1) * n);
+    }
+    for (int bi = 0; bi < nblocks; ++bi) {
+      SweepBlockOf<kBlockVectors>(std::min(kBlockVectors, nv - bi * kBlockVectors), j, g, y, bi,
+                                  x_in0, x_in1, bstride);
+    }
+    if (nblocks <= 64) {
+      for (int x = 0; x < w; ++x) FinishBlocks(j, nv, dp, nblocks, bstride, x);
+    } else {
+      for (int x = 0; x < w; ++x) {
+        const uint16_t* pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+        auto vmin = Decide::Enter(hn::Load(du, pc));
+        for (int v = 1; v < nv; ++v) {
+          vmin = Decide::Min(vmin, Decide::Enter(hn::Load(du, pc + v * n)));
+        }
+        FinishPixel(j, nv, dp, x, Decide::Reduce(vmin));
+      }
+    }
+    if (use_lr) {
+      // right_lane[c] = the lane of right column c + x_offset's best = c - its left column.
+      for (int c = 0; c < w + dp; ++c) {
+        j.right_lane[c] = static_cast<uint16_t>(c - j.merged_best[c]);
+      }
+    }
+    FinishRow(j, g, y);
+  }
+}
 #endif  // SVNAV_FIXED_MATCH
 
 // Path of the scalable (SVE, RVV) and one-lane targets: the window sums and the right image's
@@ -769,6 +1040,11 @@ template <int... Counts>
 bool MatchShiftedIfOneOf(const MatchJob& j, int nv) {
   return ((nv == Counts && (MatchShifted<Counts>(j), true)) || ...);
 }
+// The same for MatchBlocked<NV>.
+template <int... Counts>
+bool MatchBlockedIfOneOf(const MatchJob& j, int nv) {
+  return ((nv == Counts && (MatchBlocked<Counts>(j), true)) || ...);
+}
 #endif
 
 void Match(const MatchJob& j) {
@@ -776,15 +1052,28 @@ void Match(const MatchJob& j) {
   // Register arrays for the common counts. AVX-512 (32 registers) spills nothing up to 8 vectors
   // (256 disparities). Beyond the register file the compiler's spills of a local array still beat
   // state in the job's scratch, which every store through the row pointers may alias (AVX2 at
-  // the drive's 176 disparities, 11 vectors: about 20 % faster; SSE's 22 vectors: about 5 %).
-  // Other counts keep the state in scratch.
+  // the drive's 176 disparities, 11 vectors: about 20 % faster than scratch). With 128-bit
+  // vectors beyond 8 (64 disparities) the disparity-blocked path is faster on SSE4 (176
+  // disparities, CPU time against StereoBM's in the same run, runs alternating between the two
+  // paths: 1.06-1.07x against 0.92-0.98x); it is not on AVX2 (its per-block reductions and
+  // right-column merges cost as much as the spills they save: 1.5x either way at 176, 1.3x
+  // against 2.3x at 64) nor on SSSE3 (no PHMINPOSUW for the block minima: 0.70x against 0.74x).
+  // NEON takes the SSE4 choice (32 registers, but 22 vectors at 176 disparities).
   constexpr int kLanes = static_cast<int>(hn::MaxLanes(DU16()));
   const int nv = j.padded_disparities / kLanes;
+  constexpr bool kBlocked = kLanes == 8 && HWY_TARGET != HWY_SSSE3;
+  if constexpr (kBlocked) {
+    if (nv > 8) {
+      if (MatchBlockedIfOneOf<11, 12, 16, 22, 24, 32>(j, nv)) return;
+      MatchBlocked<0>(j);
+      return;
+    }
+  }
   if (MatchShiftedIfOneOf<1, 2, 3, 4, 5, 6, 7, 8>(j, nv)) return;
   if constexpr (kLanes == 16) {  // AVX2: 176, 192 and 256 disparities
     if (MatchShiftedIfOneOf<11, 12, 16>(j, nv)) return;
   }
-  if constexpr (kLanes == 8) {  // SSE: 88, 96, 128, 176 and 192 disparities
+  if constexpr (kLanes == 8 && !kBlocked) {  // SSSE3: 88, 96, 128, 176 and 192 disparities
     if (MatchShiftedIfOneOf<11, 12, 16, 22, 24>(j, nv)) return;
   }
   MatchShifted<0>(j);
@@ -944,6 +1233,11 @@ void for_each_scratch(MatchJob& job, F f) {
   f(job.texture_sum, w);  // u16
   f(job.neighbours, w);
   f(job.right_at, w);
+  f(job.exit_cost, w + dp + 64);
+  f(job.exit_best, w + dp + 64);
+  f(job.merged_best, w + dp);
+  f(job.block_min, w * (dp / 16 + 64));    // blocks of >= 16 lanes, rounded up to a vector
+  f(job.left_bcast, 2 * (cols + 1) * 32);  // 32: the most lanes of a blocked target
 }
 
 // Pieces start on 64-element (128-byte) boundaries.

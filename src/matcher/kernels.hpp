@@ -73,6 +73,11 @@ struct MatchJob {
   uint16_t* texture_sum = nullptr;      ///< width: window texture sums of the row
   uint32_t* neighbours = nullptr;       ///< width: costs next to the best (+1 | -1 << 16)
   uint16_t* right_at = nullptr;         ///< width: right image's best lane at each pixel's match
+  uint16_t* exit_cost = nullptr;        ///< width + Dp + 64: a block's finished right columns
+  uint16_t* exit_best = nullptr;        ///< width + Dp + 64: their best left columns
+  uint16_t* merged_best = nullptr;      ///< width + Dp: best left column per right column
+  uint16_t* block_min = nullptr;        ///< width * (Dp / 16 + 64): cost minimum per block
+  int16_t* left_bcast = nullptr;        ///< 2 (width + 2 radius + 2) * 32: left pixels broadcast
   int16_t* disparity = nullptr;         ///< output map row 0 (rows y0..y1-1 are written), 1/16 px
   std::ptrdiff_t disparity_stride = 0;  ///< elements
 };
