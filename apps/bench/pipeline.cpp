@@ -2,9 +2,12 @@
 // decide) on VGA stereo pairs rendered by the simulator, 1 thread by default.
 #include <nlohmann/json.hpp>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <ctime>
 #include <iostream>
 #include <memory>
@@ -34,6 +37,7 @@ struct PipelineOptions {
   bool ideal = false;
   std::string simd;  // "" = best this CPU supports
   uint64_t seed = 1;
+  bool all_simd = false;
 };
 
 double thread_cpu_ms() {
@@ -52,6 +56,62 @@ double quantile_of(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+double wall_ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// --all-simd: the decision latency on every SIMD target (the portable fallback excepted) and
+/// cv::StereoBM alone on the same rectified grey pairs with the same matcher parameters, frame
+/// by frame in the same loop; prints a Markdown table.
+int run_all_simd(const PipelineOptions& o, const StereoRig& rig, PerceptionParams pp,
+                 const std::vector<StereoFrame>& scenes) {
+  std::vector<std::string> targets;
+  for (const std::string& t : available_simd_targets()) {
+    if (t != "SCALAR" && t != "EMU128") targets.push_back(t);
+  }
+  std::vector<std::unique_ptr<Perception>> perceptions;
+  for (const std::string& t : targets) {
+    pp.matcher.simd_target = t;
+    pp.rectifier.simd_target = t;
+    perceptions.push_back(std::make_unique<Perception>(rig, pp));
+  }
+  cv::Ptr<cv::StereoBM> bm = make_opencv_stereo_bm(pp.matcher);
+  std::vector<std::vector<double>> total(targets.size()), cpu(targets.size());
+  std::vector<double> bm_wall, bm_cpu;
+  SensorSnapshot s;
+  cv::Mat bm_out;
+  for (int i = 0; i < o.warmup + o.frames; ++i) {
+    const StereoFrame& f = scenes[static_cast<std::size_t>(i) % scenes.size()];
+    s.stamp_ns = static_cast<int64_t>(i) * 100'000'000;
+    for (std::size_t k = 0; k < targets.size(); ++k) {
+      const double cpu0 = thread_cpu_ms();
+      perceptions[k]->process(f, s);
+      const double cpu_ms = thread_cpu_ms() - cpu0;
+      if (i < o.warmup) continue;
+      total[k].push_back(perceptions[k]->timings().total_ms);
+      cpu[k].push_back(cpu_ms);
+    }
+    const StereoFrame& grey = perceptions[0]->rectified_grey();
+    const double cpu0 = thread_cpu_ms();
+    const auto t0 = std::chrono::steady_clock::now();
+    bm->compute(grey.left, grey.right, bm_out);
+    if (i < o.warmup) continue;
+    bm_wall.push_back(wall_ms_since(t0));
+    bm_cpu.push_back(thread_cpu_ms() - cpu0);
+  }
+  const double bm_ms = median_of(bm_wall), bm_cpu_ms = median_of(bm_cpu);
+  std::printf(
+      "| simd | median_ms | cpu_median_ms | opencv_bm_alone_ms | opencv_bm_alone_cpu_ms | "
+      "median / bm | cpu / bm |\n|---|---|---|---|---|---|---|\n");
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    const double m = median_of(total[k]), c = median_of(cpu[k]);
+    std::printf("| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", targets[k].c_str(), m, c,
+                bm_ms, bm_cpu_ms, m / bm_ms, c / bm_cpu_ms);
+  }
+  std::fflush(stdout);
+  return 0;
 }
 
 int run_pipeline(const PipelineOptions& o) {
@@ -96,6 +156,7 @@ int run_pipeline(const PipelineOptions& o) {
   pp.matcher.window = o.window;
   pp.matcher.simd_target = o.simd;  // validated by Perception: unknown names throw
   pp.rectifier.simd_target = o.simd;
+  if (o.all_simd) return run_all_simd(o, sim.rig(), pp, scenes);
   Perception perception(sim.rig(), pp);
   SensorSnapshot s;
   std::vector<double> total, rectify, match, segment, decide, cpu;
@@ -176,6 +237,11 @@ Runner add_pipeline(CLI::App& root) {
                   "the best this CPU supports)")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Scene seed")->capture_default_str();
+  cmd->add_flag(
+      "--all-simd", o->all_simd,
+      "Instead of the JSON line, print a Markdown table: the latency on every SIMD target "
+      "this CPU supports, and cv::StereoBM alone on the same rectified pairs and matcher "
+      "parameters, frame by frame in the same loop (--simd is ignored)");
   return [o] { return run_pipeline(*o); };
 }
 

@@ -286,10 +286,94 @@ struct StereoArgs {
   MatchOptions match;
   int repeat = 31;
   bool sgbm = false;
+  int sgbm_block = 3;
+  std::string sgbm_mode = "sgbm";
+  bool bm_border = false;
+  bool all_simd = false;
 };
+
+/// OpenCV's StereoSGBM as its own sample (samples/cpp/stereo_match.cpp) configures it: block
+/// size 3 by default, P1 = 8 * cn * block^2, P2 = 32 * cn * block^2 (cn = 1: grey), prefilter
+/// cap 63, uniqueness 10, speckle window 100 and range 32, disp12MaxDiff 1; the disparity range
+/// is the benchmark's. Not svnav's parameters: SGBM's smoothness terms want small blocks.
+cv::Ptr<cv::StereoSGBM> make_fair_sgbm(const MatcherParams& p, int block, const std::string& mode) {
+  const int modes[] = {cv::StereoSGBM::MODE_SGBM, cv::StereoSGBM::MODE_HH,
+                       cv::StereoSGBM::MODE_SGBM_3WAY, cv::StereoSGBM::MODE_HH4};
+  const char* names[] = {"sgbm", "hh", "3way", "hh4"};
+  int m = -1;
+  for (int i = 0; i < 4; ++i) {
+    if (mode == names[i]) m = modes[i];
+  }
+  require(m >= 0, "--sgbm-mode must be sgbm, hh, 3way or hh4, got '" + mode + "'");
+  require(block >= 1 && block % 2 == 1, "--sgbm-block must be odd and >= 1");
+  require(p.num_disparities % 16 == 0, "--sgbm needs --num-disparities a multiple of 16");
+  return cv::StereoSGBM::create(p.min_disparity, p.num_disparities, block, 8 * block * block,
+                                32 * block * block, 1, 63, 10, 100, 32, m);
+}
+
+/// OpenCV's raw CV_16S output with kInvalidDisparity16 where OpenCV marks no match
+/// ((min_disparity - 1) * 16).
+cv::Mat opencv_to_svnav(const cv::Mat& raw, int min_disparity) {
+  cv::Mat out = raw.clone();
+  const int lowest = min_disparity * kDisparityScale;
+  out.setTo(kInvalidDisparity16, raw < lowest);
+  return out;
+}
+
+/// svnav's map with StereoBM's left border: the columns x < min_disparity + num_disparities - 1,
+/// which StereoBM leaves invalid (it searches only pixels whose whole range fits), invalidated.
+cv::Mat with_bm_border(const cv::Mat& disparity_px16, const MatcherParams& p) {
+  cv::Mat out = disparity_px16.clone();
+  const int border = std::min(out.cols, std::max(0, p.min_disparity + p.num_disparities - 1));
+  if (border > 0) out.colRange(0, border).setTo(kInvalidDisparity16);
+  return out;
+}
+
+/// --all-simd: svnav on every SIMD target compiled in and supported here (the portable fallback
+/// excepted) and cv::StereoBM, all in the same interleaved rounds, at 64 disparities with a 9x9
+/// window and at 176 with 7x7 (svnav-drive's); prints a Markdown table.
+int run_all_simd(const StereoArgs& a, const Pair& pair) {
+  std::vector<std::string> targets;
+  for (const std::string& t : available_simd_targets()) {
+    if (t != "SCALAR" && t != "EMU128") targets.push_back(t);
+  }
+  std::cout << "| disparities | window | simd | svnav_ms | opencv_bm_ms | speed_ratio | "
+               "svnav_cpu_ms | opencv_bm_cpu_ms | cpu_speed_ratio |\n"
+               "|---|---|---|---|---|---|---|---|---|\n";
+  const int settings[2][2] = {{64, 9}, {176, 7}};
+  for (const auto& setting : settings) {
+    MatchOptions m = a.match;
+    m.params.num_disparities = setting[0];
+    m.params.window = setting[1];
+    std::vector<std::unique_ptr<BlockMatcher>> matchers;
+    std::vector<cv::Mat> maps(targets.size() + 1);
+    std::vector<std::function<void()>> fns;
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+      MatcherParams p = m.resolved(MatcherBackend::kSvnav);
+      p.simd_target = targets[i];
+      matchers.push_back(std::make_unique<BlockMatcher>(p));
+      fns.emplace_back([&, i] { matchers[i]->compute(pair.left, pair.right, maps[i]); });
+    }
+    cv::Ptr<cv::StereoBM> bm = make_opencv_stereo_bm(m.resolved(MatcherBackend::kOpenCvBM));
+    fns.emplace_back([&] { bm->compute(pair.left, pair.right, maps.back()); });
+    const std::vector<Elapsed> ms = time_interleaved(fns, a.repeat);
+    const Elapsed& cv_ms = ms.back();
+    char line[256];
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+      std::snprintf(line, sizeof line, "| %d | %d | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |",
+                    setting[0], setting[1], targets[i].c_str(), ms[i].wall_ms, cv_ms.wall_ms,
+                    cv_ms.wall_ms / ms[i].wall_ms, ms[i].cpu_ms, cv_ms.cpu_ms,
+                    cv_ms.cpu_ms / ms[i].cpu_ms);
+      std::cout << line << "\n";
+    }
+  }
+  std::cout << std::flush;
+  return 0;
+}
 
 int run_stereo(const StereoArgs& a) {
   const Pair pair = load_pair(a.left, a.right, a.size);
+  if (a.all_simd) return run_all_simd(a, pair);
   const MatcherParams svnav_params = a.match.resolved(MatcherBackend::kSvnav);
   const MatcherParams bm_params = a.match.resolved(MatcherBackend::kOpenCvBM);
   svnav_params.validate();
@@ -326,21 +410,21 @@ int run_stereo(const StereoArgs& a) {
   if (!a.gt.empty()) {
     const cv::Mat original = read_image(a.left, cv::IMREAD_GRAYSCALE);
     gt = load_ground_truth(a.gt, a.gt_scale, original.size(), pair.left.size());
-    score(d_svnav, gt).add_to(j);
+    score(a.bm_border ? with_bm_border(d_svnav, svnav_params) : d_svnav, gt).add_to(j);
     JsonLine bm;
     score(d_bm, gt).add_to(bm);
     j.add("opencv_bm", bm);
   }
   if (a.sgbm) {
-    BlockMatcher sgbm(a.match.resolved(MatcherBackend::kOpenCvSGBM));
+    cv::Ptr<cv::StereoSGBM> sgbm = make_fair_sgbm(svnav_params, a.sgbm_block, a.sgbm_mode);
     cv::Mat d_sgbm;
     JsonLine s;
     s.add("ms",
-          time_interleaved({[&] { sgbm.compute(pair.left, pair.right, d_sgbm); }},
+          time_interleaved({[&] { sgbm->compute(pair.left, pair.right, d_sgbm); }},
                            std::max(1, a.repeat / 5))[0]
               .wall_ms,
           3);
-    if (!gt.empty()) score(d_sgbm, gt).add_to(s);
+    if (!gt.empty()) score(opencv_to_svnav(d_sgbm, svnav_params.min_disparity), gt).add_to(s);
     j.add("opencv_sgbm", s);
   }
   std::cout << j.str() << std::endl;
@@ -438,7 +522,22 @@ Runner add_stereo(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
   sub->add_flag("--sgbm", args->sgbm,
-                "Also run OpenCV StereoSGBM, key opencv_sgbm (off by default)");
+                "Also run OpenCV StereoSGBM, key opencv_sgbm (off by default), configured as "
+                "OpenCV's stereo_match sample does (P1 = 8 block^2, P2 = 32 block^2, prefilter "
+                "cap 63, uniqueness 10, speckle 100/32, disp12MaxDiff 1) over the same range");
+  sub->add_option("--sgbm-block", args->sgbm_block, "StereoSGBM block size (px, odd)")
+      ->capture_default_str();
+  sub->add_option("--sgbm-mode", args->sgbm_mode, "StereoSGBM mode: sgbm, hh, 3way or hh4")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"sgbm", "hh", "3way", "hh4"}));
+  sub->add_flag("--bm-border", args->bm_border,
+                "Score svnav's map with StereoBM's invalid left border (the first min_disparity + "
+                "num_disparities - 1 columns dropped), to separate the border policy from the "
+                "matching (off by default)");
+  sub->add_flag("--all-simd", args->all_simd,
+                "Instead of the JSON line, print a Markdown table: svnav on every SIMD target this "
+                "CPU supports and StereoBM, timed in the same rounds, at 64 disparities with a 9x9 "
+                "window and at 176 with 7x7 (svnav-drive's); the other matcher options apply");
   return [args] { return run_stereo(*args); };
 }
 
