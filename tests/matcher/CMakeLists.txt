@@ -58,6 +58,11 @@ if(TARGET svnav-bench)
   set_tests_properties("matcher/svnav-bench stereo --all-simd prints a row per target and setting"
     PROPERTIES LABELS "apps;unit"
     PASS_REGULAR_EXPRESSION "^\\| disparities \\| window \\| simd \\|.*\\| 64 \\| 9 \\| [A-Z0-9_]+ \\| ${_number} \\|.*\\| 176 \\| 7 \\| [A-Z0-9_]+ \\| ${_number} \\|")
+  add_test(NAME "matcher/svnav-bench pipeline --all-simd prints a row per target"
+           COMMAND ${_bench} pipeline --all-simd --frames 2 --scenes 2 --warmup 0)
+  set_tests_properties("matcher/svnav-bench pipeline --all-simd prints a row per target"
+    PROPERTIES LABELS "apps;unit"
+    PASS_REGULAR_EXPRESSION "^\\| simd \\| median_ms \\|.*\\| [A-Z0-9_]+ \\| ${_number} \\| ${_number} \\| ${_number} \\| ${_number} \\| ${_number} \\| ${_number} \\|")
   foreach(bad
       "missing image|stereo --left nowhere.png --right nowhere.png|cannot read image 'nowhere.png'"
       "bad resize|stereo;${_aloe};--resize;640by480|--resize must look like 640x480"
