@@ -718,8 +718,10 @@ void MatchShifted(const MatchJob& j) {
 // The left pixels' broadcasts are computed once per row (left_bcast) and read as memory
 // operands by every block. The column sums keep their layout (dp lanes per column); a block
 // reads its slice of each column and the hardware prefetcher follows the stride.
-// Two vectors: 6 state vectors and the temporaries fit SSE's 16 registers.
-constexpr int kBlockVectors = 2;
+// Three vectors (24 disparities per sweep): 9 state vectors and the temporaries about fill SSE's
+// 16 registers. Measured at 176 disparities on SSE4 (CPU time against StereoBM's, three runs
+// each): 2 vectors 1.01-1.02x, 3 vectors 1.07-1.08x, 4 vectors 1.00-1.09x.
+constexpr int kBlockVectors = 3;
 
 // Block minima per pixel: lanes rounded up to whole vectors, the rest kMaxCost.
 HWY_INLINE int BlockStride(int nblocks, int n) {
@@ -1055,9 +1057,10 @@ void Match(const MatchJob& j) {
   // the drive's 176 disparities, 11 vectors: about 20 % faster than scratch). With 128-bit
   // vectors beyond 8 (64 disparities) the disparity-blocked path is faster on SSE4 (176
   // disparities, CPU time against StereoBM's in the same run, runs alternating between the two
-  // paths: 1.06-1.07x against 0.92-0.98x); it is not on AVX2 (its per-block reductions and
+  // paths: 1.07-1.08x against 0.92-0.98x); it is not on AVX2 (its per-block reductions and
   // right-column merges cost as much as the spills they save: 1.5x either way at 176, 1.3x
-  // against 2.3x at 64) nor on SSSE3 (no PHMINPOSUW for the block minima: 0.70x against 0.74x).
+  // against 2.3x at 64) nor on SSSE3 (no PHMINPOSUW for the block minima: 0.70x against 0.74x),
+  // nor on SSE4 up to 64 disparities (1.28x against 1.42x).
   // NEON takes the SSE4 choice (32 registers, but 22 vectors at 176 disparities).
   constexpr int kLanes = static_cast<int>(hn::MaxLanes(DU16()));
   const int nv = j.padded_disparities / kLanes;
