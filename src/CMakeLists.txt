@@ -10,7 +10,7 @@ target_link_libraries(svnav
   PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 
 set(SVNAV_CORE_MODULES calibration matcher link segmenter navigation odometry runlog camera map2d
-                       drive)
+                       drive planning)
 foreach(module ${SVNAV_CORE_MODULES})
   include(${CMAKE_CURRENT_SOURCE_DIR}/${module}/module.cmake)
 endforeach()

@@ -11,6 +11,7 @@
 #include "svnav/matcher.hpp"
 #include "svnav/navigation.hpp"
 #include "svnav/odometry.hpp"
+#include "svnav/planning.hpp"
 #include "svnav/protocol.h"
 #include "svnav/rectify.hpp"
 #include "svnav/runlog.hpp"

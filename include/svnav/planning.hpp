@@ -1,0 +1,541 @@
+// Planning: going somewhere on the map the rover builds while it drives.
+//
+//  - PlanningMap: an online OccupancyGrid (map2d.hpp: the same sonar cone and stereo point-layer
+//    models svnav-reconstruct uses) classified into free / unknown / occupied cells and inflated
+//    by the rover's radius plus a margin. Only the window a reading can have touched is
+//    reclassified and re-inflated (cheap re-inflation, docs/planning.md).
+//  - GridPlanner: A* on the 8-connected PlanningGrid. Unknown cells are traversable but cost
+//    more (optimistic planning); occupied and inflated cells are not. It proves a goal
+//    unreachable with a status (outside the map, inside an obstacle, enclosed), never loops.
+//  - PathFollower: turns a path into the navigation policy's Decision (Action + target heading,
+//    navigation.hpp) with the policy's reactive decision as an input that always wins.
+//  - RecoveryBehaviour: back off, rotate, replan, with counts.
+//  - Frontiers (find_frontiers / nearest_frontier) for exploration.
+//  - TopologicalMap (build_topology): places (rooms, junctions, corners, corridor ends) and the
+//    corridors between them from the skeleton of the inflated free space, with JSON I/O.
+//  - GoalNavigator: the above composed for one goal (plan, replan on a blocked path, follow,
+//    recover), the piece a drive loop calls once per decision.
+//
+// Cells follow the grid layout of map2d.hpp (row = y index, row 0 at the lowest y). World frame
+// = the odometry's. Nothing here knows about apps, the simulator or ground truth.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <Eigen/Core>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "svnav/geometry.hpp"
+#include "svnav/map2d.hpp"
+#include "svnav/navigation.hpp"
+
+namespace svnav {
+
+// ---------------------------------------------------------------------------------------------
+// Planning grid
+
+/// A classified, inflated grid the planner searches. cells holds one of the k* values.
+struct PlanningGrid {
+  static constexpr uint8_t kFree = 0;      ///< observed free, traversable
+  static constexpr uint8_t kUnknown = 1;   ///< never observed (or undecided), traversable at a cost
+  static constexpr uint8_t kInflated = 2;  ///< within the inflation radius of an obstacle: blocked
+  static constexpr uint8_t kOccupied = 3;  ///< an obstacle cell: blocked
+
+  cv::Mat cells;               ///< CV_8UC1 of k* values; row = y index, col = x index
+  double resolution_m = 0.05;  ///< cell size, metres
+  Eigen::Vector2d origin_m = Eigen::Vector2d::Zero();  ///< corner (min x, min y) of cell (0, 0)
+
+  int rows() const { return cells.rows; }
+  int cols() const { return cells.cols; }
+  /// The cell containing a world point as (x = col, y = row), or nullopt outside the grid.
+  std::optional<cv::Point> cell_at(const Eigen::Vector2d& p_m) const;
+  /// World position of a cell's centre, metres.
+  Eigen::Vector2d cell_center(const cv::Point& cell) const;
+  bool contains(const cv::Point& cell) const {
+    return cell.x >= 0 && cell.y >= 0 && cell.x < cells.cols && cell.y < cells.rows;
+  }
+  /// Free or unknown (inside the grid).
+  bool traversable(const cv::Point& cell) const {
+    return contains(cell) && cells.at<uint8_t>(cell) <= kUnknown;
+  }
+
+  /// A grid from masks (CV_8UC1, same size, nonzero = set): `occupied` cells become kOccupied,
+  /// cells within inflation_radius_m of one (centre to centre) kInflated, other `known` cells
+  /// kFree, the rest kUnknown. Throws Error for mismatched masks or bad numbers.
+  static PlanningGrid from_masks(const cv::Mat& occupied, const cv::Mat& known, double resolution_m,
+                                 const Eigen::Vector2d& origin_m, double inflation_radius_m);
+};
+
+/// Structuring element used for inflation: a disk of radius floor(radius_m / resolution_m)
+/// cells (cells whose centres are within radius_m of the obstacle cell's centre).
+cv::Mat inflation_kernel(double radius_m, double resolution_m);
+
+/// Parameters of PlanningMap.
+struct PlanningMapParams {
+  OccupancyGridParams grid;      ///< the online occupancy grid (sonar cone + stereo point layer)
+  double robot_radius_m = 0.15;  ///< rover footprint radius, metres (> 0)
+  double inflation_margin_m = 0.07;  ///< added to robot_radius_m for inflation, metres (>= 0)
+  /// Fused log-odds (sonar + point layer) above which a cell is an obstacle; 0.62 = p 0.65.
+  double occupied_log_odds = 0.62;
+  /// Fused log-odds below which an observed cell is free (<= occupied_log_odds); between the
+  /// two an observed cell stays unknown.
+  double free_log_odds = -0.2;
+
+  /// Inflation radius, metres.
+  double inflation_radius_m() const { return robot_radius_m + inflation_margin_m; }
+  /// Throws Error naming the first field out of range (including grid.*).
+  void validate() const;
+};
+
+/// The online occupancy grid the rover builds while driving and its inflated PlanningGrid.
+/// The planning grid covers the occupancy grid plus the region set with require_region() (e.g.
+/// a box around start and goal), on the same lattice; cells outside the occupancy grid are
+/// unknown. After each update only the window the update can have touched (each sonar cone's
+/// reach, the point frame's bounding box) grown by the inflation radius is reclassified and
+/// re-dilated (reading obstacles up to twice the radius out); a grid growth rebuilds everything.
+/// Allocation-free between growths.
+class PlanningMap {
+ public:
+  /// Throws Error for invalid params.
+  explicit PlanningMap(const PlanningMapParams& params = {});
+
+  /// One reading per sonar (map2d's order, metres; <= 0 or NaN = no echo) at T_world_robot.
+  void update_sonar(const Pose2D& T_world_robot, const std::array<double, 3>& ranges_m);
+  /// One frame of the stereo obstacle layer (world points, metres, z up from the floor).
+  void update_points(const std::vector<Eigen::Vector3f>& points_world_m);
+  /// Makes the planning grid cover [min_m, max_m] too (e.g. start and goal with a margin).
+  void require_region(const Eigen::Vector2d& min_m, const Eigen::Vector2d& max_m);
+
+  /// The inflated grid for the planner (valid until the next update).
+  const PlanningGrid& grid() const { return planning_; }
+  const OccupancyGrid& occupancy() const { return occupancy_; }
+  const PlanningMapParams& params() const { return params_; }
+  /// Incremented whenever a planning cell changes class.
+  uint64_t version() const { return version_; }
+  /// Bounding box (x = col, y = row, planning-grid cells) of the cells whose class changed in
+  /// the last update; empty when none.
+  const cv::Rect& last_changed() const { return changed_; }
+
+ private:
+  void sync_extent();
+  void refresh(const cv::Rect& touched_planning_cells);
+  cv::Rect window_around(double min_x, double min_y, double max_x, double max_y) const;
+
+  PlanningMapParams params_;
+  OccupancyGrid occupancy_;
+  PlanningGrid planning_;
+  Eigen::Vector2d region_min_m_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d region_max_m_ = Eigen::Vector2d::Zero();
+  bool has_region_ = false;
+  cv::Point offset_cells_{0, 0};  ///< occupancy cell (0, 0) in planning cells
+  cv::Mat kernel_;
+  cv::Mat occupied_scratch_, dilated_scratch_, class_scratch_;
+  int occ_rows_ = -1, occ_cols_ = -1;
+  Eigen::Vector2d occ_origin_m_ = Eigen::Vector2d::Zero();
+  uint64_t version_ = 0;
+  cv::Rect changed_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Global planner
+
+/// Parameters of GridPlanner.
+struct PlannerParams {
+  /// Cost per metre through an unknown cell relative to a free one (>= 1): unknown space is
+  /// traversable (optimistic) but the planner prefers known free space.
+  double unknown_cost = 2.0;
+  /// A* heuristic weight in [0, 5]: 1 = optimal on the 8-connected grid, 0 = Dijkstra, > 1
+  /// faster but up to that factor longer.
+  double heuristic_weight = 1.0;
+  /// When the start cell is blocked (the rover drifted into the inflated band), the search
+  /// starts from the nearest traversable cell within this distance, metres (>= 0).
+  double start_escape_m = 0.3;
+  /// Shorten the cell path by line-of-sight shortcuts over cells no costlier than the path's
+  /// (the waypoints the follower gets); the cell path is kept as it is.
+  bool shortcut = true;
+
+  /// Throws Error naming the first field out of range.
+  void validate() const;
+};
+
+/// Outcome of a plan.
+enum class PlanStatus : uint8_t {
+  Ok,            ///< a path exists
+  StartOutside,  ///< the start is outside the grid
+  GoalOutside,   ///< the goal is outside the grid (outside the map)
+  StartBlocked,  ///< no traversable cell within start_escape_m of the start
+  GoalBlocked,   ///< the goal is inside an obstacle (no traversable cell within tolerance)
+  NoPath,        ///< every reachable cell was searched: the goal is enclosed
+};
+
+/// "ok", "start_outside", "goal_outside", "start_blocked", "goal_blocked", "no_path".
+const char* to_string(PlanStatus status);
+
+/// A planned path.
+struct Path {
+  std::vector<cv::Point> cells;              ///< 8-connected cell path, start to goal
+  std::vector<Eigen::Vector2d> waypoints_m;  ///< cell centres after shortcuts, start to goal
+  double length_m = 0.0;  ///< length of the cell path (8-connected steps), metres
+  double cost = 0.0;      ///< its cost (length weighted by cell cost), metres
+  bool empty() const { return cells.empty(); }
+};
+
+/// A plan's result.
+struct PlanResult {
+  PlanStatus status = PlanStatus::NoPath;
+  Path path;         ///< filled when status == Ok
+  int expanded = 0;  ///< cells expanded by the search
+};
+
+/// A* on the 8-connected PlanningGrid (octile heuristic, consistent, so optimal for weight 1).
+/// Keeps its buffers across calls: no allocation when the grid size does not change.
+class GridPlanner {
+ public:
+  /// Throws Error for invalid params.
+  explicit GridPlanner(const PlannerParams& params = {});
+
+  /// Plans from `start_m` to any traversable cell whose centre is within goal_tolerance_m of
+  /// `goal_m` (the goal cell itself when 0). A goal cell that is kOccupied is GoalBlocked.
+  PlanResult plan(const PlanningGrid& grid, const Eigen::Vector2d& start_m,
+                  const Eigen::Vector2d& goal_m, double goal_tolerance_m = 0.0);
+
+  /// Dijkstra from `start_m` over the traversable cells: cost to every cell, metres (CV_32FC1,
+  /// +inf when unreachable). Used for frontier selection. Throws Error when the start is outside
+  /// or blocked beyond start_escape_m.
+  const cv::Mat& cost_to_all(const PlanningGrid& grid, const Eigen::Vector2d& start_m);
+
+  /// true when a cell of `path` is no longer traversable in `grid` (an obstacle appeared on it).
+  static bool blocked(const PlanningGrid& grid, const Path& path);
+
+  const PlannerParams& params() const { return params_; }
+
+ private:
+  std::optional<cv::Point> start_cell(const PlanningGrid& grid, const Eigen::Vector2d& p) const;
+  void reset(const PlanningGrid& grid);
+  void search(const PlanningGrid& grid, int start, int goal, double tolerance_cells,
+              bool stop_at_goal, PlanResult* result);
+
+  PlannerParams params_;
+  std::vector<float> g_;
+  std::vector<int32_t> parent_;
+  std::vector<uint8_t> closed_;
+  std::vector<std::pair<float, int32_t>> heap_;
+  cv::Mat cost_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Path follower and recovery
+
+/// Parameters of PathFollower.
+struct FollowerParams {
+  double lookahead_m = 0.4;  ///< carrot distance along the path, metres (> 0)
+  /// Heading error above which the follower turns in place instead of driving, degrees, in
+  /// (0, 180). Below it it drives forward holding the bearing to the carrot.
+  double align_tolerance_deg = 25.0;
+  double goal_tolerance_m = 0.3;  ///< the goal is reached within this distance, metres (> 0)
+  /// A path vertex counts as passed within this distance, metres, in (0, lookahead_m): the
+  /// carrot never goes past the current segment's end, so the rover turns at vertices.
+  double vertex_radius_m = 0.05;
+
+  /// Throws Error naming the first field out of range.
+  void validate() const;
+};
+
+/// Who chose a command.
+enum class CommandSource : uint8_t {
+  Reactive,  ///< the navigation policy's reactive layer (stereo band, sonar, cliff) overrode
+  Path,      ///< the path follower
+  Recovery,  ///< a recovery behaviour
+  Goal,      ///< stopped: the goal is reached (or no goal / no path)
+};
+
+/// "reactive", "path", "recovery", "goal".
+const char* to_string(CommandSource source);
+
+/// A command for the drive: the same Decision the policy produces (map it with
+/// to_drive_command, drive.hpp), and who chose it.
+struct NavCommand {
+  Decision decision;
+  CommandSource source = CommandSource::Goal;
+};
+
+/// true when the reactive decision must win over the plan: every action but Forward (the
+/// policy turns away from a blob or a sonar echo, stops for a cliff, e-stop, link loss, a
+/// close echo, or waits at startup). A Forward decision means "the way ahead is clear": the
+/// plan may steer.
+bool reactive_overrides(const Decision& reactive);
+
+/// Carrot follower on a path's waypoints: the carrot is lookahead_m ahead of the rover's
+/// projection on the current segment, never past its end. Turn in place towards the carrot when
+/// the heading error exceeds align_tolerance, else forward holding the bearing; stop at the goal.
+class PathFollower {
+ public:
+  /// Throws Error for invalid params.
+  explicit PathFollower(const FollowerParams& params = {});
+
+  /// Sets a new path (progress restarts at its first waypoint).
+  void set_path(const std::vector<Eigen::Vector2d>& waypoints_m);
+  /// The command at `pose` given the policy's reactive decision for this frame. The reactive
+  /// decision is returned unchanged (source Reactive) whenever reactive_overrides() says so.
+  NavCommand follow(const Pose2D& pose, const Decision& reactive);
+  /// true once the pose came within goal_tolerance_m of the last waypoint.
+  bool goal_reached() const { return goal_reached_; }
+  /// Distance from `pose` to the last waypoint, metres (+inf without a path).
+  double distance_to_goal(const Pose2D& pose) const;
+  const FollowerParams& params() const { return params_; }
+
+ private:
+  FollowerParams params_;
+  std::vector<Eigen::Vector2d> waypoints_;
+  std::size_t segment_ = 0;
+  bool goal_reached_ = false;
+};
+
+/// Parameters of RecoveryBehaviour.
+struct RecoveryParams {
+  double backoff_distance_m = 0.3;     ///< back-off drive after turning around, metres (> 0)
+  double rotate_angle_deg = 360.0;     ///< in-place rotation to refresh the sensors, deg (> 0)
+  double turn_step_deg = 120.0;        ///< rotation is commanded in steps of this, deg, (0, 180)
+  double heading_tolerance_deg = 8.0;  ///< a turn step is done within this, deg (> 0)
+  /// A stage that has not finished after this is abandoned, seconds (> 0).
+  double stage_timeout_s = 15.0;
+  int max_recoveries = 6;  ///< after this many recoveries for one goal the navigator fails (>= 1)
+
+  /// Throws Error naming the first field out of range.
+  void validate() const;
+};
+
+/// Recovery kinds, tried in this order and then again.
+enum class RecoveryKind : uint8_t { BackOff, Rotate, Replan };
+/// "back_off", "rotate", "replan".
+const char* to_string(RecoveryKind kind);
+
+/// Counts of the recoveries started.
+struct RecoveryCounts {
+  int back_off = 0;
+  int rotate = 0;
+  int replan = 0;
+  int total() const { return back_off + rotate + replan; }
+};
+
+/// Recovery behaviours. The protocol's DRIVE has no reverse, so "back off" turns round in place
+/// (180 deg) and drives backoff_distance_m forward; "rotate" turns in place by rotate_angle_deg
+/// in steps (the sonars and cameras sweep the surroundings into the map); "replan" asks for a
+/// new plan at once. The reactive layer still wins during a recovery (it is applied by the
+/// caller through reactive_overrides; a reactive override does not advance the stage).
+class RecoveryBehaviour {
+ public:
+  /// Throws Error for invalid params.
+  explicit RecoveryBehaviour(const RecoveryParams& params = {});
+
+  /// Starts the next recovery in the cycle at `pose` (time stamp_ns) and returns its kind.
+  RecoveryKind start(const Pose2D& pose, int64_t stamp_ns);
+  /// true while a BackOff or Rotate is running (Replan finishes at once).
+  bool active() const { return stage_ != Stage::Idle; }
+  /// The recovery's command at `pose`; stops being active when its stage is done.
+  NavCommand command(const Pose2D& pose, int64_t stamp_ns);
+  const RecoveryCounts& counts() const { return counts_; }
+  /// true when max_recoveries were started.
+  bool exhausted() const { return counts_.total() >= params_.max_recoveries; }
+  /// Clears counts and the cycle (a new goal).
+  void reset();
+  const RecoveryParams& params() const { return params_; }
+
+ private:
+  enum class Stage : uint8_t { Idle, TurnAround, DriveOut, Rotating };
+  RecoveryParams params_;
+  RecoveryCounts counts_;
+  Stage stage_ = Stage::Idle;
+  int next_ = 0;
+  double target_heading_rad_ = 0.0;
+  double rotated_rad_ = 0.0;
+  double last_heading_rad_ = 0.0;
+  Eigen::Vector2d start_m_ = Eigen::Vector2d::Zero();
+  int64_t stage_since_ns_ = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Goal navigation
+
+/// Parameters of GoalNavigator.
+struct GoalNavigatorParams {
+  PlannerParams planner;
+  FollowerParams follower;
+  RecoveryParams recovery;
+  /// Replan at most this often when the map changed somewhere on the path's cells but the path
+  /// is not blocked, seconds (>= 0). A blocked path replans at once.
+  double replan_period_s = 2.0;
+  /// No progress of progress_distance_m towards the goal for this long starts a recovery,
+  /// seconds (> 0).
+  double stuck_time_s = 10.0;
+  double progress_distance_m = 0.15;  ///< progress that counts, metres (> 0)
+
+  /// Throws Error naming the first field out of range (including the nested params).
+  void validate() const;
+};
+
+/// State of a GoalNavigator.
+enum class NavStatus : uint8_t {
+  Idle,         ///< no goal
+  Following,    ///< driving the plan
+  Recovering,   ///< running a recovery
+  Reached,      ///< within goal_tolerance_m of the goal
+  Unreachable,  ///< the planner proved the goal unreachable (see plan_status())
+  Failed,       ///< recoveries exhausted
+};
+/// "idle", "following", "recovering", "reached", "unreachable", "failed".
+const char* to_string(NavStatus status);
+
+/// Plan + replan + follow + recover for one goal. Call step() once per decision with the map
+/// already updated and the policy's reactive decision for this frame.
+class GoalNavigator {
+ public:
+  /// Throws Error for invalid params.
+  explicit GoalNavigator(const GoalNavigatorParams& params = {});
+
+  /// Sets a new goal (world frame, metres); counts restart.
+  void set_goal(const Eigen::Vector2d& goal_m);
+  /// The command for this frame.
+  NavCommand step(const PlanningGrid& grid, const Pose2D& pose, const Decision& reactive,
+                  int64_t stamp_ns);
+
+  NavStatus status() const { return status_; }
+  PlanStatus plan_status() const { return plan_status_; }
+  const Path& path() const { return path_; }
+  const std::optional<Eigen::Vector2d>& goal() const { return goal_; }
+  int replans() const { return replans_; }  ///< plans after the first one
+  const RecoveryCounts& recoveries() const { return recovery_.counts(); }
+
+ private:
+  bool replan(const PlanningGrid& grid, const Pose2D& pose);
+  NavCommand stopped(const Pose2D& pose, const Decision& reactive, CommandSource source) const;
+
+  GoalNavigatorParams params_;
+  GridPlanner planner_;
+  PathFollower follower_;
+  RecoveryBehaviour recovery_;
+  std::optional<Eigen::Vector2d> goal_;
+  Path path_;
+  NavStatus status_ = NavStatus::Idle;
+  PlanStatus plan_status_ = PlanStatus::Ok;
+  int plans_ = 0;
+  int replans_ = 0;
+  int64_t last_plan_ns_ = 0;
+  int64_t progress_ns_ = 0;
+  double best_distance_m_ = 0.0;
+  uint64_t planned_cells_hash_ = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Frontiers
+
+/// Parameters of find_frontiers.
+struct FrontierParams {
+  int min_cluster_cells = 6;  ///< smaller frontier clusters are ignored (noise), cells (>= 1)
+  /// Throws Error naming the first field out of range.
+  void validate() const;
+};
+
+/// A cluster of frontier cells: kFree cells with a 4-neighbour kUnknown.
+struct Frontier {
+  std::vector<cv::Point> cells;
+  Eigen::Vector2d centroid_m = Eigen::Vector2d::Zero();  ///< mean of the cells' centres
+  /// The cluster's cell with the lowest path cost from the robot (the goal to drive to); the
+  /// centroid itself may lie in unknown space or in an obstacle.
+  Eigen::Vector2d goal_m = Eigen::Vector2d::Zero();
+  double path_cost_m = 0.0;  ///< cost to goal_m (+inf when unreachable), metres
+  bool reachable() const { return path_cost_m < 1e30; }
+};
+
+/// Frontier clusters (8-connected) of at least min_cluster_cells cells, path costs unset (0).
+std::vector<Frontier> find_frontiers(const PlanningGrid& grid, const FrontierParams& params = {});
+/// The frontiers with path costs from `robot_m` (planner.cost_to_all), sorted nearest first;
+/// unreachable ones last. The first, when reachable, is exploration's next goal.
+std::vector<Frontier> ranked_frontiers(const PlanningGrid& grid, const Eigen::Vector2d& robot_m,
+                                       GridPlanner& planner, const FrontierParams& params = {});
+
+// ---------------------------------------------------------------------------------------------
+// Topological map
+
+/// Parameters of build_topology.
+struct TopologyParams {
+  /// The free space is eroded by this before its skeleton is taken (places the rover fits),
+  /// metres (>= 0).
+  double robot_radius_m = 0.15;
+  /// A branch from a junction to a dead end is pruned when shorter than
+  /// max(min_branch_m, prune_ratio * junction's free radius): it only points into a corner.
+  double prune_ratio = 1.5;
+  double min_branch_m = 0.3;  ///< metres (>= 0)
+  /// Two linked places closer than merge_ratio * the larger free radius are one place (>= 0).
+  double merge_ratio = 1.0;
+  /// A place on a corridor (two links) is kept only where the corridor turns by more than this,
+  /// degrees, in [0, 180].
+  double corner_angle_deg = 40.0;
+  /// A place with at least this free radius is a room, metres (> 0).
+  double room_radius_m = 0.9;
+
+  /// Throws Error naming the first field out of range.
+  void validate() const;
+};
+
+/// Kind of a place.
+enum class PlaceKind : uint8_t {
+  Room,      ///< free radius >= room_radius_m
+  Junction,  ///< three or more links
+  Corner,    ///< two links at an angle
+  End,       ///< one link (a corridor's dead end) or none
+};
+/// "room", "junction", "corner", "end".
+const char* to_string(PlaceKind kind);
+
+/// A place of the topological map.
+struct Place {
+  int id = 0;
+  PlaceKind kind = PlaceKind::End;
+  Eigen::Vector2d position_m = Eigen::Vector2d::Zero();  ///< world, metres
+  double free_radius_m = 0.0;  ///< distance to the nearest non-free cell, metres
+};
+
+/// A link between two places along the skeleton.
+struct Link {
+  int from = 0;                    ///< Place::id
+  int to = 0;                      ///< Place::id
+  double length_m = 0.0;           ///< skeleton length, metres
+  double min_free_radius_m = 0.0;  ///< narrowest free radius along it (a door's half width), m
+};
+
+/// Places and links.
+struct TopologicalMap {
+  std::vector<Place> places;
+  std::vector<Link> links;
+  double resolution_m = 0.05;  ///< of the map it was built from
+
+  /// The place with this id, or nullptr.
+  const Place* find(int id) const;
+  /// Links touching place `id`.
+  int degree(int id) const;
+};
+
+/// The topological map of `free_mask` (CV_8UC1, nonzero = free; grid layout of map2d.hpp):
+/// distance transform, erosion by robot_radius_m, Zhang-Suen thinning (OpenCV contrib's
+/// ximgproc), a graph of the skeleton's ends and branch points, pruned and merged (see
+/// TopologyParams). Throws Error for an empty or non-CV_8UC1 mask or bad params.
+TopologicalMap build_topology(const cv::Mat& free_mask, double resolution_m,
+                              const Eigen::Vector2d& origin_m, const TopologyParams& params = {});
+/// build_topology on a PlanningGrid's kFree cells.
+TopologicalMap build_topology(const PlanningGrid& grid, const TopologyParams& params = {});
+
+/// JSON text of the map: {"resolution_m", "places": [{"id", "kind", "x_m", "y_m",
+/// "free_radius_m"}], "links": [{"from", "to", "length_m", "min_free_radius_m"}]}.
+std::string topology_to_json(const TopologicalMap& map);
+/// Parses topology_to_json's text. Throws Error on malformed input.
+TopologicalMap topology_from_json(const std::string& text);
+/// Writes topology_to_json to `path` (temporary name, then rename). Throws Error.
+void save_topology_json(const TopologicalMap& map, const std::string& path);
+
+}  // namespace svnav

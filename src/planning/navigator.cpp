@@ -1,0 +1,204 @@
+// GoalNavigator: plan, replan when the path is blocked or the map changed on it, follow, and
+// recover when no progress is made along the path.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "svnav/error.hpp"
+#include "svnav/planning.hpp"
+
+namespace svnav {
+namespace {
+
+// Remaining length of the cell path from the cell nearest to p, metres.
+double remaining_length(const PlanningGrid& grid, const Path& path, const Eigen::Vector2d& p) {
+  if (path.cells.empty()) return std::numeric_limits<double>::infinity();
+  std::size_t best = 0;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < path.cells.size(); ++i) {
+    const double d2 = (grid.cell_center(path.cells[i]) - p).squaredNorm();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = i;
+    }
+  }
+  double len = std::sqrt(best_d2);
+  for (std::size_t i = best + 1; i < path.cells.size(); ++i) {
+    const cv::Point d = path.cells[i] - path.cells[i - 1];
+    len += (d.x != 0 && d.y != 0 ? 1.41421356237 : 1.0) * grid.resolution_m;
+  }
+  return len;
+}
+
+// FNV-1a over the classes of the path's cells: changes when the map changes on the path.
+uint64_t path_cells_hash(const PlanningGrid& grid, const Path& path) {
+  uint64_t h = 1469598103934665603ull;
+  for (const cv::Point& c : path.cells) {
+    h ^= grid.contains(c) ? grid.cells.at<uint8_t>(c) : 255u;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace
+
+const char* to_string(NavStatus status) {
+  switch (status) {
+    case NavStatus::Idle:
+      return "idle";
+    case NavStatus::Following:
+      return "following";
+    case NavStatus::Recovering:
+      return "recovering";
+    case NavStatus::Reached:
+      return "reached";
+    case NavStatus::Unreachable:
+      return "unreachable";
+    case NavStatus::Failed:
+      return "failed";
+  }
+  return "unknown";
+}
+
+void GoalNavigatorParams::validate() const {
+  planner.validate();
+  follower.validate();
+  recovery.validate();
+  require(replan_period_s >= 0.0 && replan_period_s <= 3600.0,
+          "GoalNavigatorParams.replan_period_s must be in [0, 3600], got " +
+              std::to_string(replan_period_s));
+  require(stuck_time_s > 0.0,
+          "GoalNavigatorParams.stuck_time_s must be > 0, got " + std::to_string(stuck_time_s));
+  require(progress_distance_m > 0.0, "GoalNavigatorParams.progress_distance_m must be > 0, got " +
+                                         std::to_string(progress_distance_m));
+}
+
+GoalNavigator::GoalNavigator(const GoalNavigatorParams& params)
+    : params_((params.validate(), params)),
+      planner_(params.planner),
+      follower_([&] {
+        // The plan ends within half the tolerance of the goal and the follower stops within
+        // half the tolerance of the plan's end: within the tolerance of the goal.
+        FollowerParams f = params.follower;
+        f.goal_tolerance_m *= 0.5;
+        return f;
+      }()),
+      recovery_(params.recovery) {}
+
+void GoalNavigator::set_goal(const Eigen::Vector2d& goal_m) {
+  require(goal_m.allFinite(), "GoalNavigator::set_goal: the goal must be finite");
+  goal_ = goal_m;
+  path_ = Path{};
+  follower_.set_path({});
+  recovery_.reset();
+  status_ = NavStatus::Following;
+  plan_status_ = PlanStatus::Ok;
+  plans_ = 0;
+  replans_ = 0;
+}
+
+NavCommand GoalNavigator::stopped(const Pose2D& pose, const Decision& reactive,
+                                  CommandSource source) const {
+  if (reactive_overrides(reactive)) return {reactive, CommandSource::Reactive};
+  Decision d = reactive;
+  d.action = Action::Stop;
+  d.target_heading_rad = wrap_angle(pose.theta_rad);
+  d.turn_angle_rad = 0.0;
+  return {d, source};
+}
+
+bool GoalNavigator::replan(const PlanningGrid& grid, const Pose2D& pose) {
+  // The plan ends inside the follower's tolerance, so reaching its end reaches the goal.
+  const PlanResult r =
+      planner_.plan(grid, {pose.x_m, pose.y_m}, *goal_, 0.5 * params_.follower.goal_tolerance_m);
+  if (plans_ > 0) ++replans_;
+  ++plans_;
+  plan_status_ = r.status;
+  if (r.status != PlanStatus::Ok) {
+    path_ = Path{};
+    follower_.set_path({});
+    return false;
+  }
+  path_ = r.path;
+  follower_.set_path(path_.waypoints_m);
+  planned_cells_hash_ = path_cells_hash(grid, path_);
+  return true;
+}
+
+NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
+                               const Decision& reactive, int64_t stamp_ns) {
+  if (!goal_ || status_ == NavStatus::Idle || status_ == NavStatus::Reached ||
+      status_ == NavStatus::Unreachable || status_ == NavStatus::Failed) {
+    return stopped(pose, reactive, CommandSource::Goal);
+  }
+  const Eigen::Vector2d p(pose.x_m, pose.y_m);
+  const bool first = plans_ == 0;
+  bool need = path_.empty() || GridPlanner::blocked(grid, path_);
+  if (!need && path_cells_hash(grid, path_) != planned_cells_hash_ &&
+      static_cast<double>(stamp_ns - last_plan_ns_) * 1e-9 >= params_.replan_period_s) {
+    need = true;  // the map changed on the path: a better path may exist
+  }
+  if (need && !recovery_.active()) {
+    last_plan_ns_ = stamp_ns;
+    if (!replan(grid, pose)) {
+      if (plan_status_ == PlanStatus::StartBlocked && !recovery_.exhausted()) {
+        // Drifted into the inflated band: get out, then plan again.
+        while (recovery_.start(pose, stamp_ns) != RecoveryKind::BackOff) {
+        }
+        status_ = NavStatus::Recovering;
+      } else {
+        status_ = NavStatus::Unreachable;
+        return stopped(pose, reactive, CommandSource::Goal);
+      }
+    } else if (first || status_ != NavStatus::Recovering) {
+      progress_ns_ = stamp_ns;
+      best_distance_m_ = remaining_length(grid, path_, p);
+    }
+  }
+  if (recovery_.active()) {
+    if (reactive_overrides(reactive)) return {reactive, CommandSource::Reactive};
+    NavCommand c = recovery_.command(pose, stamp_ns);
+    if (recovery_.active()) return c;
+    // Done: plan again from here next frame.
+    status_ = NavStatus::Following;
+    path_ = Path{};
+    progress_ns_ = stamp_ns;
+    best_distance_m_ = std::numeric_limits<double>::infinity();
+    return c;
+  }
+  status_ = NavStatus::Following;
+  // Progress along the path; none for stuck_time_s starts the next recovery.
+  const double remaining = remaining_length(grid, path_, p);
+  if (remaining < best_distance_m_ - params_.progress_distance_m ||
+      !std::isfinite(best_distance_m_)) {
+    best_distance_m_ = remaining;
+    progress_ns_ = stamp_ns;
+  } else if (static_cast<double>(stamp_ns - progress_ns_) * 1e-9 > params_.stuck_time_s) {
+    if (recovery_.exhausted()) {
+      status_ = NavStatus::Failed;
+      return stopped(pose, reactive, CommandSource::Goal);
+    }
+    progress_ns_ = stamp_ns;
+    best_distance_m_ = std::numeric_limits<double>::infinity();
+    const RecoveryKind kind = recovery_.start(pose, stamp_ns);
+    if (kind == RecoveryKind::Replan) {
+      last_plan_ns_ = stamp_ns;
+      if (!replan(grid, pose)) {
+        status_ = NavStatus::Unreachable;
+        return stopped(pose, reactive, CommandSource::Goal);
+      }
+    } else {
+      status_ = NavStatus::Recovering;
+      if (reactive_overrides(reactive)) return {reactive, CommandSource::Reactive};
+      return recovery_.command(pose, stamp_ns);
+    }
+  }
+  if ((p - *goal_).norm() <= params_.follower.goal_tolerance_m) {
+    status_ = NavStatus::Reached;
+    return stopped(pose, reactive, CommandSource::Goal);
+  }
+  return follower_.follow(pose, reactive);
+}
+
+}  // namespace svnav

@@ -1,0 +1,270 @@
+// GridPlanner: A* on the 8-connected planning grid.
+//
+// Hand-written rather than a library's: OpenCV has no graph search, and Boost.Graph's A* would
+// need the 160k-cell grid wrapped as an implicit graph with property maps for a search that is
+// ~100 lines here, with buffers kept across calls (no allocation per replan). Full A* rather
+// than D* Lite: a full replan of a 400 x 400 grid is a few milliseconds (bench_planner), far
+// below the 20 ms budget, so D* Lite's incremental repair would add state to keep consistent
+// with a growing grid for no gain the drive can see.
+//
+// Moves: 8 neighbours; a diagonal move needs both orthogonal neighbours traversable (no
+// squeezing between two blocked cells touching at a corner). Step cost = step length * cost of
+// the entered cell (free 1, unknown unknown_cost). Heuristic: octile distance * the cheapest cell
+// cost (1), consistent, so weight 1 is optimal on this graph.
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <string>
+
+#include "svnav/error.hpp"
+#include "svnav/planning.hpp"
+
+namespace svnav {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr double kSqrt2 = 1.41421356237309504880;
+
+double octile(int dx, int dy) {
+  dx = std::abs(dx);
+  dy = std::abs(dy);
+  return std::max(dx, dy) + (kSqrt2 - 1.0) * std::min(dx, dy);
+}
+
+}  // namespace
+
+const char* to_string(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::Ok:
+      return "ok";
+    case PlanStatus::StartOutside:
+      return "start_outside";
+    case PlanStatus::GoalOutside:
+      return "goal_outside";
+    case PlanStatus::StartBlocked:
+      return "start_blocked";
+    case PlanStatus::GoalBlocked:
+      return "goal_blocked";
+    case PlanStatus::NoPath:
+      return "no_path";
+  }
+  return "unknown";
+}
+
+void PlannerParams::validate() const {
+  require(std::isfinite(unknown_cost) && unknown_cost >= 1.0 && unknown_cost <= 100.0,
+          "PlannerParams.unknown_cost must be in [1, 100], got " + std::to_string(unknown_cost));
+  require(
+      heuristic_weight >= 0.0 && heuristic_weight <= 5.0,
+      "PlannerParams.heuristic_weight must be in [0, 5], got " + std::to_string(heuristic_weight));
+  require(start_escape_m >= 0.0 && start_escape_m <= 10.0,
+          "PlannerParams.start_escape_m must be in [0, 10], got " + std::to_string(start_escape_m));
+}
+
+GridPlanner::GridPlanner(const PlannerParams& params) : params_(params) {
+  params_.validate();
+}
+
+void GridPlanner::reset(const PlanningGrid& grid) {
+  const std::size_t n = static_cast<std::size_t>(grid.rows()) * grid.cols();
+  g_.assign(n, kInf);
+  parent_.resize(n);
+  closed_.assign(n, 0);
+  heap_.clear();
+}
+
+std::optional<cv::Point> GridPlanner::start_cell(const PlanningGrid& grid,
+                                                 const Eigen::Vector2d& p) const {
+  const std::optional<cv::Point> cell = grid.cell_at(p);
+  if (!cell) return std::nullopt;
+  if (grid.traversable(*cell)) return cell;
+  const int k = static_cast<int>(std::floor(params_.start_escape_m / grid.resolution_m));
+  std::optional<cv::Point> best;
+  int best_d2 = std::numeric_limits<int>::max();
+  for (int dy = -k; dy <= k; ++dy) {
+    for (int dx = -k; dx <= k; ++dx) {
+      const int d2 = dx * dx + dy * dy;
+      const cv::Point c(cell->x + dx, cell->y + dy);
+      if (d2 <= k * k && d2 < best_d2 && grid.traversable(c)) {
+        best = c;
+        best_d2 = d2;
+      }
+    }
+  }
+  return best;
+}
+
+void GridPlanner::search(const PlanningGrid& grid, int start, int goal, double tolerance_cells,
+                         bool stop_at_goal, PlanResult* result) {
+  const int cols = grid.cols(), rows = grid.rows();
+  const uint8_t* cells = grid.cells.ptr<uint8_t>(0);  // continuous (created by this module)
+  const double res = grid.resolution_m;
+  const float unknown_cost = static_cast<float>(params_.unknown_cost);
+  const int gx = goal % cols, gy = goal / cols;
+  const double hw = stop_at_goal ? params_.heuristic_weight : 0.0;
+  const double tol_h = tolerance_cells * 1.0824;  // octile <= 1.0824 * euclidean
+  auto h = [&](int idx) {
+    if (hw == 0.0) return 0.0f;
+    const double d = octile(idx % cols - gx, idx / cols - gy) - tol_h;
+    return static_cast<float>(hw * res * std::max(0.0, d));
+  };
+  auto passable = [&](int x, int y) {
+    return x >= 0 && y >= 0 && x < cols && y < rows &&
+           cells[static_cast<std::size_t>(y) * cols + x] <= PlanningGrid::kUnknown;
+  };
+  const auto cmp = [](const std::pair<float, int32_t>& a, const std::pair<float, int32_t>& b) {
+    return a.first > b.first;
+  };
+  g_[start] = 0.0f;
+  parent_[start] = -1;
+  heap_.push_back({h(start), start});
+  const double tol2 = tolerance_cells * tolerance_cells;
+  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  int expanded = 0;
+  int reached = -1;
+  while (!heap_.empty()) {
+    std::pop_heap(heap_.begin(), heap_.end(), cmp);
+    const int32_t cur = heap_.back().second;
+    heap_.pop_back();
+    if (closed_[cur]) continue;
+    closed_[cur] = 1;
+    ++expanded;
+    const int x = cur % cols, y = cur / cols;
+    if (stop_at_goal) {
+      const double dx = x - gx, dy = y - gy;
+      if (dx * dx + dy * dy <= tol2 + 1e-9) {
+        reached = cur;
+        break;
+      }
+    }
+    const float gc = g_[cur];
+    for (int i = 0; i < 8; ++i) {
+      const int nx = x + kDx[i], ny = y + kDy[i];
+      if (!passable(nx, ny)) continue;
+      if (i >= 4 && (!passable(x + kDx[i], y) || !passable(x, y + kDy[i]))) continue;
+      const int32_t n = ny * cols + nx;
+      if (closed_[n]) continue;
+      const float cell_cost = cells[n] == PlanningGrid::kFree ? 1.0f : unknown_cost;
+      const float step = static_cast<float>((i >= 4 ? kSqrt2 : 1.0) * res) * cell_cost;
+      const float gn = gc + step;
+      if (gn < g_[n]) {
+        g_[n] = gn;
+        parent_[n] = cur;
+        heap_.push_back({gn + h(n), n});
+        std::push_heap(heap_.begin(), heap_.end(), cmp);
+      }
+    }
+  }
+  if (!result) return;
+  result->expanded = expanded;
+  if (reached < 0) {
+    result->status = PlanStatus::NoPath;
+    return;
+  }
+  result->status = PlanStatus::Ok;
+  Path& path = result->path;
+  for (int32_t c = reached; c >= 0; c = parent_[c]) path.cells.emplace_back(c % cols, c / cols);
+  std::reverse(path.cells.begin(), path.cells.end());
+  path.cost = g_[reached];
+  path.length_m = 0.0;
+  for (std::size_t i = 1; i < path.cells.size(); ++i) {
+    const cv::Point d = path.cells[i] - path.cells[i - 1];
+    path.length_m += (d.x != 0 && d.y != 0 ? kSqrt2 : 1.0) * res;
+  }
+  // Waypoints: greedy line-of-sight shortcuts. A shortcut may only cross traversable cells and,
+  // when the cell path between its ends stayed in free space, only free cells.
+  const std::size_t n = path.cells.size();
+  if (!params_.shortcut || n <= 2) {
+    for (const cv::Point& c : path.cells) path.waypoints_m.push_back(grid.cell_center(c));
+    return;
+  }
+  auto visible = [&](const cv::Point& a, const cv::Point& b, uint8_t max_class) {
+    cv::LineIterator it(a, b, 4);
+    for (int i = 0; i < it.count; ++i, ++it) {
+      const cv::Point p = it.pos();
+      if (!grid.contains(p) || grid.cells.at<uint8_t>(p) > max_class) return false;
+    }
+    return true;
+  };
+  std::size_t anchor = 0;
+  path.waypoints_m.push_back(grid.cell_center(path.cells[0]));
+  uint8_t max_class = grid.cells.at<uint8_t>(path.cells[0]);
+  for (std::size_t j = 1; j < n; ++j) {
+    const uint8_t cls = std::max(max_class, grid.cells.at<uint8_t>(path.cells[j]));
+    if (!visible(path.cells[anchor], path.cells[j], cls)) {
+      anchor = j - 1;
+      path.waypoints_m.push_back(grid.cell_center(path.cells[anchor]));
+      max_class = std::max(grid.cells.at<uint8_t>(path.cells[anchor]),
+                           grid.cells.at<uint8_t>(path.cells[j]));
+    } else {
+      max_class = cls;
+    }
+  }
+  path.waypoints_m.push_back(grid.cell_center(path.cells[n - 1]));
+}
+
+PlanResult GridPlanner::plan(const PlanningGrid& grid, const Eigen::Vector2d& start_m,
+                             const Eigen::Vector2d& goal_m, double goal_tolerance_m) {
+  require(std::isfinite(goal_tolerance_m) && goal_tolerance_m >= 0.0,
+          "GridPlanner::plan: goal_tolerance_m must be >= 0");
+  require(grid.cells.type() == CV_8UC1 && grid.cells.isContinuous(),
+          "GridPlanner::plan: the grid must be a continuous CV_8UC1");
+  PlanResult result;
+  const std::optional<cv::Point> start_raw = grid.cell_at(start_m);
+  if (!start_raw) {
+    result.status = PlanStatus::StartOutside;
+    return result;
+  }
+  const std::optional<cv::Point> goal = grid.cell_at(goal_m);
+  if (!goal) {
+    result.status = PlanStatus::GoalOutside;
+    return result;
+  }
+  const double tol_cells = goal_tolerance_m / grid.resolution_m;
+  bool goal_ok = false;
+  if (grid.cells.at<uint8_t>(*goal) != PlanningGrid::kOccupied) {
+    const int k = static_cast<int>(std::floor(tol_cells));
+    for (int dy = -k; dy <= k && !goal_ok; ++dy)
+      for (int dx = -k; dx <= k && !goal_ok; ++dx)
+        goal_ok = dx * dx + dy * dy <= tol_cells * tol_cells + 1e-9 &&
+                  grid.traversable({goal->x + dx, goal->y + dy});
+  }
+  if (!goal_ok) {
+    result.status = PlanStatus::GoalBlocked;
+    return result;
+  }
+  const std::optional<cv::Point> start = start_cell(grid, start_m);
+  if (!start) {
+    result.status = PlanStatus::StartBlocked;
+    return result;
+  }
+  reset(grid);
+  search(grid, start->y * grid.cols() + start->x, goal->y * grid.cols() + goal->x, tol_cells, true,
+         &result);
+  return result;
+}
+
+const cv::Mat& GridPlanner::cost_to_all(const PlanningGrid& grid, const Eigen::Vector2d& start_m) {
+  require(grid.cells.type() == CV_8UC1 && grid.cells.isContinuous(),
+          "GridPlanner::cost_to_all: the grid must be a continuous CV_8UC1");
+  const std::optional<cv::Point> start = start_cell(grid, start_m);
+  require(start.has_value(),
+          "GridPlanner::cost_to_all: the start is outside the grid or inside an obstacle");
+  reset(grid);
+  search(grid, start->y * grid.cols() + start->x, 0, 0.0, false, nullptr);
+  cost_.create(grid.rows(), grid.cols(), CV_32FC1);
+  std::copy(g_.begin(), g_.end(), cost_.ptr<float>(0));
+  return cost_;
+}
+
+bool GridPlanner::blocked(const PlanningGrid& grid, const Path& path) {
+  for (const cv::Point& c : path.cells)
+    if (!grid.traversable(c)) return true;
+  return false;
+}
+
+}  // namespace svnav
