@@ -224,7 +224,13 @@ class GridPlanner {
   std::vector<float> g_;
   std::vector<int32_t> parent_;
   std::vector<uint8_t> closed_;
-  std::vector<std::pair<float, int32_t>> heap_;
+  struct HeapEntry {
+    float f;      // g + heuristic
+    float g;      // cost so far (tie-break)
+    int32_t idx;  // padded cell index
+  };
+  std::vector<float> step_cost_;  // per padded cell: 0 blocked, else cost per metre
+  std::vector<HeapEntry> heap_;
   cv::Mat cost_;
 };
 

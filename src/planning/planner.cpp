@@ -69,10 +69,23 @@ GridPlanner::GridPlanner(const PlannerParams& params) : params_(params) {
 }
 
 void GridPlanner::reset(const PlanningGrid& grid) {
-  const std::size_t n = static_cast<std::size_t>(grid.rows()) * grid.cols();
+  // Padded by one blocked cell on every side: neighbours need no bounds checks.
+  const int w = grid.cols() + 2, h = grid.rows() + 2;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
   g_.assign(n, kInf);
   parent_.resize(n);
   closed_.assign(n, 0);
+  step_cost_.assign(n, 0.0f);
+  const float unknown_cost = static_cast<float>(params_.unknown_cost);
+  for (int r = 0; r < grid.rows(); ++r) {
+    const uint8_t* row = grid.cells.ptr<uint8_t>(r);
+    float* out = step_cost_.data() + static_cast<std::size_t>(r + 1) * w + 1;
+    for (int c = 0; c < grid.cols(); ++c) {
+      out[c] = row[c] == PlanningGrid::kFree      ? 1.0f
+               : row[c] == PlanningGrid::kUnknown ? unknown_cost
+                                                  : 0.0f;
+    }
+  }
   heap_.clear();
 }
 
@@ -99,43 +112,44 @@ std::optional<cv::Point> GridPlanner::start_cell(const PlanningGrid& grid,
 
 void GridPlanner::search(const PlanningGrid& grid, int start, int goal, double tolerance_cells,
                          bool stop_at_goal, PlanResult* result) {
-  const int cols = grid.cols(), rows = grid.rows();
-  const uint8_t* cells = grid.cells.ptr<uint8_t>(0);  // continuous (created by this module)
+  // start and goal are cell indices of the unpadded grid; the search runs on the padded one.
+  const int cols = grid.cols(), w = cols + 2;
+  const auto padded = [&](int idx) { return (idx / cols + 1) * w + idx % cols + 1; };
   const double res = grid.resolution_m;
-  const float unknown_cost = static_cast<float>(params_.unknown_cost);
-  const int gx = goal % cols, gy = goal / cols;
+  const int gx = goal % cols + 1, gy = goal / cols + 1;
   const double hw = stop_at_goal ? params_.heuristic_weight : 0.0;
   const double tol_h = tolerance_cells * 1.0824;  // octile <= 1.0824 * euclidean
   auto h = [&](int idx) {
     if (hw == 0.0) return 0.0f;
-    const double d = octile(idx % cols - gx, idx / cols - gy) - tol_h;
+    const double d = octile(idx % w - gx, idx / w - gy) - tol_h;
     return static_cast<float>(hw * res * std::max(0.0, d));
   };
-  auto passable = [&](int x, int y) {
-    return x >= 0 && y >= 0 && x < cols && y < rows &&
-           cells[static_cast<std::size_t>(y) * cols + x] <= PlanningGrid::kUnknown;
+  // Min f, ties broken towards the larger g (deeper nodes): far fewer expansions in open
+  // space, still optimal.
+  const auto cmp = [](const HeapEntry& a, const HeapEntry& b) {
+    return a.f > b.f || (a.f == b.f && a.g < b.g);
   };
-  const auto cmp = [](const std::pair<float, int32_t>& a, const std::pair<float, int32_t>& b) {
-    return a.first > b.first;
-  };
-  g_[start] = 0.0f;
-  parent_[start] = -1;
-  heap_.push_back({h(start), start});
+  const float* cost = step_cost_.data();
+  const int32_t s0 = padded(start);
+  g_[s0] = 0.0f;
+  parent_[s0] = -1;
+  heap_.push_back({h(s0), 0.0f, s0});
   const double tol2 = tolerance_cells * tolerance_cells;
-  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
-  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  const int32_t off[8] = {1, -1, w, -w, w + 1, -w + 1, w - 1, -w - 1};
+  const int32_t ox[8] = {1, -1, 0, 0, 1, 1, -1, -1};  // the orthogonal parts of the diagonals
+  const int32_t oy[8] = {0, 0, w, -w, w, -w, w, -w};
+  const float step_len[2] = {static_cast<float>(res), static_cast<float>(kSqrt2 * res)};
   int expanded = 0;
   int reached = -1;
   while (!heap_.empty()) {
     std::pop_heap(heap_.begin(), heap_.end(), cmp);
-    const int32_t cur = heap_.back().second;
+    const int32_t cur = heap_.back().idx;
     heap_.pop_back();
     if (closed_[cur]) continue;
     closed_[cur] = 1;
     ++expanded;
-    const int x = cur % cols, y = cur / cols;
     if (stop_at_goal) {
-      const double dx = x - gx, dy = y - gy;
+      const double dx = cur % w - gx, dy = cur / w - gy;
       if (dx * dx + dy * dy <= tol2 + 1e-9) {
         reached = cur;
         break;
@@ -143,18 +157,15 @@ void GridPlanner::search(const PlanningGrid& grid, int start, int goal, double t
     }
     const float gc = g_[cur];
     for (int i = 0; i < 8; ++i) {
-      const int nx = x + kDx[i], ny = y + kDy[i];
-      if (!passable(nx, ny)) continue;
-      if (i >= 4 && (!passable(x + kDx[i], y) || !passable(x, y + kDy[i]))) continue;
-      const int32_t n = ny * cols + nx;
-      if (closed_[n]) continue;
-      const float cell_cost = cells[n] == PlanningGrid::kFree ? 1.0f : unknown_cost;
-      const float step = static_cast<float>((i >= 4 ? kSqrt2 : 1.0) * res) * cell_cost;
-      const float gn = gc + step;
+      const int32_t n = cur + off[i];
+      const float c = cost[n];
+      if (c == 0.0f || closed_[n]) continue;
+      if (i >= 4 && (cost[cur + ox[i]] == 0.0f || cost[cur + oy[i]] == 0.0f)) continue;
+      const float gn = gc + step_len[i >= 4] * c;
       if (gn < g_[n]) {
         g_[n] = gn;
         parent_[n] = cur;
-        heap_.push_back({gn + h(n), n});
+        heap_.push_back({gn + h(n), gn, n});
         std::push_heap(heap_.begin(), heap_.end(), cmp);
       }
     }
@@ -167,7 +178,7 @@ void GridPlanner::search(const PlanningGrid& grid, int start, int goal, double t
   }
   result->status = PlanStatus::Ok;
   Path& path = result->path;
-  for (int32_t c = reached; c >= 0; c = parent_[c]) path.cells.emplace_back(c % cols, c / cols);
+  for (int32_t c = reached; c >= 0; c = parent_[c]) path.cells.emplace_back(c % w - 1, c / w - 1);
   std::reverse(path.cells.begin(), path.cells.end());
   path.cost = g_[reached];
   path.length_m = 0.0;
@@ -257,7 +268,10 @@ const cv::Mat& GridPlanner::cost_to_all(const PlanningGrid& grid, const Eigen::V
   reset(grid);
   search(grid, start->y * grid.cols() + start->x, 0, 0.0, false, nullptr);
   cost_.create(grid.rows(), grid.cols(), CV_32FC1);
-  std::copy(g_.begin(), g_.end(), cost_.ptr<float>(0));
+  const int w = grid.cols() + 2;
+  for (int r = 0; r < grid.rows(); ++r)
+    std::copy_n(g_.begin() + static_cast<std::ptrdiff_t>(r + 1) * w + 1, grid.cols(),
+                cost_.ptr<float>(r));
   return cost_;
 }
 

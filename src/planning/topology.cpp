@@ -200,6 +200,9 @@ bool merge(Graph& g, const TopologyParams& p) {
   const int keep = g.nodes[m.a].radius_px >= g.nodes[m.b].radius_px ? m.a : m.b;
   const int gone = keep == m.a ? m.b : m.a;
   const double via = m.length_px;
+  // Equal radii (a room's medial axis is a segment between two such places): the middle.
+  if (std::abs(g.nodes[m.a].radius_px - g.nodes[m.b].radius_px) <= 1.5)
+    g.nodes[keep].pos_px = 0.5 * (g.nodes[m.a].pos_px + g.nodes[m.b].pos_px);
   g.nodes[gone].alive = false;
   for (GEdge& e : g.edges) {
     if (!e.alive || (e.a != gone && e.b != gone)) continue;
