@@ -1,0 +1,574 @@
+#include <catch2/catch.hpp>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <queue>
+#include <random>
+
+#include "../map2d/room_sim.hpp"
+#include "svnav/error.hpp"
+#include "svnav/planning.hpp"
+
+using namespace svnav;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kRes = 0.05;
+
+// A fully known grid: `occupied` cells are obstacles, all others free.
+PlanningGrid known_grid(const cv::Mat& occupied, double inflation_m = 0.0) {
+  const cv::Mat known(occupied.size(), CV_8UC1, cv::Scalar(1));
+  return PlanningGrid::from_masks(occupied, known, kRes, {0.0, 0.0}, inflation_m);
+}
+
+cv::Mat empty_mask(int rows, int cols) {
+  return cv::Mat(rows, cols, CV_8UC1, cv::Scalar(0));
+}
+
+// Independent reference: Dijkstra on the 8-connected grid with the planner's move rules
+// (diagonals need both orthogonal neighbours passable; entering a cell costs step * its cost).
+double dijkstra_cost(const PlanningGrid& g, cv::Point s, cv::Point t, double unknown_cost) {
+  const int rows = g.rows(), cols = g.cols();
+  std::vector<double> dist(static_cast<std::size_t>(rows) * cols,
+                           std::numeric_limits<double>::infinity());
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> q;
+  dist[s.y * cols + s.x] = 0.0;
+  q.push({0.0, s.y * cols + s.x});
+  while (!q.empty()) {
+    auto [d, i] = q.top();
+    q.pop();
+    if (d > dist[i]) continue;
+    const int x = i % cols, y = i / cols;
+    if (x == t.x && y == t.y) return d;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (!dx && !dy) continue;
+        const cv::Point n(x + dx, y + dy);
+        if (!g.traversable(n)) continue;
+        if (dx && dy && (!g.traversable({x + dx, y}) || !g.traversable({x, y + dy}))) continue;
+        const double c = g.cells.at<uint8_t>(n) == PlanningGrid::kFree ? 1.0 : unknown_cost;
+        const double nd = d + (dx && dy ? std::sqrt(2.0) : 1.0) * kRes * c;
+        if (nd < dist[n.y * cols + n.x]) {
+          dist[n.y * cols + n.x] = nd;
+          q.push({nd, n.y * cols + n.x});
+        }
+      }
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+double polyline_length(const std::vector<Eigen::Vector2d>& p) {
+  double len = 0.0;
+  for (std::size_t i = 1; i < p.size(); ++i) len += (p[i] - p[i - 1]).norm();
+  return len;
+}
+
+Eigen::Vector2d center(const PlanningGrid& g, int col, int row) {
+  return g.cell_center({col, row});
+}
+
+Decision clear_ahead(int64_t stamp_ns = 0) {
+  Decision d;
+  d.stamp_ns = stamp_ns;
+  d.action = Action::Forward;
+  d.reason = Reason::PathClear;
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("inflation marks the cells within the radius of an obstacle", "[planning]") {
+  cv::Mat occ = empty_mask(21, 21);
+  occ.at<uint8_t>(10, 10) = 1;
+  const PlanningGrid g = known_grid(occ, 0.2);  // 4 cells
+  CHECK(g.cells.at<uint8_t>(10, 10) == PlanningGrid::kOccupied);
+  CHECK(g.cells.at<uint8_t>(10, 14) == PlanningGrid::kInflated);  // 4 cells east
+  CHECK(g.cells.at<uint8_t>(10, 15) == PlanningGrid::kFree);      // 5 cells east
+  CHECK(g.cells.at<uint8_t>(13, 12) == PlanningGrid::kInflated);  // sqrt(13) < 4
+  CHECK(g.cells.at<uint8_t>(13, 13) == PlanningGrid::kFree);      // sqrt(18) > 4
+  CHECK(cv::countNonZero(g.cells == PlanningGrid::kInflated) + 1 ==
+        cv::countNonZero(inflation_kernel(0.2, kRes)));
+  CHECK_THROWS_AS(PlanningGrid::from_masks(occ, empty_mask(3, 3), kRes, {0, 0}, 0.2), Error);
+}
+
+TEST_CASE("A* plans around a wall through its gap, as short as Dijkstra", "[planning]") {
+  // 4 x 3 m, a wall at x = 2 m from y = 0 to 2.4 m; the gap is above.
+  cv::Mat occ = empty_mask(60, 80);
+  cv::rectangle(occ, cv::Point(40, 0), cv::Point(41, 47), cv::Scalar(1), cv::FILLED);
+  const PlanningGrid g = known_grid(occ, 0.2);
+  GridPlanner planner;
+  const Eigen::Vector2d start = center(g, 10, 10), goal = center(g, 70, 10);
+  const PlanResult r = planner.plan(g, start, goal);
+  REQUIRE(r.status == PlanStatus::Ok);
+  for (const cv::Point& c : r.path.cells) REQUIRE(g.traversable(c));
+  int max_row = 0;
+  for (const cv::Point& c : r.path.cells) max_row = std::max(max_row, c.y);
+  CHECK(max_row >= 48 + 4);  // above the wall's top plus the inflation
+  CHECK(r.path.cells.front() == cv::Point(10, 10));
+  CHECK(r.path.cells.back() == cv::Point(70, 10));
+  // Optimal on the 8-connected grid.
+  const double ref = dijkstra_cost(g, {10, 10}, {70, 10}, 2.0);
+  CHECK(r.path.cost == Approx(ref).epsilon(1e-4));
+  CHECK(r.path.length_m >= polyline_length(r.path.waypoints_m));
+  // Without inflation the waypoints (line-of-sight shortcuts) are within 3 % of the Euclidean
+  // shortest path between the two cell centres, which bends at the wall's top corners
+  // (40, 48) and (42, 48) in cell units (cell centres at i + 0.5).
+  const PlanningGrid bare = known_grid(occ, 0.0);
+  const PlanResult rb = planner.plan(bare, start, goal);
+  REQUIRE(rb.status == PlanStatus::Ok);
+  const double euclid = kRes * (std::hypot(29.5, 37.5) + 2.0 + std::hypot(28.5, 37.5));
+  const double wp = polyline_length(rb.path.waypoints_m);
+  CHECK(wp >= euclid);
+  CHECK(wp <= euclid * 1.03);
+  CHECK(rb.path.cost == Approx(dijkstra_cost(bare, {10, 10}, {70, 10}, 2.0)).epsilon(1e-4));
+}
+
+TEST_CASE("A* matches Dijkstra on cluttered grids with unknown space", "[planning]") {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 5; ++trial) {
+    cv::Mat occ = empty_mask(80, 80), known = empty_mask(80, 80);
+    std::uniform_int_distribution<int> pos(0, 79), size(1, 8);
+    for (int k = 0; k < 30; ++k) {
+      const cv::Point p(pos(rng), pos(rng));
+      cv::rectangle(occ, p, p + cv::Point(size(rng), size(rng)), cv::Scalar(1), cv::FILLED);
+    }
+    cv::rectangle(known, cv::Point(0, 0), cv::Point(79, 40), cv::Scalar(1), cv::FILLED);
+    occ(cv::Rect(0, 0, 6, 6)).setTo(0);
+    occ(cv::Rect(74, 74, 6, 6)).setTo(0);
+    const PlanningGrid g = PlanningGrid::from_masks(occ, known, kRes, {0, 0}, 0.05);
+    GridPlanner planner;
+    const PlanResult r = planner.plan(g, center(g, 2, 2), center(g, 77, 77));
+    const double ref = dijkstra_cost(g, {2, 2}, {77, 77}, 2.0);
+    if (std::isinf(ref)) {
+      CHECK(r.status == PlanStatus::NoPath);
+    } else {
+      REQUIRE(r.status == PlanStatus::Ok);
+      CHECK(r.path.cost == Approx(ref).epsilon(1e-4));
+    }
+  }
+}
+
+TEST_CASE("unknown space is traversable but costs more", "[planning]") {
+  // Straight line through unknown (20 cells) or a detour of 28 cells through known free.
+  cv::Mat occ = empty_mask(30, 30), known = empty_mask(30, 30);
+  known.setTo(1);
+  known(cv::Rect(5, 10, 20, 3)).setTo(0);  // an unknown band across x = 5..24 at rows 10..12
+  PlannerParams p;
+  p.unknown_cost = 1.5;
+  GridPlanner planner(p);
+  const PlanningGrid g = PlanningGrid::from_masks(occ, known, kRes, {0, 0}, 0.0);
+  const PlanResult r = planner.plan(g, center(g, 15, 2), center(g, 15, 20));
+  REQUIRE(r.status == PlanStatus::Ok);
+  int unknown_cells = 0;
+  for (const cv::Point& c : r.path.cells) unknown_cells += g.cells.at<uint8_t>(c) == 1;
+  CHECK(unknown_cells == 3);  // crossing the band is cheaper than going round it
+  CHECK(r.path.cost == Approx(kRes * (18 - 3 + 3 * 1.5)).epsilon(1e-4));
+}
+
+TEST_CASE("unreachable goals end with a status, not a hang", "[planning]") {
+  cv::Mat occ = empty_mask(60, 60);
+  cv::rectangle(occ, cv::Point(30, 30), cv::Point(50, 50), cv::Scalar(1), 1);  // closed box
+  cv::rectangle(occ, cv::Point(5, 40), cv::Point(10, 45), cv::Scalar(1), cv::FILLED);
+  const PlanningGrid g = known_grid(occ, 0.1);
+  GridPlanner planner;
+  const Eigen::Vector2d start = center(g, 5, 5);
+  CHECK(planner.plan(g, start, center(g, 40, 40)).status == PlanStatus::NoPath);  // enclosed
+  const PlanResult inside = planner.plan(g, start, center(g, 7, 42));
+  CHECK(inside.status == PlanStatus::GoalBlocked);  // inside an obstacle
+  CHECK(planner.plan(g, start, {10.0, 1.0}).status == PlanStatus::GoalOutside);
+  CHECK(planner.plan(g, {-1.0, 1.0}, center(g, 20, 5)).status == PlanStatus::StartOutside);
+  // Inflated but not occupied: reachable within a tolerance, blocked without one.
+  CHECK(planner.plan(g, start, center(g, 5, 38)).status == PlanStatus::GoalBlocked);
+  CHECK(planner.plan(g, start, center(g, 5, 38), 0.15).status == PlanStatus::Ok);
+  // A start in the inflated band escapes to the nearest free cell.
+  const PlanResult escaped = planner.plan(g, center(g, 5, 38), center(g, 20, 5));
+  REQUIRE(escaped.status == PlanStatus::Ok);
+  CHECK(g.cells.at<uint8_t>(escaped.path.cells.front()) == PlanningGrid::kFree);
+  CHECK(to_string(PlanStatus::NoPath) == std::string("no_path"));
+}
+
+TEST_CASE("the online map's windowed re-inflation equals a full rebuild", "[planning]") {
+  PlanningMapParams params;
+  PlanningMap map(params);
+  const auto walls = svnav::test::room_walls();
+  const auto trajectory = svnav::test::exploring_trajectory();
+  std::mt19937 rng(3);
+  const int thr = static_cast<int>(params.occupied_log_odds * OccupancyGrid::kLogOddsScale);
+  const int free_thr = static_cast<int>(params.free_log_odds * OccupancyGrid::kLogOddsScale);
+  int checks = 0;
+  for (std::size_t i = 0; i < trajectory.size(); i += 3) {
+    map.update_sonar(trajectory[i], svnav::test::sonar_readings(walls, trajectory[i], rng));
+    if (i % 240 != 0 && i + 3 < trajectory.size()) continue;
+    const OccupancyGrid& og = map.occupancy();
+    cv::Mat fused;
+    og.fused_log_odds(fused);
+    const cv::Mat occ = fused > thr;
+    const cv::Mat known = (fused < free_thr) & (og.observed() | og.point_observed());
+    const PlanningGrid ref =
+        PlanningGrid::from_masks(occ, known, kRes, og.origin_m(), params.inflation_radius_m());
+    REQUIRE(map.grid().cells.size() == ref.cells.size());
+    REQUIRE(map.grid().origin_m.isApprox(ref.origin_m));
+    CHECK(cv::countNonZero(map.grid().cells != ref.cells) == 0);
+    ++checks;
+  }
+  CHECK(checks > 5);
+  // The room's far wall and the box are obstacles; the middle of the room is free.
+  const PlanningGrid& g = map.grid();
+  CHECK(g.cells.at<uint8_t>(*g.cell_at({2.3, 2.53})) >= PlanningGrid::kInflated);
+  CHECK(g.cells.at<uint8_t>(*g.cell_at({2.5, 0.02})) >= PlanningGrid::kInflated);
+  CHECK(g.cells.at<uint8_t>(*g.cell_at({3.0, 1.2})) == PlanningGrid::kFree);
+  // A required region beyond the map is unknown, and plannable.
+  map.require_region({-1.0, -1.0}, {8.0, 5.0});
+  CHECK(map.grid().cells.at<uint8_t>(*map.grid().cell_at({7.5, 4.5})) == PlanningGrid::kUnknown);
+  // Stereo points: a post at (4.0, 1.0) appears in the planning grid.
+  // The sonar saw that cell free, so it takes a few frames to outvote it.
+  std::vector<Eigen::Vector3f> post;
+  for (int k = 0; k < 10; ++k) post.emplace_back(4.01f, 1.01f, 0.1f);
+  const cv::Point post_cell = *map.grid().cell_at({4.01, 1.01});
+  bool change_reported = false;
+  for (int frame = 0; frame < 5; ++frame) {
+    map.update_points(post);
+    change_reported = change_reported || map.last_changed().contains(post_cell);
+  }
+  CHECK(map.grid().cells.at<uint8_t>(post_cell) == PlanningGrid::kOccupied);
+  CHECK(map.grid().cells.at<uint8_t>(post_cell + cv::Point(3, 0)) == PlanningGrid::kInflated);
+  CHECK(change_reported);
+}
+
+TEST_CASE("the navigator replans when an obstacle appears on its path", "[planning]") {
+  cv::Mat occ = empty_mask(60, 100);
+  PlanningGrid g = known_grid(occ, 0.2);
+  GoalNavigator nav;
+  nav.set_goal(center(g, 90, 30));
+  const Pose2D pose{center(g, 10, 30).x(), center(g, 10, 30).y(), 0.0};
+  NavCommand c = nav.step(g, pose, clear_ahead(0), 0);
+  CHECK(c.source == CommandSource::Path);
+  CHECK(c.decision.action == Action::Forward);
+  // The plan ends at the first cell within half the goal tolerance (0.15 m = 3 cells).
+  REQUIRE(nav.path().cells.size() == 78);
+  CHECK(nav.replans() == 0);
+  // Nothing changed: no replan.
+  nav.step(g, pose, clear_ahead(100000000), 100000000);
+  CHECK(nav.replans() == 0);
+  // A wall across the straight path, with a way round it at the top.
+  cv::rectangle(occ, cv::Point(50, 0), cv::Point(51, 45), cv::Scalar(1), cv::FILLED);
+  g = known_grid(occ, 0.2);
+  REQUIRE(GridPlanner::blocked(g, nav.path()));
+  c = nav.step(g, pose, clear_ahead(200000000), 200000000);
+  CHECK(nav.replans() == 1);
+  CHECK(nav.status() == NavStatus::Following);
+  CHECK_FALSE(GridPlanner::blocked(g, nav.path()));
+  int max_row = 0;
+  for (const cv::Point& p : nav.path().cells) max_row = std::max(max_row, p.y);
+  CHECK(max_row > 45);
+  // Now close the gap: the goal is proven unreachable and the rover stops.
+  cv::rectangle(occ, cv::Point(50, 0), cv::Point(51, 59), cv::Scalar(1), cv::FILLED);
+  g = known_grid(occ, 0.2);
+  c = nav.step(g, pose, clear_ahead(300000000), 300000000);
+  CHECK(nav.status() == NavStatus::Unreachable);
+  CHECK(nav.plan_status() == PlanStatus::NoPath);
+  CHECK(c.decision.action == Action::Stop);
+}
+
+TEST_CASE("the follower turns towards the path, drives when aligned, stops at the goal",
+          "[planning]") {
+  PathFollower f;  // lookahead 0.4 m, align 25 deg, tolerance 0.3 m
+  f.set_path({{0.0, 0.0}, {1.0, 0.0}, {3.0, 0.0}});
+  // Facing +y: turn right towards the carrot on the x axis.
+  NavCommand c = f.follow({0.0, 0.0, kPi / 2}, clear_ahead());
+  CHECK(c.source == CommandSource::Path);
+  CHECK(c.decision.action == Action::TurnRight);
+  CHECK(c.decision.target_heading_rad == Approx(0.0).margin(1e-9));
+  // Facing -y: turn left.
+  CHECK(f.follow({0.5, 0.0, -kPi / 2}, clear_ahead()).decision.action == Action::TurnLeft);
+  // Nearly aligned: forward, steering to the carrot 0.4 m ahead on the path.
+  c = f.follow({1.5, 0.1, 0.1}, clear_ahead());
+  CHECK(c.decision.action == Action::Forward);
+  CHECK(c.decision.target_heading_rad == Approx(std::atan2(-0.1, 0.4)).margin(1e-6));
+  CHECK_FALSE(f.goal_reached());
+  // Inside the tolerance: stop, goal reached.
+  c = f.follow({2.8, 0.05, 0.0}, clear_ahead());
+  CHECK(c.decision.action == Action::Stop);
+  CHECK(c.source == CommandSource::Goal);
+  CHECK(f.goal_reached());
+}
+
+TEST_CASE("the reactive layer's decision always wins over the plan", "[planning]") {
+  PathFollower f;
+  f.set_path({{0.0, 0.0}, {3.0, 0.0}});
+  for (const Action a : {Action::Stop, Action::TurnLeft, Action::TurnRight, Action::Turn90Left,
+                         Action::Turn90Right}) {
+    Decision reactive = clear_ahead();
+    reactive.action = a;
+    reactive.reason = a == Action::Stop ? Reason::Cliff : Reason::BlobRight;
+    reactive.target_heading_rad = 1.234;
+    const NavCommand c = f.follow({0.0, 0.0, 0.0}, reactive);
+    CHECK(c.source == CommandSource::Reactive);
+    CHECK(c.decision.action == a);
+    CHECK(c.decision.reason == reactive.reason);
+    CHECK(c.decision.target_heading_rad == 1.234);
+  }
+  // The same holds through the navigator, during a recovery too.
+  cv::Mat occ = empty_mask(40, 40);
+  const PlanningGrid g = known_grid(occ, 0.1);
+  GoalNavigator nav;
+  nav.set_goal(center(g, 35, 20));
+  Decision stop = clear_ahead();
+  stop.action = Action::Stop;
+  stop.reason = Reason::SonarStop;
+  const NavCommand c = nav.step(g, {0.5, 1.0, 0.0}, stop, 0);
+  CHECK(c.source == CommandSource::Reactive);
+  CHECK(c.decision.reason == Reason::SonarStop);
+}
+
+TEST_CASE("recoveries cycle back off, rotate, replan and are counted", "[planning]") {
+  RecoveryParams p;
+  p.max_recoveries = 4;
+  RecoveryBehaviour rec(p);
+  CHECK(rec.start({0, 0, 0}, 0) == RecoveryKind::BackOff);
+  // Back off: half turn counter-clockwise, then forward 0.3 m, then done.
+  NavCommand c = rec.command({0, 0, 0}, 1);
+  CHECK(c.source == CommandSource::Recovery);
+  CHECK(c.decision.action == Action::TurnLeft);
+  CHECK(std::abs(c.decision.target_heading_rad) == Approx(kPi).margin(1e-9));
+  c = rec.command({0, 0, kPi}, 2);
+  CHECK(c.decision.action == Action::Forward);
+  CHECK(rec.active());
+  c = rec.command({-0.31, 0, kPi}, 3);
+  CHECK(c.decision.action == Action::Stop);
+  CHECK_FALSE(rec.active());
+  // Rotate: a full turn in steps.
+  CHECK(rec.start({0, 0, 0}, 4) == RecoveryKind::Rotate);
+  double heading = 0.0;
+  int steps = 0;
+  while (rec.active() && steps < 100) {
+    c = rec.command({0, 0, wrap_angle(heading)}, 5 + steps);
+    if (rec.active()) CHECK(c.decision.action == Action::TurnLeft);
+    heading += deg_to_rad(30.0);
+    ++steps;
+  }
+  CHECK(steps == 13);  // 12 x 30 deg, then the stop
+  CHECK(rec.start({0, 0, 0}, 200) == RecoveryKind::Replan);
+  CHECK_FALSE(rec.active());
+  CHECK(rec.counts().back_off == 1);
+  CHECK(rec.counts().rotate == 1);
+  CHECK(rec.counts().replan == 1);
+  CHECK_FALSE(rec.exhausted());
+  rec.start({0, 0, 0}, 300);
+  CHECK(rec.exhausted());
+  CHECK(rec.counts().back_off == 2);
+}
+
+TEST_CASE("a navigator that makes no progress recovers, then fails", "[planning]") {
+  cv::Mat occ = empty_mask(40, 80);
+  const PlanningGrid g = known_grid(occ, 0.1);
+  GoalNavigatorParams p;
+  p.stuck_time_s = 5.0;
+  p.recovery.max_recoveries = 2;
+  p.recovery.stage_timeout_s = 3.0;
+  GoalNavigator nav(p);
+  nav.set_goal(center(g, 70, 20));
+  const Pose2D wedged{0.5, 1.0, 0.0};  // never moves
+  NavCommand c;
+  for (int k = 0; k <= 300 && nav.status() != NavStatus::Failed; ++k) {
+    c = nav.step(g, wedged, clear_ahead(k * 100000000ll), k * 100000000ll);
+  }
+  CHECK(nav.status() == NavStatus::Failed);
+  CHECK(nav.recoveries().back_off == 1);
+  CHECK(nav.recoveries().rotate == 1);
+  CHECK(c.decision.action == Action::Stop);
+}
+
+TEST_CASE("the navigator drives a simulated point robot to the goal", "[planning]") {
+  // Kinematic check of plan + follow: turns rotate 15 deg per step, forward moves 2 cm.
+  cv::Mat occ = empty_mask(80, 80);
+  cv::rectangle(occ, cv::Point(38, 0), cv::Point(41, 60), cv::Scalar(1), cv::FILLED);
+  const PlanningGrid g = known_grid(occ, 0.2);
+  const PlanningGrid footprint = known_grid(occ, 0.15);
+  GoalNavigator nav;
+  const Eigen::Vector2d goal = center(g, 70, 10);
+  nav.set_goal(goal);
+  Pose2D pose{0.5, 0.5, kPi};
+  double driven = 0.0;
+  for (int k = 0; k < 2000 && nav.status() == NavStatus::Following; ++k) {
+    const NavCommand c = nav.step(g, pose, clear_ahead(k * 50000000ll), k * 50000000ll);
+    const double err = wrap_angle(c.decision.target_heading_rad - pose.theta_rad);
+    if (c.decision.action == Action::Forward) {
+      pose.theta_rad = c.decision.target_heading_rad;
+      pose.x_m += 0.02 * std::cos(pose.theta_rad);
+      pose.y_m += 0.02 * std::sin(pose.theta_rad);
+      driven += 0.02;
+      // Corner cutting into the margin is fine; into the rover's radius is a collision.
+      REQUIRE(footprint.traversable(*footprint.cell_at({pose.x_m, pose.y_m})));
+    } else if (c.decision.action != Action::Stop) {
+      pose.theta_rad =
+          wrap_angle(pose.theta_rad + std::clamp(err, -deg_to_rad(15.0), deg_to_rad(15.0)));
+    }
+  }
+  CHECK(nav.status() == NavStatus::Reached);
+  CHECK((Eigen::Vector2d(pose.x_m, pose.y_m) - goal).norm() <= 0.3);
+  CHECK(driven < 1.1 * nav.path().length_m + 0.5);
+  CHECK(nav.replans() == 0);
+}
+
+TEST_CASE("frontiers of a half-known room; the nearest reachable one is the next goal",
+          "[planning]") {
+  // A 4 x 3 m room (walls on the border); the left 1.5 m are known free, the rest unknown; a
+  // second known pocket at the right with its own frontier is cut off by a wall.
+  cv::Mat occ = empty_mask(60, 80), known = empty_mask(60, 80);
+  cv::rectangle(occ, cv::Point(0, 0), cv::Point(79, 59), cv::Scalar(1), 1);
+  known(cv::Rect(0, 0, 30, 60)).setTo(1);
+  const PlanningGrid g = PlanningGrid::from_masks(occ, known, kRes, {0, 0}, 0.1);
+  const std::vector<Frontier> all = find_frontiers(g);
+  REQUIRE(all.size() == 1);
+  for (const cv::Point& c : all[0].cells) CHECK(c.x == 29);
+  CHECK(all[0].cells.size() == 60 - 2 * 3);  // rows 3..56: not the inflated band along walls
+  CHECK(all[0].centroid_m.x() == Approx(29.5 * kRes));
+  GridPlanner planner;
+  const std::vector<Frontier> ranked = ranked_frontiers(g, center(g, 10, 45), planner);
+  REQUIRE(ranked.size() == 1);
+  CHECK(ranked[0].reachable());
+  CHECK(ranked[0].goal_m.x() == Approx(29.5 * kRes));
+  CHECK(ranked[0].goal_m.y() == Approx(45.5 * kRes));
+  CHECK(ranked[0].path_cost_m == Approx(19 * kRes).epsilon(1e-4));
+  // Two frontiers; from behind a wall neither is reachable, from the room both are (the
+  // pocket through unknown space), the nearer first.
+  cv::Mat occ2 = occ.clone(), known2 = known.clone();
+  cv::line(occ2, cv::Point(12, 0), cv::Point(12, 59), cv::Scalar(1));  // a wall at x = 0.6 m
+  known2(cv::Rect(50, 20, 10, 10)).setTo(1);                           // a known pocket
+  const PlanningGrid g2 = PlanningGrid::from_masks(occ2, known2, kRes, {0, 0}, 0.1);
+  const std::vector<Frontier> r2 = ranked_frontiers(g2, center(g2, 5, 30), planner);
+  REQUIRE(r2.size() == 2);
+  CHECK_FALSE(r2[0].reachable());
+  CHECK_FALSE(r2[1].reachable());
+  const std::vector<Frontier> r3 = ranked_frontiers(g2, center(g2, 20, 30), planner);
+  REQUIRE(r3.size() == 2);
+  CHECK(r3[0].reachable());
+  CHECK(r3[0].goal_m.x() == Approx(29.5 * kRes));
+  CHECK(r3[1].path_cost_m > r3[0].path_cost_m);
+}
+
+TEST_CASE("topology of an L-shaped corridor", "[planning]") {
+  // Arms 1 m wide: x in [0, 6] at y in [0, 1], and x in [5, 6] at y in [0, 6]. Cells of 5 cm.
+  cv::Mat free_mask = empty_mask(120, 120);
+  free_mask(cv::Rect(0, 0, 120, 20)).setTo(1);
+  free_mask(cv::Rect(100, 0, 20, 120)).setTo(1);
+  const TopologicalMap map = build_topology(free_mask, kRes, {0.0, 0.0});
+  REQUIRE(map.places.size() == 3);
+  REQUIRE(map.links.size() == 2);
+  const Place* corner = nullptr;
+  std::vector<const Place*> ends;
+  for (const Place& p : map.places) {
+    if (p.kind == PlaceKind::Corner) {
+      corner = &p;
+    } else {
+      ends.push_back(&p);
+    }
+  }
+  REQUIRE(corner != nullptr);
+  REQUIRE(ends.size() == 2);
+  // The corner is where the centre lines meet, the ends half a width from the end walls.
+  CHECK(corner->position_m.x() == Approx(5.5).margin(0.15));
+  CHECK(corner->position_m.y() == Approx(0.5).margin(0.15));
+  CHECK(map.degree(corner->id) == 2);
+  for (const Place* e : ends) {
+    CHECK(e->kind == PlaceKind::End);
+    CHECK(e->free_radius_m == Approx(0.5).margin(0.06));
+    const bool west = e->position_m.x() < 3.0;
+    CHECK(e->position_m.x() == Approx(west ? 0.5 : 5.5).margin(0.15));
+    CHECK(e->position_m.y() == Approx(west ? 0.5 : 5.5).margin(0.15));
+  }
+  for (const Link& l : map.links) {
+    CHECK(l.length_m == Approx(5.0).margin(0.3));
+    CHECK(l.min_free_radius_m == Approx(0.5).margin(0.06));
+  }
+}
+
+TEST_CASE("topology of two rooms joined by a door", "[planning]") {
+  // Rooms 4 x 4 m: x in [0, 4] and [4.2, 8.2], y in [0, 4]; a 0.8 m door at y in [1.6, 2.4].
+  cv::Mat free_mask = empty_mask(80, 164);
+  free_mask(cv::Rect(0, 0, 80, 80)).setTo(1);
+  free_mask(cv::Rect(84, 0, 80, 80)).setTo(1);
+  free_mask(cv::Rect(80, 32, 4, 16)).setTo(1);
+  const TopologicalMap map = build_topology(free_mask, kRes, {0.0, 0.0});
+  REQUIRE(map.places.size() == 2);
+  REQUIRE(map.links.size() == 1);
+  for (const Place& p : map.places) {
+    CHECK(p.kind == PlaceKind::Room);
+    CHECK(p.free_radius_m == Approx(2.0).margin(0.1));
+    const bool west = p.position_m.x() < 4.1;
+    CHECK(p.position_m.x() == Approx(west ? 2.0 : 6.2).margin(0.25));
+    CHECK(p.position_m.y() == Approx(2.0).margin(0.25));
+  }
+  const Link& door = map.links[0];
+  CHECK(door.length_m == Approx(4.2).margin(0.4));
+  CHECK(door.min_free_radius_m == Approx(0.4).margin(0.06));  // the door's half width
+  // JSON round trip, and a file.
+  const TopologicalMap back = topology_from_json(topology_to_json(map));
+  REQUIRE(back.places.size() == 2);
+  CHECK(back.places[1].position_m.isApprox(map.places[1].position_m));
+  CHECK(back.links[0].length_m == Approx(door.length_m));
+  const fs::path file = fs::temp_directory_path() / "svnav_test_topology.json";
+  save_topology_json(map, file.string());
+  std::ifstream in(file);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK(topology_from_json(text).links.size() == 1);
+  fs::remove(file);
+  CHECK_THROWS_AS(topology_from_json("{\"places\": 3}"), Error);
+  CHECK_THROWS_AS(build_topology(cv::Mat(), kRes, {0, 0}), Error);
+}
+
+TEST_CASE("topology of a T junction leading to a room", "[planning]") {
+  // A 1 m corridor x in [0, 10] at y in [0, 1]; a 1 m branch x in [4.5, 5.5] up to y = 4 into
+  // a 4 x 3 m room x in [3.5, 7.5], y in [4, 7].
+  cv::Mat free_mask = empty_mask(140, 200);
+  free_mask(cv::Rect(0, 0, 200, 20)).setTo(1);
+  free_mask(cv::Rect(90, 0, 20, 80)).setTo(1);
+  free_mask(cv::Rect(70, 80, 80, 60)).setTo(1);
+  const TopologicalMap map = build_topology(free_mask, kRes, {0.0, 0.0});
+  REQUIRE(map.places.size() == 4);
+  REQUIRE(map.links.size() == 3);
+  int junctions = 0, rooms = 0, ends = 0;
+  for (const Place& p : map.places) {
+    if (p.kind == PlaceKind::Junction) {
+      ++junctions;
+      CHECK(p.position_m.x() == Approx(5.0).margin(0.15));
+      CHECK(p.position_m.y() == Approx(0.5).margin(0.15));
+      CHECK(map.degree(p.id) == 3);
+    } else if (p.kind == PlaceKind::Room) {
+      ++rooms;
+      // The room's medial axis runs from (5, 5.5) to (6, 5.5): one place in the middle.
+      CHECK(p.position_m.x() == Approx(5.5).margin(0.2));
+      CHECK(p.position_m.y() == Approx(5.5).margin(0.15));
+      CHECK(p.free_radius_m == Approx(1.5).margin(0.06));
+    } else {
+      ++ends;
+      CHECK(p.kind == PlaceKind::End);
+    }
+  }
+  CHECK(junctions == 1);
+  CHECK(rooms == 1);
+  CHECK(ends == 2);
+}
+
+TEST_CASE("planning params reject bad values with the field's name", "[planning]") {
+  PlannerParams p;
+  p.unknown_cost = 0.5;
+  CHECK_THROWS_WITH(GridPlanner(p), Catch::Contains("unknown_cost"));
+  PlanningMapParams m;
+  m.robot_radius_m = 0.0;
+  CHECK_THROWS_WITH(PlanningMap(m), Catch::Contains("robot_radius_m"));
+  FollowerParams f;
+  f.lookahead_m = -1.0;
+  CHECK_THROWS_WITH(PathFollower(f), Catch::Contains("lookahead_m"));
+  TopologyParams t;
+  t.room_radius_m = 0.0;
+  CHECK_THROWS_WITH(build_topology(empty_mask(3, 3), kRes, {0, 0}, t),
+                    Catch::Contains("room_radius_m"));
+}
