@@ -7,7 +7,8 @@
 // Map: PlanningMap::update_sonar along the map2d benchmark's exploring trajectory (three
 // readings per update) against the bare OccupancyGrid::integrate in the same run, and
 // update_points with a frame of 3000 stereo points.
-// Prints one JSON line; times are medians unless named p95.
+// Prints one JSON line; times are medians unless named p95/max; *_cpu_* are this thread's CPU
+// time (one core), the others wall time.
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -58,10 +59,10 @@ int main(int argc, char** argv) {
     cv::rectangle(occ, p, p + cv::Point(size(rng), size(rng)), cv::Scalar(1), cv::FILLED);
   }
   known(cv::Rect(0, kN / 2, kN, kN / 2)).setTo(0);
-  auto t0 = Clock::now();
+  double c0 = cpu_ms();
   const svnav::PlanningGrid grid =
       svnav::PlanningGrid::from_masks(occ, known, kRes, {0.0, 0.0}, 0.22);
-  const double full_inflate_ms = ms_since(t0);
+  const double full_inflate_ms = cpu_ms() - c0;
 
   // Far-apart traversable pairs (>= 14 m apart).
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> pairs;
@@ -102,9 +103,9 @@ int main(int argc, char** argv) {
   svnav::GridPlanner planner;
   std::vector<double> all_ms;
   for (int k = 0; k < 5; ++k) {
-    const auto t = Clock::now();
+    const double c = cpu_ms();
     planner.cost_to_all(grid, pairs[k % pairs.size()].first);
-    all_ms.push_back(ms_since(t));
+    all_ms.push_back(cpu_ms() - c);
   }
 
   // Map updates.
@@ -119,27 +120,32 @@ int main(int argc, char** argv) {
   std::vector<double> map_us, bare_us;
   for (int lap = 0; lap < 3; ++lap) {
     for (std::size_t i = 0; i < trajectory.size(); ++i) {
-      auto t = Clock::now();
+      // Thread CPU time: on a loaded machine wall time adds whole scheduler slices (4 ms).
+      double c = cpu_ms();
       map.update_sonar(trajectory[i], readings[i]);
-      map_us.push_back(ms_since(t) * 1e3);
-      t = Clock::now();
+      map_us.push_back((cpu_ms() - c) * 1e3);
+      c = cpu_ms();
       bare.integrate(trajectory[i], readings[i]);
-      bare_us.push_back(ms_since(t) * 1e3);
+      bare_us.push_back((cpu_ms() - c) * 1e3);
     }
   }
+  // The first update allocates the grids and runs OpenCV's first dilate (its one-time set-up):
+  // reported on its own, the statistics are over the others.
+  const double first_update_us = map_us.front();
+  map_us.erase(map_us.begin());
   std::vector<Eigen::Vector3f> cloud;
   std::uniform_real_distribution<float> ux(0.5f, 2.5f), uy(0.5f, 3.5f), uz(-0.01f, 0.3f);
   for (int k = 0; k < 3000; ++k) cloud.emplace_back(ux(srng), uy(srng), uz(srng));
   std::vector<double> points_us;
   for (int k = 0; k < 50; ++k) {
-    const auto t = Clock::now();
+    const double c = cpu_ms();
     map.update_points(cloud);
-    points_us.push_back(ms_since(t) * 1e3);
+    points_us.push_back((cpu_ms() - c) * 1e3);
   }
   // Topology of the explored room's planning grid.
-  t0 = Clock::now();
+  c0 = cpu_ms();
   const svnav::TopologicalMap topo = svnav::build_topology(map.grid());
-  const double topo_ms = ms_since(t0);
+  const double topo_ms = cpu_ms() - c0;
 
   std::printf(
       "{\"grid\": [%d, %d], \"resolution_m\": %.2f, \"plans\": %d, \"astar_ok\": %d, "
@@ -147,16 +153,19 @@ int main(int argc, char** argv) {
       "\"astar_cpu_ms_p95\": %.2f, \"astar_expanded_median\": %.0f, "
       "\"dijkstra_cpu_ms_median\": %.2f, \"dijkstra_expanded_median\": %.0f, "
       "\"weighted1.5_cpu_ms_median\": %.2f, \"weighted1.5_cost_ratio\": %.4f, "
-      "\"cost_to_all_ms_median\": %.2f, \"full_inflate_ms\": %.2f, "
-      "\"sonar_update_us_median\": %.1f, \"sonar_update_us_p95\": %.1f, "
-      "\"sonar_update_us_max\": %.1f, \"bare_grid_update_us_median\": %.1f, "
-      "\"points_update_us_median\": %.1f, \"points_per_frame\": %zu, \"topology_ms\": %.2f, "
+      "\"cost_to_all_cpu_ms_median\": %.2f, \"full_inflate_cpu_ms\": %.2f, "
+      "\"sonar_update_cpu_us_median\": %.1f, \"sonar_update_cpu_us_p95\": %.1f, "
+      "\"sonar_update_cpu_us_max\": %.1f, \"first_update_cpu_us\": %.1f, "
+      "\"bare_grid_update_cpu_us_median\": "
+      "%.1f, "
+      "\"points_update_cpu_us_median\": %.1f, \"points_per_frame\": %zu, \"topology_cpu_ms\": "
+      "%.2f, "
       "\"topology_places\": %zu}\n",
       kN, kN, kRes, plans, astar.ok, quantile(astar.ms, 0.5), quantile(astar.ms, 0.95),
       quantile(astar.cpu, 0.5), quantile(astar.cpu, 0.95), quantile(astar.expanded, 0.5),
       quantile(dijkstra.cpu, 0.5), quantile(dijkstra.expanded, 0.5), quantile(weighted.cpu, 0.5),
       weighted.cost_sum / std::max(1e-9, astar.cost_sum), quantile(all_ms, 0.5), full_inflate_ms,
-      quantile(map_us, 0.5), quantile(map_us, 0.95), quantile(map_us, 1.0), quantile(bare_us, 0.5),
-      quantile(points_us, 0.5), cloud.size(), topo_ms, topo.places.size());
+      quantile(map_us, 0.5), quantile(map_us, 0.95), quantile(map_us, 1.0), first_update_us,
+      quantile(bare_us, 0.5), quantile(points_us, 0.5), cloud.size(), topo_ms, topo.places.size());
   return 0;
 }
