@@ -417,6 +417,69 @@ TEST_CASE("the navigator drives a simulated point robot to the goal", "[planning
   CHECK(nav.replans() == 0);
 }
 
+TEST_CASE("online map + navigator: the rover finds the box on its way and drives round it",
+          "[planning]") {
+  // The synthetic room of the map2d tests (5 x 4 m, a 0.6 m box at x 2.0-2.6, y 2.5-3.1),
+  // never seen before: the first plan goes straight through the unknown box; the sonars (ray
+  // cast, noisy, glancing faces silent) and a stereo layer (surface points of a 60 deg, 3 m
+  // field of view, 3 points per 2 deg ray) find it, the path is blocked and replanned. Kinematic
+  // rover: turns 15 deg per step, forward 2 cm per step; the reactive layer stays clear, so
+  // the plan alone must keep the rover off the walls.
+  const auto walls = svnav::test::room_walls();
+  PlanningMap map;
+  map.require_region({-0.5, -0.5}, {5.5, 4.5});
+  GoalNavigator nav;
+  const Eigen::Vector2d goal(4.4, 2.8);
+  nav.set_goal(goal);
+  Pose2D pose{0.6, 2.8, 0.0};
+  std::mt19937 rng(11);
+  double closest_m = 1e9;
+  std::vector<Eigen::Vector3f> stereo;
+  auto wall_distance = [&](const Eigen::Vector2d& p) {
+    double d = 1e9;
+    for (const auto& w : walls) {
+      const Eigen::Vector2d e = w.b - w.a;
+      const double t = std::clamp((p - w.a).dot(e) / e.squaredNorm(), 0.0, 1.0);
+      d = std::min(d, (w.a + t * e - p).norm());
+    }
+    return d;
+  };
+  int k = 0;
+  for (; k < 3000 && nav.status() != NavStatus::Reached; ++k) {
+    map.update_sonar(pose, svnav::test::sonar_readings(walls, pose, rng));
+    stereo.clear();
+    for (int a = -15; a <= 15; ++a) {
+      bool glancing = false;
+      const double bearing = pose.theta_rad + deg_to_rad(2.0 * a);
+      const double r = svnav::test::cast_ray(walls, {pose.x_m, pose.y_m}, bearing, kPi, glancing);
+      if (r > 3.0) continue;
+      for (int n = 0; n < 3; ++n)
+        stereo.emplace_back(static_cast<float>(pose.x_m + (r + 0.01) * std::cos(bearing)),
+                            static_cast<float>(pose.y_m + (r + 0.01) * std::sin(bearing)), 0.1f);
+    }
+    map.update_points(stereo);
+    const int64_t t = k * 50000000ll;
+    const NavCommand c = nav.step(map.grid(), pose, clear_ahead(t), t);
+    REQUIRE(nav.status() != NavStatus::Unreachable);
+    REQUIRE(nav.status() != NavStatus::Failed);
+    const double err = wrap_angle(c.decision.target_heading_rad - pose.theta_rad);
+    if (c.decision.action == Action::Forward) {
+      pose.theta_rad = c.decision.target_heading_rad;
+      pose.x_m += 0.02 * std::cos(pose.theta_rad);
+      pose.y_m += 0.02 * std::sin(pose.theta_rad);
+    } else if (c.decision.action != Action::Stop) {
+      pose.theta_rad =
+          wrap_angle(pose.theta_rad + std::clamp(err, -deg_to_rad(15.0), deg_to_rad(15.0)));
+    }
+    closest_m = std::min(closest_m, wall_distance({pose.x_m, pose.y_m}));
+  }
+  CHECK(nav.status() == NavStatus::Reached);
+  CHECK(nav.replans() >= 1);
+  CHECK(closest_m > PlanningMapParams{}.robot_radius_m);
+  INFO("steps " << k << ", closest " << closest_m << " m, replans " << nav.replans());
+  CHECK(k < 1500);
+}
+
 TEST_CASE("frontiers of a half-known room; the nearest reachable one is the next goal",
           "[planning]") {
   // A 4 x 3 m room (walls on the border); the left 1.5 m are known free, the rest unknown; a
