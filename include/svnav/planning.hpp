@@ -398,7 +398,9 @@ enum class NavStatus : uint8_t {
 const char* to_string(NavStatus status);
 
 /// Plan + replan + follow + recover for one goal. Call step() once per decision with the map
-/// already updated and the policy's reactive decision for this frame.
+/// already updated and the policy's reactive decision for this frame. Replans when the path is
+/// blocked, when the map changed on it (at most every replan_period_s), and when the grid grew
+/// or moved its origin (PlanningMap growth).
 class GoalNavigator {
  public:
   /// Throws Error for invalid params.
@@ -435,6 +437,8 @@ class GoalNavigator {
   int64_t progress_ns_ = 0;
   double best_distance_m_ = 0.0;
   uint64_t planned_cells_hash_ = 0;
+  Eigen::Vector2d path_origin_m_ = Eigen::Vector2d::Zero();  // grid the path was planned on
+  cv::Size path_grid_size_;
 };
 
 // ---------------------------------------------------------------------------------------------

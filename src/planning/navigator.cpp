@@ -121,6 +121,8 @@ bool GoalNavigator::replan(const PlanningGrid& grid, const Pose2D& pose) {
     return false;
   }
   path_ = r.path;
+  path_origin_m_ = grid.origin_m;
+  path_grid_size_ = cv::Size(grid.cols(), grid.rows());
   follower_.set_path(path_.waypoints_m);
   planned_cells_hash_ = path_cells_hash(grid, path_);
   return true;
@@ -134,7 +136,11 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
   }
   const Eigen::Vector2d p(pose.x_m, pose.y_m);
   const bool first = plans_ == 0;
-  bool need = path_.empty() || GridPlanner::blocked(grid, path_);
+  // The path's cells are indices into the grid it was planned on: a grown or re-origined grid
+  // (PlanningMap grows with the map) needs a new plan.
+  const bool same_grid =
+      grid.origin_m == path_origin_m_ && cv::Size(grid.cols(), grid.rows()) == path_grid_size_;
+  bool need = path_.empty() || !same_grid || GridPlanner::blocked(grid, path_);
   if (!need && path_cells_hash(grid, path_) != planned_cells_hash_ &&
       static_cast<double>(stamp_ns - last_plan_ns_) * 1e-9 >= params_.replan_period_s) {
     need = true;  // the map changed on the path: a better path may exist

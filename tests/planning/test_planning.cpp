@@ -267,6 +267,16 @@ TEST_CASE("the navigator replans when an obstacle appears on its path", "[planni
   int max_row = 0;
   for (const cv::Point& p : nav.path().cells) max_row = std::max(max_row, p.y);
   CHECK(max_row > 45);
+  // The grid grows (10 cells added on the west, origin moves): the path's cell indices are
+  // stale, so it is replanned on the new grid.
+  cv::Mat grown = empty_mask(60, 110);
+  occ.copyTo(grown(cv::Rect(10, 0, 100, 60)));
+  const PlanningGrid g_grown = PlanningGrid::from_masks(
+      grown, cv::Mat(grown.size(), CV_8UC1, cv::Scalar(1)), kRes, {-10 * kRes, 0.0}, 0.2);
+  nav.step(g_grown, pose, clear_ahead(250000000), 250000000);
+  CHECK(nav.replans() == 2);
+  CHECK_FALSE(GridPlanner::blocked(g_grown, nav.path()));
+  CHECK(nav.path().cells.front() == *g_grown.cell_at({pose.x_m, pose.y_m}));
   // Now close the gap: the goal is proven unreachable and the rover stops.
   cv::rectangle(occ, cv::Point(50, 0), cv::Point(51, 59), cv::Scalar(1), cv::FILLED);
   g = known_grid(occ, 0.2);
