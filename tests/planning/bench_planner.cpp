@@ -108,6 +108,26 @@ int main(int argc, char** argv) {
     all_ms.push_back(cpu_ms() - c);
   }
 
+  // GoalNavigator::step when no replan happens (the per-decision cost the drive adds): one
+  // plan, then steps at poses along it on the unchanged grid.
+  svnav::GoalNavigator nav;
+  nav.set_goal(pairs[1].second);
+  svnav::Decision clear;
+  clear.action = svnav::Action::Forward;
+  const Eigen::Vector2d s1 = pairs[1].first;
+  nav.step(grid, {s1.x(), s1.y(), 0.0}, clear, 0);
+  const svnav::Path nav_path = nav.path();
+  std::vector<double> step_us;
+  for (int k = 0; k < 200 && !nav_path.empty(); ++k) {
+    const Eigen::Vector2d p =
+        grid.cell_center(nav_path.cells[std::min<std::size_t>(k, nav_path.cells.size() - 1)]);
+    const double c = cpu_ms();
+    nav.step(grid, {p.x(), p.y(), 0.0}, clear, (k + 1) * 50000000ll);
+    step_us.push_back((cpu_ms() - c) * 1e3);
+  }
+  const int nav_replans = nav.replans();
+  if (step_us.empty()) step_us.push_back(0.0);
+
   // Map updates.
   const auto walls = svnav::test::room_walls();
   const auto trajectory = svnav::test::exploring_trajectory();
@@ -160,12 +180,14 @@ int main(int argc, char** argv) {
       "%.1f, "
       "\"points_update_cpu_us_median\": %.1f, \"points_per_frame\": %zu, \"topology_cpu_ms\": "
       "%.2f, "
-      "\"topology_places\": %zu}\n",
+      "\"topology_places\": %zu, \"step_no_replan_cpu_us_median\": %.1f, "
+      "\"step_no_replan_cpu_us_max\": %.1f, \"step_path_cells\": %zu, \"step_replans\": %d}\n",
       kN, kN, kRes, plans, astar.ok, quantile(astar.ms, 0.5), quantile(astar.ms, 0.95),
       quantile(astar.cpu, 0.5), quantile(astar.cpu, 0.95), quantile(astar.expanded, 0.5),
       quantile(dijkstra.cpu, 0.5), quantile(dijkstra.expanded, 0.5), quantile(weighted.cpu, 0.5),
       weighted.cost_sum / std::max(1e-9, astar.cost_sum), quantile(all_ms, 0.5), full_inflate_ms,
       quantile(map_us, 0.5), quantile(map_us, 0.95), quantile(map_us, 1.0), first_update_us,
-      quantile(bare_us, 0.5), quantile(points_us, 0.5), cloud.size(), topo_ms, topo.places.size());
+      quantile(bare_us, 0.5), quantile(points_us, 0.5), cloud.size(), topo_ms, topo.places.size(),
+      quantile(step_us, 0.5), quantile(step_us, 1.0), nav_path.cells.size(), nav_replans);
   return 0;
 }
