@@ -339,8 +339,10 @@ class RecoveryBehaviour {
   /// Throws Error for invalid params.
   explicit RecoveryBehaviour(const RecoveryParams& params = {});
 
-  /// Starts the next recovery in the cycle at `pose` (time stamp_ns) and returns its kind.
-  RecoveryKind start(const Pose2D& pose, int64_t stamp_ns);
+  /// Starts the next recovery in the cycle at `pose` (time stamp_ns) and returns its kind; with
+  /// `only`, that kind instead (counted, the cycle does not advance).
+  RecoveryKind start(const Pose2D& pose, int64_t stamp_ns,
+                     std::optional<RecoveryKind> only = std::nullopt);
   /// true while a BackOff or Rotate is running (Replan finishes at once).
   bool active() const { return stage_ != Stage::Idle; }
   /// The recovery's command at `pose`; stops being active when its stage is done.

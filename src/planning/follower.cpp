@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include "svnav/error.hpp"
@@ -185,9 +186,14 @@ void RecoveryBehaviour::reset() {
   next_ = 0;
 }
 
-RecoveryKind RecoveryBehaviour::start(const Pose2D& pose, int64_t stamp_ns) {
-  const RecoveryKind kind = static_cast<RecoveryKind>(next_ % 3);
-  ++next_;
+RecoveryKind RecoveryBehaviour::start(const Pose2D& pose, int64_t stamp_ns,
+                                      std::optional<RecoveryKind> only) {
+  RecoveryKind kind = static_cast<RecoveryKind>(next_ % 3);
+  if (only) {
+    kind = *only;
+  } else {
+    ++next_;
+  }
   stage_since_ns_ = stamp_ns;
   last_heading_rad_ = pose.theta_rad;
   switch (kind) {

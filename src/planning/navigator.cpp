@@ -150,8 +150,7 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
     if (!replan(grid, pose)) {
       if (plan_status_ == PlanStatus::StartBlocked && !recovery_.exhausted()) {
         // Drifted into the inflated band: get out, then plan again.
-        while (recovery_.start(pose, stamp_ns) != RecoveryKind::BackOff) {
-        }
+        recovery_.start(pose, stamp_ns, RecoveryKind::BackOff);
         status_ = NavStatus::Recovering;
       } else {
         status_ = NavStatus::Unreachable;
@@ -174,6 +173,10 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
     return c;
   }
   status_ = NavStatus::Following;
+  if ((p - *goal_).norm() <= params_.follower.goal_tolerance_m) {
+    status_ = NavStatus::Reached;
+    return stopped(pose, reactive, CommandSource::Goal);
+  }
   // Progress along the path; none for stuck_time_s starts the next recovery.
   const double remaining = remaining_length(grid, path_, p);
   if (remaining < best_distance_m_ - params_.progress_distance_m ||
@@ -199,10 +202,6 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
       if (reactive_overrides(reactive)) return {reactive, CommandSource::Reactive};
       return recovery_.command(pose, stamp_ns);
     }
-  }
-  if ((p - *goal_).norm() <= params_.follower.goal_tolerance_m) {
-    status_ = NavStatus::Reached;
-    return stopped(pose, reactive, CommandSource::Goal);
   }
   return follower_.follow(pose, reactive);
 }

@@ -370,9 +370,13 @@ TEST_CASE("recoveries cycle back off, rotate, replan and are counted", "[plannin
   CHECK(rec.counts().rotate == 1);
   CHECK(rec.counts().replan == 1);
   CHECK_FALSE(rec.exhausted());
-  rec.start({0, 0, 0}, 300);
+  // A chosen kind is counted without advancing the cycle.
+  CHECK(rec.start({0, 0, 0}, 300, RecoveryKind::Replan) == RecoveryKind::Replan);
+  CHECK(rec.counts().replan == 2);
   CHECK(rec.exhausted());
-  CHECK(rec.counts().back_off == 2);
+  rec.reset();
+  CHECK(rec.counts().total() == 0);
+  CHECK(rec.start({0, 0, 0}, 400) == RecoveryKind::BackOff);
 }
 
 TEST_CASE("a navigator that makes no progress recovers, then fails", "[planning]") {
@@ -393,6 +397,24 @@ TEST_CASE("a navigator that makes no progress recovers, then fails", "[planning]
   CHECK(nav.recoveries().back_off == 1);
   CHECK(nav.recoveries().rotate == 1);
   CHECK(c.decision.action == Action::Stop);
+}
+
+TEST_CASE("a navigator starting deep in the inflated band backs off first", "[planning]") {
+  // A post inflated by 0.5 m; the rover 0.1 m from it: no traversable cell within the 0.3 m
+  // start escape, so the plan is start_blocked and a back-off (turn round, drive out) starts.
+  cv::Mat occ = empty_mask(60, 60);
+  occ.at<uint8_t>(30, 30) = 1;
+  const PlanningGrid g = known_grid(occ, 0.5);
+  GoalNavigator nav;
+  nav.set_goal(center(g, 55, 30));
+  const Eigen::Vector2d p = center(g, 32, 30);
+  const NavCommand c = nav.step(g, {p.x(), p.y(), 0.0}, clear_ahead(0), 0);
+  CHECK(nav.plan_status() == PlanStatus::StartBlocked);
+  CHECK(nav.status() == NavStatus::Recovering);
+  CHECK(nav.recoveries().back_off == 1);
+  CHECK(nav.recoveries().total() == 1);
+  CHECK(c.source == CommandSource::Recovery);
+  CHECK(c.decision.action == Action::TurnLeft);
 }
 
 TEST_CASE("the navigator drives a simulated point robot to the goal", "[planning]") {
