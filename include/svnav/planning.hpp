@@ -490,6 +490,10 @@ struct TopologyParams {
   double corner_angle_deg = 40.0;
   /// A place with at least this free radius is a room, metres (> 0).
   double room_radius_m = 0.9;
+  /// A place without links and with a smaller free radius is dropped, metres (>= 0): a pocket
+  /// barely larger than the rover, e.g. phantom free space behind a wall from a sonar echo
+  /// that went round a corner.
+  double min_isolated_radius_m = 0.3;
 
   /// Throws Error naming the first field out of range.
   void validate() const;

@@ -274,6 +274,9 @@ void TopologyParams::validate() const {
           "TopologyParams.corner_angle_deg must be in [0, 180], got " + n(corner_angle_deg));
   require(room_radius_m > 0.0 && room_radius_m <= 100.0,
           "TopologyParams.room_radius_m must be in (0, 100], got " + n(room_radius_m));
+  require(
+      min_isolated_radius_m >= 0.0 && min_isolated_radius_m <= 100.0,
+      "TopologyParams.min_isolated_radius_m must be in [0, 100], got " + n(min_isolated_radius_m));
 }
 
 const Place* TopologicalMap::find(int id) const {
@@ -317,6 +320,7 @@ TopologicalMap build_topology(const cv::Mat& free_mask, double resolution_m,
   const std::vector<int> deg = g.degrees();
   for (std::size_t i = 0; i < g.nodes.size(); ++i) {
     if (!g.nodes[i].alive) continue;
+    if (deg[i] == 0 && g.nodes[i].radius_px * resolution_m < params.min_isolated_radius_m) continue;
     Place p;
     p.id = static_cast<int>(map.places.size());
     id[i] = p.id;

@@ -587,10 +587,12 @@ TEST_CASE("topology of an L-shaped corridor", "[planning]") {
 
 TEST_CASE("topology of two rooms joined by a door", "[planning]") {
   // Rooms 4 x 4 m: x in [0, 4] and [4.2, 8.2], y in [0, 4]; a 0.8 m door at y in [1.6, 2.4].
-  cv::Mat free_mask = empty_mask(80, 164);
+  cv::Mat free_mask = empty_mask(100, 164);
   free_mask(cv::Rect(0, 0, 80, 80)).setTo(1);
   free_mask(cv::Rect(84, 0, 80, 80)).setTo(1);
   free_mask(cv::Rect(80, 32, 4, 16)).setTo(1);
+  // A 0.45 m pocket behind the north wall (free radius ~0.23 m): not a place.
+  free_mask(cv::Rect(20, 88, 9, 9)).setTo(1);
   const TopologicalMap map = build_topology(free_mask, kRes, {0.0, 0.0});
   REQUIRE(map.places.size() == 2);
   REQUIRE(map.links.size() == 1);
@@ -615,6 +617,9 @@ TEST_CASE("topology of two rooms joined by a door", "[planning]") {
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   CHECK(topology_from_json(text).links.size() == 1);
   fs::remove(file);
+  TopologyParams keep_pockets;
+  keep_pockets.min_isolated_radius_m = 0.0;
+  CHECK(build_topology(free_mask, kRes, {0.0, 0.0}, keep_pockets).places.size() == 3);
   CHECK_THROWS_AS(topology_from_json("{\"places\": 3}"), Error);
   CHECK_THROWS_AS(build_topology(cv::Mat(), kRes, {0, 0}), Error);
 }
