@@ -12,6 +12,25 @@ namespace svnav::sim {
 
 using detail::fmt;
 
+void SimSensorParams::validate(const std::string& where) const {
+  const std::string p = where + ".";
+  require(std::isfinite(gain) && gain >= 0.5 && gain <= 2.0,
+          p + "gain must be in 0.5..2, got " + fmt(gain));
+  require(std::isfinite(vignetting) && vignetting >= 0.0 && vignetting <= 0.8,
+          p + "vignetting must be in 0..0.8, got " + fmt(vignetting));
+  require(std::isfinite(defocus_sigma_px) && defocus_sigma_px >= 0.0 && defocus_sigma_px <= 3.0,
+          p + "defocus_sigma_px must be in 0..3, got " + fmt(defocus_sigma_px));
+  require(std::isfinite(read_noise) && read_noise >= 0.0 && read_noise <= 20.0,
+          p + "read_noise must be in 0..20, got " + fmt(read_noise));
+  require(std::isfinite(shot_noise) && shot_noise >= 0.0 && shot_noise <= 2.0,
+          p + "shot_noise must be in 0..2, got " + fmt(shot_noise));
+}
+
+bool SimSensorParams::ideal() const {
+  return gain == 1.0 && vignetting == 0.0 && defocus_sigma_px == 0.0 && read_noise == 0.0 &&
+         shot_noise == 0.0;
+}
+
 void SimCameraParams::validate() const {
   const std::string p = "SimCameraParams.";
   require(width_px >= 64 && width_px <= 4096,
@@ -48,6 +67,11 @@ void SimCameraParams::validate() const {
   require(right_offset_m.allFinite() && right_offset_m.cwiseAbs().maxCoeff() <= 0.01,
           p + "right_offset_m must be within +-0.01 in each axis, got " +
               fmt(Eigen::Vector3d(right_offset_m)));
+  sensor_left.validate(p + "sensor_left");
+  sensor_right.validate(p + "sensor_right");
+  require(jpeg_quality >= 0 && jpeg_quality <= 100,
+          p + "jpeg_quality must be in 0..100 (0 = no compression), got " +
+              std::to_string(jpeg_quality));
 }
 
 bool SimCameraParams::ideal() const {
@@ -55,6 +79,36 @@ bool SimCameraParams::ideal() const {
     if (distortion_left[i] != 0.0 || distortion_right[i] != 0.0) return false;
   }
   return right_rotation_deg.isZero(0.0) && right_offset_m.isZero(0.0);
+}
+
+SimCameraParams real_camera(SimCameraParams base, uint64_t rig_seed) {
+  base.validate();
+  // The ranges and their sources are in docs/simulation.md ("Real camera").
+  cv::RNG rng(detail::stream_seed(rig_seed, 0x5EA1CA3ull));
+  auto uniform = [&rng](double lo, double hi) { return rng.uniform(lo, hi); };
+  SimCameraParams c = base;
+  c.noise_sigma = 0.0;  // replaced by the shot + read noise of each sensor
+  c.right_gain = 1.0;   // replaced by the per-camera gains
+  for (SimSensorParams* s : {&c.sensor_left, &c.sensor_right}) {
+    s->gain = 1.0 + uniform(-0.05, 0.05);  // left/right ratio within +-10 %
+    s->vignetting = uniform(0.15, 0.35);
+    s->defocus_sigma_px = uniform(0.5, 0.9);
+    s->read_noise = uniform(1.0, 1.6);
+    s->shot_noise = uniform(0.02, 0.04);
+  }
+  for (std::array<double, 5>* d : {&c.distortion_left, &c.distortion_right}) {
+    (*d)[0] = uniform(-0.3, -0.1);     // k1
+    (*d)[1] = uniform(0.0, 0.1);       // k2
+    (*d)[2] = uniform(-0.002, 0.002);  // p1
+    (*d)[3] = uniform(-0.002, 0.002);  // p2
+    (*d)[4] = 0.0;                     // k3
+  }
+  for (int i = 0; i < 3; ++i) c.right_rotation_deg[i] = uniform(-0.5, 0.5);
+  for (int i = 0; i < 3; ++i) c.right_offset_m[i] = uniform(-0.001, 0.001);
+  c.jpeg_quality = 80;
+  c.real_materials = true;
+  c.validate();
+  return c;
 }
 
 Eigen::Isometry3d left_camera_mount(const SimCameraParams& p) {

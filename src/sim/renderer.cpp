@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -155,6 +156,20 @@ struct Distortion {
   int canvas_w = 0, canvas_h = 0;
   double canvas_cx = 0, canvas_cy = 0;
   cv::Mat map1, map2;  // fixed-point remap maps raw pixel -> canvas
+};
+
+/// The sensor and optics of one raw camera (SimSensorParams, MJPG): applied to its finished
+/// image. Scratch buffers live here so a render allocates nothing after the first.
+struct SensorStage {
+  bool on = false;     // any effect below
+  bool pixel = false;  // gain, vignetting or noise
+  bool noise = false;  // read or shot noise
+  double defocus_sigma_px = 0.0;
+  int jpeg_quality = 0;
+  cv::Mat gain_map;                // CV_32F, image size: gain * (1 - vignetting * rho^2)
+  std::array<float, 256> sigma{};  // noise standard deviation for a signal of 0..255 grey levels
+  cv::Mat blurred;                 // scratch: the defocused image
+  std::vector<uchar> jpeg;         // scratch: the compressed image
 };
 
 /// Mip level for a pixel footprint of `footprint` level-0 texels: ceil(log2(footprint)), so the
@@ -402,6 +417,11 @@ struct StereoRenderer::Impl {
   // parts (saturating adds are SIMD-fast); each camera of each pair reads it at its own random
   // offset, so left and right noise are independent.
   cv::Mat noise_plus, noise_minus;
+  // Unit Gaussian field (CV_32FC3, larger than the image) scaled per pixel by the sensor's
+  // signal-dependent noise; read at a random offset per camera and pair, like the above.
+  cv::Mat unit_noise;
+  SensorStage sensors[2];
+  std::vector<int> jpeg_params;
 
   Distortion dist[2];
   View views[3];  // left, right, ground truth (rectified left)
@@ -442,6 +462,124 @@ struct StereoRenderer::Impl {
     }
     const std::array<double, 5>* d[2] = {&cam.distortion_left, &cam.distortion_right};
     for (int i = 0; i < 2; ++i) setup_distortion(*d[i], dist[i]);
+    setup_sensor(cam.sensor_left, sensors[0]);
+    setup_sensor(cam.sensor_right, sensors[1]);
+    if (sensors[0].noise || sensors[1].noise) {
+      cv::RNG rng(detail::stream_seed(seed, 8));
+      unit_noise.create(cam.height_px + kNoisePad, cam.width_px + kNoisePad, CV_32FC3);
+      rng.fill(unit_noise, cv::RNG::NORMAL, 0.0, 1.0);
+    }
+    jpeg_params = {cv::IMWRITE_JPEG_QUALITY, cam.jpeg_quality};
+  }
+
+  void setup_sensor(const SimSensorParams& p, SensorStage& s) const {
+    s.noise = p.read_noise > 0.0 || p.shot_noise > 0.0;
+    s.pixel = s.noise || p.gain != 1.0 || p.vignetting > 0.0;
+    s.defocus_sigma_px = p.defocus_sigma_px;
+    s.jpeg_quality = cam.jpeg_quality;
+    s.on = s.pixel || s.defocus_sigma_px > 0.0 || s.jpeg_quality > 0;
+    if (!s.pixel) return;
+    const int w = cam.width_px, h = cam.height_px;
+    const double cx = (w - 1) * 0.5, cy = (h - 1) * 0.5;
+    const double r2_corner = cx * cx + cy * cy;
+    s.gain_map.create(h, w, CV_32F);
+    for (int y = 0; y < h; ++y) {
+      float* g = s.gain_map.ptr<float>(y);
+      for (int x = 0; x < w; ++x) {
+        const double rho2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / r2_corner;
+        g[x] = static_cast<float>(p.gain * (1.0 - p.vignetting * rho2));
+      }
+    }
+    for (int v = 0; v < 256; ++v)
+      s.sigma[static_cast<std::size_t>(v)] =
+          static_cast<float>(std::sqrt(p.read_noise * p.read_noise + p.shot_noise * v));
+  }
+
+  /// Gain, vignetting and noise of camera `c` on rows [r0, r1): `image` from `src` (may be the
+  /// same matrix).
+  void sensor_pixels(int c, const cv::Mat& src, cv::Mat& image, int64_t stamp_ns, int r0,
+                     int r1) const {
+    const SensorStage& s = sensors[c];
+    int ox = 0, oy = 0;
+    if (s.noise) {
+      const uint64_t h = detail::stream_seed(seed ^ static_cast<uint64_t>(stamp_ns),
+                                             static_cast<uint64_t>(30 + c));
+      ox = static_cast<int>(h % kNoisePad);
+      oy = static_cast<int>((h >> 20) % kNoisePad);
+    }
+    const int w = image.cols;
+    for (int y = r0; y < r1; ++y) {
+      const uchar* in = src.ptr<uchar>(y);
+      uchar* out = image.ptr<uchar>(y);
+      const float* g = s.gain_map.ptr<float>(y);
+      if (!s.noise) {
+        for (int x = 0; x < w; ++x)
+          for (int k = 0; k < 3; ++k)
+            out[3 * x + k] = cv::saturate_cast<uchar>(in[3 * x + k] * g[x]);
+        continue;
+      }
+      const float* n = unit_noise.ptr<float>(oy + y) + 3 * ox;
+      for (int x = 0; x < w; ++x) {
+        for (int k = 0; k < 3; ++k) {
+          const float v = in[3 * x + k] * g[x];
+          const int level = std::min(255, std::max(0, static_cast<int>(v)));
+          out[3 * x + k] =
+              cv::saturate_cast<uchar>(v + n[3 * x + k] * s.sigma[static_cast<std::size_t>(level)]);
+        }
+      }
+    }
+  }
+
+  /// Applies the sensor stages to the finished raw images (`targets`, camera c at index c):
+  /// defocus and pixel effects in row stripes of one parallel loop (blur reads neighbours, so
+  /// it goes first into scratch), then MJPG per camera.
+  void run_sensors(cv::Mat* targets[2], int64_t stamp_ns) {
+    const int h = cam.height_px;
+    const int stripes = (h + kStripeRows - 1) / kStripeRows;
+    bool blur = false;
+    for (int c = 0; c < 2; ++c) {
+      if (sensors[c].on && sensors[c].defocus_sigma_px > 0.0) {
+        sensors[c].blurred.create(targets[c]->size(), CV_8UC3);
+        blur = true;
+      }
+    }
+    if (blur) {
+      cv::parallel_for_(cv::Range(0, 2 * stripes), [&](const cv::Range& range) {
+        for (int task = range.start; task < range.end; ++task) {
+          const int c = task / stripes;
+          const SensorStage& s = sensors[c];
+          if (!s.on || s.defocus_sigma_px <= 0.0) continue;
+          const int r0 = (task % stripes) * kStripeRows, r1 = std::min(h, r0 + kStripeRows);
+          // A row range of the whole image: the filter reads the rows above and below it.
+          cv::Mat dst = s.blurred.rowRange(r0, r1);
+          cv::GaussianBlur(targets[c]->rowRange(r0, r1), dst, cv::Size(), s.defocus_sigma_px,
+                           s.defocus_sigma_px, cv::BORDER_REPLICATE);
+        }
+      });
+    }
+    cv::parallel_for_(cv::Range(0, 2 * stripes), [&](const cv::Range& range) {
+      for (int task = range.start; task < range.end; ++task) {
+        const int c = task / stripes;
+        const SensorStage& s = sensors[c];
+        if (!s.on) continue;
+        const int r0 = (task % stripes) * kStripeRows, r1 = std::min(h, r0 + kStripeRows);
+        const bool blurred = s.defocus_sigma_px > 0.0;
+        if (s.pixel) {
+          sensor_pixels(c, blurred ? s.blurred : *targets[c], *targets[c], stamp_ns, r0, r1);
+        } else if (blurred) {
+          s.blurred.rowRange(r0, r1).copyTo(targets[c]->rowRange(r0, r1));
+        }
+      }
+    });
+    if (cam.jpeg_quality > 0) {
+      cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+        for (int c = range.start; c < range.end; ++c) {
+          // libjpeg keeps its own working memory per call; the output buffers are reused.
+          cv::imencode(".jpg", *targets[c], sensors[c].jpeg, jpeg_params);
+          cv::imdecode(sensors[c].jpeg, cv::IMREAD_COLOR, targets[c]);
+        }
+      });
+    }
   }
 
   int add_surface(const Surface& s) {
@@ -1191,7 +1329,7 @@ struct StereoRenderer::Impl {
           p.colour = &canvas[c];
         } else {
           p.noise = cam.noise_sigma > 0.0;
-          if (req.grey) {
+          if (req.grey && !sensors[c].on) {
             greys[c]->create(size, CV_8UC1);
             p.grey = greys[c];
           }
@@ -1225,8 +1363,11 @@ struct StereoRenderer::Impl {
         cv::remap(canvas[c], *targets[c], dist[c].map1, dist[c].map2, cv::INTER_LINEAR,
                   cv::BORDER_REPLICATE);
         if (cam.noise_sigma > 0.0) add_noise(*targets[c], c, stamp_ns, 0, targets[c]->rows);
-        if (req.grey) cv::cvtColor(*targets[c], *greys[c], cv::COLOR_BGR2GRAY);
       }
+      if (sensors[0].on || sensors[1].on) run_sensors(targets, stamp_ns);
+      for (int c = 0; c < 2; ++c)
+        if (req.grey && (dist[c].on || sensors[c].on))
+          cv::cvtColor(*targets[c], *greys[c], cv::COLOR_BGR2GRAY);
     }
     out.T_world_robot = pose;
     out.stamp_ns = stamp_ns;
