@@ -93,8 +93,8 @@ SimCameraParams real_camera(SimCameraParams base, uint64_t rig_seed) {
     s->gain = 1.0 + uniform(-0.05, 0.05);  // left/right ratio within +-10 %
     s->vignetting = uniform(0.15, 0.35);
     s->defocus_sigma_px = uniform(0.5, 0.9);
-    s->read_noise = uniform(1.0, 1.6);
-    s->shot_noise = uniform(0.02, 0.04);
+    s->read_noise = uniform(2.5, 3.5);
+    s->shot_noise = uniform(0.06, 0.12);
   }
   for (std::array<double, 5>* d : {&c.distortion_left, &c.distortion_right}) {
     (*d)[0] = uniform(-0.3, -0.1);     // k1
@@ -105,7 +105,7 @@ SimCameraParams real_camera(SimCameraParams base, uint64_t rig_seed) {
   }
   for (int i = 0; i < 3; ++i) c.right_rotation_deg[i] = uniform(-0.5, 0.5);
   for (int i = 0; i < 3; ++i) c.right_offset_m[i] = uniform(-0.001, 0.001);
-  c.jpeg_quality = 80;
+  c.jpeg_quality = rng.uniform(60, 91);  // 60..90
   c.real_materials = true;
   c.validate();
   return c;

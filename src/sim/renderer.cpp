@@ -73,6 +73,7 @@ struct View {
 /// Appearance shared by all primitives with the same Surface.
 struct SurfaceDef {
   const Texture* tex = nullptr;  // nullptr: plain
+  bool textured = false;         // carries texture a matcher can use (not plain or paint)
   Vec3 c1_bgr{0, 0, 0}, c2_bgr{0, 0, 0};
   double gloss = 0.0;
   double texel_m = detail::kTexelM;
@@ -403,7 +404,9 @@ struct StereoRenderer::Impl {
   std::vector<bool> object_textured;
   bool avx2 = false;  // the CPU has AVX2: use the vectorised texture fetch
 
-  std::map<TextureKind, std::unique_ptr<Texture>> textures;
+  // Textures by TextureKind value, and the paint texture of real_materials.
+  static constexpr int kPaintKey = 100;
+  std::map<int, std::unique_ptr<Texture>> textures;
   std::vector<SurfaceDef> surfaces;
   std::vector<PrimDef> prims;
   std::vector<FaceDef> faces;
@@ -582,16 +585,47 @@ struct StereoRenderer::Impl {
     }
   }
 
+  const Texture* texture(int key) {
+    auto& t = textures[key];
+    if (!t) {
+      t = key == kPaintKey ? detail::make_paint_texture(seed)
+                           : detail::make_texture(static_cast<TextureKind>(key), seed);
+    }
+    return t.get();
+  }
+
   int add_surface(const Surface& s) {
     SurfaceDef d;
-    if (s.texture != TextureKind::kPlain) {
-      auto& t = textures[s.texture];
-      if (!t) t = detail::make_texture(s.texture, seed);
-      d.tex = t.get();
-    }
     d.c1_bgr = Vec3(s.color_rgb[2], s.color_rgb[1], s.color_rgb[0]);
     d.c2_bgr = Vec3(s.color2_rgb[2], s.color2_rgb[1], s.color2_rgb[0]);
     if (s.texture == TextureKind::kPlain) d.c2_bgr = d.c1_bgr;
+    if (cam.real_materials) {
+      const detail::RealLook look = detail::real_look(s);
+      const Vec3 mean = 0.5 * (d.c1_bgr + d.c2_bgr);
+      if (look.paint) {
+        d.tex = texture(kPaintKey);
+        d.c1_bgr = mean * (1.0 - detail::kPaintSpread);
+        d.c2_bgr = mean * (1.0 + detail::kPaintSpread);
+      } else {
+        // The material's albedo variation is relative (contrast * mean grey level, whatever the
+        // surface's own colours); the colours keep their hue difference where they have one.
+        d.tex = texture(static_cast<int>(s.texture));
+        d.textured = true;
+        auto grey = [](const Vec3& bgr) {
+          return 0.114 * bgr[0] + 0.587 * bgr[1] + 0.299 * bgr[2];
+        };
+        const Vec3 diff = d.c2_bgr - d.c1_bgr;
+        const double g = grey(diff);
+        const Vec3 dir =
+            std::abs(g) >= 1.0 ? Vec3(diff / std::abs(g)) : Vec3(mean / std::max(1.0, grey(mean)));
+        const Vec3 half = dir * (look.contrast * grey(mean));
+        d.c1_bgr = (mean - half).cwiseMax(0.0);
+        d.c2_bgr = (mean + half).cwiseMin(255.0);
+      }
+    } else if (s.texture != TextureKind::kPlain) {
+      d.tex = texture(static_cast<int>(s.texture));
+      d.textured = true;
+    }
     d.gloss = s.gloss;
     d.texel_m = detail::kTexelM * s.scale;
     surfaces.push_back(d);
@@ -773,7 +807,7 @@ struct StereoRenderer::Impl {
     object_textured.assign(objects.size(), false);
     for (const PrimDef& p : prims) {
       if (p.type == PrimType::kNone) continue;
-      if (surfaces[static_cast<std::size_t>(p.surface)].tex)
+      if (surfaces[static_cast<std::size_t>(p.surface)].textured)
         object_textured[static_cast<std::size_t>(p.object_id)] = true;
     }
   }
@@ -1399,6 +1433,10 @@ struct StereoRenderer::Impl {
     }
   }
 };
+
+std::string real_material_class(const Surface& surface) {
+  return detail::real_look(surface).material_class;
+}
 
 StereoRenderer::StereoRenderer(const World& world, const SimCameraParams& camera, uint64_t seed)
     : impl_(std::make_unique<Impl>(world, camera, seed)) {}

@@ -77,7 +77,10 @@ cv::Mat unit(const cv::Mat& m) {
 
 // Every texture carries detail at all scales from a few texels up, so a block matcher finds
 // something in its window at any distance, and the periodic ones (brick, tiles, weave) vary
-// enough from cell to cell that their period is not mistaken for a match.
+// enough from cell to cell that their period is not mistaken for a match. That is the ideal
+// look, kinder than real rooms: under SimCameraParams::real_materials painted surfaces use the
+// paint texture instead and the others are drawn at the contrast measured on real photographs
+// (real_look() in surfaces.cpp).
 
 cv::Mat noise_texture(cv::RNG& rng) {
   return normalise(fbm(8, N, 0.88, rng), 50.0);
@@ -171,36 +174,9 @@ cv::Mat fabric_texture(cv::RNG& rng, uint64_t seed) {
   return normalise(f, 50.0);
 }
 
-}  // namespace
-
-std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed) {
-  cv::RNG rng(stream_seed(seed, 100 + static_cast<uint64_t>(kind)));
-  const uint64_t cells = stream_seed(seed, 200 + static_cast<uint64_t>(kind));
+/// The texture with `base` as level 0 and its mip chain.
+std::unique_ptr<Texture> with_mips(const cv::Mat& base) {
   auto tex = std::make_unique<Texture>();
-  cv::Mat base;
-  switch (kind) {
-    case TextureKind::kPlain:
-      base = cv::Mat::zeros(N, N, CV_8U);
-      break;
-    case TextureKind::kNoise:
-      base = noise_texture(rng);
-      break;
-    case TextureKind::kSpeckle:
-      base = speckle_texture(rng);
-      break;
-    case TextureKind::kWood:
-      base = wood_texture(rng);
-      break;
-    case TextureKind::kBrick:
-      base = brick_texture(rng, cells);
-      break;
-    case TextureKind::kTiles:
-      base = tiles_texture(rng, cells);
-      break;
-    case TextureKind::kFabric:
-      base = fabric_texture(rng, cells);
-      break;
-  }
   std::array<cv::Mat, kMipLevels> chain;
   chain[0] = base;
   std::size_t total = 0;
@@ -226,6 +202,43 @@ std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed) {
     f.scale = 1.0f / static_cast<float>(1 << l);
   }
   return tex;
+}
+
+}  // namespace
+
+std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed) {
+  cv::RNG rng(stream_seed(seed, 100 + static_cast<uint64_t>(kind)));
+  const uint64_t cells = stream_seed(seed, 200 + static_cast<uint64_t>(kind));
+  cv::Mat base;
+  switch (kind) {
+    case TextureKind::kPlain:
+      base = cv::Mat::zeros(N, N, CV_8U);
+      break;
+    case TextureKind::kNoise:
+      base = noise_texture(rng);
+      break;
+    case TextureKind::kSpeckle:
+      base = speckle_texture(rng);
+      break;
+    case TextureKind::kWood:
+      base = wood_texture(rng);
+      break;
+    case TextureKind::kBrick:
+      base = brick_texture(rng, cells);
+      break;
+    case TextureKind::kTiles:
+      base = tiles_texture(rng, cells);
+      break;
+    case TextureKind::kFabric:
+      base = fabric_texture(rng, cells);
+      break;
+  }
+  return with_mips(base);
+}
+
+std::unique_ptr<Texture> make_paint_texture(uint64_t seed) {
+  cv::RNG rng(stream_seed(seed, 150));
+  return with_mips(normalise(fbm(2, 8, 0.5, rng), 50.0));
 }
 
 }  // namespace svnav::sim::detail

@@ -44,6 +44,29 @@ struct Texture {
 /// Generates the texture of `kind` (deterministic for a seed). kPlain gives all zeros.
 std::unique_ptr<Texture> make_texture(TextureKind kind, uint64_t seed);
 
+/// Paint: large-scale gradients only (features of 0.25-1 m at scale 1: uneven coats and
+/// light), no fine detail; same value range as the other textures (mean 128, std 50).
+std::unique_ptr<Texture> make_paint_texture(uint64_t seed);
+
+/// How a surface looks under SimCameraParams::real_materials: the measured material class it
+/// belongs to, whether it is painted (the paint texture replaces its own) and, if not, the
+/// relative contrast of its own texture. docs/simulation.md ("Real
+/// materials") gives the measurements behind each factor.
+struct RealLook {
+  const char* material_class = "paint";  ///< paint, wood, fabric, carpet, cardboard, brick, porous
+  bool paint = true;                     ///< render with make_paint_texture()
+  double contrast = 0.0;                 ///< textured: half the grey-level spread of the
+                                         ///< colour pair relative to its mean grey level (the
+                                         ///< texture's std is 0.39 of that spread)
+};
+
+/// Colour spread of painted surfaces under real_materials: the paint texture mixes the surface's
+/// mean colour times 1 -+ kPaintSpread (gradients of about +-1.6 % brightness, one std).
+inline constexpr double kPaintSpread = 0.04;
+
+/// The real look of `surface` (by Surface::material, else by its texture family).
+RealLook real_look(const Surface& surface);
+
 /// floor() for floats well inside the int range (std::floor is a library call without SSE4.1).
 inline int fast_floor(float x) {
   const int i = static_cast<int>(x);

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "svnav/geometry.hpp"
@@ -43,6 +44,12 @@ struct RenderRequest {
   bool ground_truth = true;  ///< depth_m, disparity_px16, object_id
 };
 
+/// The measured material class a surface is drawn as under SimCameraParams::real_materials:
+/// "paint" (painted and smooth surfaces: nearly uniform), "wood", "fabric", "carpet",
+/// "cardboard", "brick" or "porous" (concrete, terracotta). Chosen by Surface::material, else by
+/// the texture family. docs/simulation.md ("Real materials") lists the measurements.
+std::string real_material_class(const Surface& surface);
+
 /// Renders stereo pairs of one world. Textures are generated once at construction (about 0.1 s
 /// per texture family used); render() allocates nothing after the first call. Not thread-safe;
 /// render() itself runs on OpenCV's thread pool (cv::parallel_for_).
@@ -67,7 +74,8 @@ class StereoRenderer {
   /// The object table indexed by StereoRender::object_id (see world_objects()).
   const std::vector<ObjectInfo>& objects() const;
   /// Mask (CV_8U, 255 = yes) of pixels of `render` whose surface carries a texture (not
-  /// TextureKind::kPlain): where a block matcher is expected to work.
+  /// TextureKind::kPlain; under real_materials not a "paint" class surface either): where a
+  /// block matcher is expected to work.
   void textured_mask(const StereoRender& render, cv::Mat& mask) const;
 
  private:

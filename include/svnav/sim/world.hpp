@@ -42,6 +42,10 @@ struct Surface {
   cv::Vec3b color2_rgb{210, 210, 210};        ///< colour at texture value 255 (RGB, 0..255)
   double scale = 1.0;  ///< texture feature size factor: 1 = 2 mm texels; must be in 0.25..8
   double gloss = 0.0;  ///< view-dependent specular highlight strength, 0 (matte) .. 1
+  /// Built-in surface this one derives from ("plaster", "wood", ...; kept through `base:`),
+  /// empty for a surface defined from a texture family alone. Chooses its look under
+  /// SimCameraParams::real_materials.
+  std::string material;
 
   /// Throws Error naming `where` and the field when a value is out of range.
   void validate(const std::string& where) const;
