@@ -167,11 +167,45 @@ struct SensorStage {
   bool noise = false;  // read or shot noise
   double defocus_sigma_px = 0.0;
   int jpeg_quality = 0;
-  cv::Mat gain_map;                // CV_32F, image size: gain * (1 - vignetting * rho^2)
-  std::array<float, 256> sigma{};  // noise standard deviation for a signal of 0..255 grey levels
-  cv::Mat blurred;                 // scratch: the defocused image
-  std::vector<uchar> jpeg;         // scratch: the compressed image
+  double read_noise = 0.0, shot_noise = 0.0;
+  cv::Mat gain_map;         // CV_32FC3, image size: gain * (1 - vignetting * rho^2) per channel
+  cv::Mat blurred;          // scratch: the defocused image
+  std::vector<uchar> jpeg;  // scratch: the compressed image
 };
+
+/// One row of `n` channel values through the sensor: signal v = in * gain, then
+/// out = round(v + noise * sqrt(r2 + k * v)) saturated to 0..255 (noise: unit Gaussian values, or
+/// nullptr for none). SSE2 for 16 values at a time; the scalar tail computes the same.
+inline void sensor_row(const uchar* in, const float* gain, const float* noise, float r2, float k,
+                       int n, uchar* out) {
+  int i = 0;
+#if defined(__SSE2__)
+  const __m128i zero = _mm_setzero_si128();
+  const __m128 vr2 = _mm_set1_ps(r2), vk = _mm_set1_ps(k);
+  for (; i + 16 <= n; i += 16) {
+    const __m128i bytes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(in + i));
+    const __m128i lo16 = _mm_unpacklo_epi8(bytes, zero), hi16 = _mm_unpackhi_epi8(bytes, zero);
+    const __m128i w[4] = {_mm_unpacklo_epi16(lo16, zero), _mm_unpackhi_epi16(lo16, zero),
+                          _mm_unpacklo_epi16(hi16, zero), _mm_unpackhi_epi16(hi16, zero)};
+    __m128i r[4];
+    for (int q = 0; q < 4; ++q) {
+      __m128 v = _mm_mul_ps(_mm_cvtepi32_ps(w[q]), _mm_loadu_ps(gain + i + 4 * q));
+      if (noise) {
+        const __m128 sigma = _mm_sqrt_ps(_mm_add_ps(vr2, _mm_mul_ps(vk, v)));
+        v = _mm_add_ps(v, _mm_mul_ps(_mm_loadu_ps(noise + i + 4 * q), sigma));
+      }
+      r[q] = _mm_cvtps_epi32(v);  // round to nearest
+    }
+    const __m128i a = _mm_packs_epi32(r[0], r[1]), b = _mm_packs_epi32(r[2], r[3]);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), _mm_packus_epi16(a, b));
+  }
+#endif
+  for (; i < n; ++i) {
+    float v = in[i] * gain[i];
+    if (noise) v += noise[i] * std::sqrt(r2 + k * v);
+    out[i] = cv::saturate_cast<uchar>(v);
+  }
+}
 
 /// Mip level for a pixel footprint of `footprint` level-0 texels: ceil(log2(footprint)), so the
 /// chosen level is never sampled more sparsely than one texel per pixel (no aliasing, which
@@ -478,100 +512,81 @@ struct StereoRenderer::Impl {
   void setup_sensor(const SimSensorParams& p, SensorStage& s) const {
     s.noise = p.read_noise > 0.0 || p.shot_noise > 0.0;
     s.pixel = s.noise || p.gain != 1.0 || p.vignetting > 0.0;
-    s.defocus_sigma_px = p.defocus_sigma_px;
     s.jpeg_quality = cam.jpeg_quality;
+    s.defocus_sigma_px = p.defocus_sigma_px;
+    if (s.defocus_sigma_px > 0.0) s.blurred.create(cam.height_px, cam.width_px, CV_8UC3);
     s.on = s.pixel || s.defocus_sigma_px > 0.0 || s.jpeg_quality > 0;
     if (!s.pixel) return;
     const int w = cam.width_px, h = cam.height_px;
     const double cx = (w - 1) * 0.5, cy = (h - 1) * 0.5;
     const double r2_corner = cx * cx + cy * cy;
-    s.gain_map.create(h, w, CV_32F);
+    s.read_noise = p.read_noise;
+    s.shot_noise = p.shot_noise;
+    s.gain_map.create(h, w, CV_32FC3);
     for (int y = 0; y < h; ++y) {
-      float* g = s.gain_map.ptr<float>(y);
+      auto* g = s.gain_map.ptr<cv::Vec3f>(y);
       for (int x = 0; x < w; ++x) {
         const double rho2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / r2_corner;
-        g[x] = static_cast<float>(p.gain * (1.0 - p.vignetting * rho2));
+        const float v = static_cast<float>(p.gain * (1.0 - p.vignetting * rho2));
+        g[x] = cv::Vec3f(v, v, v);
       }
     }
-    for (int v = 0; v < 256; ++v)
-      s.sigma[static_cast<std::size_t>(v)] =
-          static_cast<float>(std::sqrt(p.read_noise * p.read_noise + p.shot_noise * v));
   }
 
-  /// Gain, vignetting and noise of camera `c` on rows [r0, r1): `image` from `src` (may be the
-  /// same matrix).
-  void sensor_pixels(int c, const cv::Mat& src, cv::Mat& image, int64_t stamp_ns, int r0,
-                     int r1) const {
+  /// Gain, vignetting and noise of camera `c` on image row `y`: `out` from `in` (may be the
+  /// same row).
+  void sensor_pixels(int c, const uchar* in, uchar* out, int64_t stamp_ns, int y) const {
     const SensorStage& s = sensors[c];
-    int ox = 0, oy = 0;
+    const float* noise = nullptr;
     if (s.noise) {
       const uint64_t h = detail::stream_seed(seed ^ static_cast<uint64_t>(stamp_ns),
                                              static_cast<uint64_t>(30 + c));
-      ox = static_cast<int>(h % kNoisePad);
-      oy = static_cast<int>((h >> 20) % kNoisePad);
+      const int ox = static_cast<int>(h % kNoisePad), oy = static_cast<int>((h >> 20) % kNoisePad);
+      noise = unit_noise.ptr<float>(oy + y) + 3 * ox;
     }
-    const int w = image.cols;
-    for (int y = r0; y < r1; ++y) {
-      const uchar* in = src.ptr<uchar>(y);
-      uchar* out = image.ptr<uchar>(y);
-      const float* g = s.gain_map.ptr<float>(y);
-      if (!s.noise) {
-        for (int x = 0; x < w; ++x)
-          for (int k = 0; k < 3; ++k)
-            out[3 * x + k] = cv::saturate_cast<uchar>(in[3 * x + k] * g[x]);
-        continue;
-      }
-      const float* n = unit_noise.ptr<float>(oy + y) + 3 * ox;
-      for (int x = 0; x < w; ++x) {
-        for (int k = 0; k < 3; ++k) {
-          const float v = in[3 * x + k] * g[x];
-          const int level = std::min(255, std::max(0, static_cast<int>(v)));
-          out[3 * x + k] =
-              cv::saturate_cast<uchar>(v + n[3 * x + k] * s.sigma[static_cast<std::size_t>(level)]);
-        }
-      }
-    }
+    sensor_row(in, s.gain_map.ptr<float>(y), noise, static_cast<float>(s.read_noise * s.read_noise),
+               static_cast<float>(s.shot_noise), 3 * cam.width_px, out);
   }
 
   /// Applies the sensor stages to the finished raw images (`targets`, camera c at index c):
-  /// defocus and pixel effects in row stripes of one parallel loop (blur reads neighbours, so
-  /// it goes first into scratch), then MJPG per camera.
+  /// defocus, gain, vignetting and noise in row stripes on the thread pool, then MJPG per
+  /// camera.
   void run_sensors(cv::Mat* targets[2], int64_t stamp_ns) {
     const int h = cam.height_px;
     const int stripes = (h + kStripeRows - 1) / kStripeRows;
-    bool blur = false;
-    for (int c = 0; c < 2; ++c) {
-      if (sensors[c].on && sensors[c].defocus_sigma_px > 0.0) {
-        sensors[c].blurred.create(targets[c]->size(), CV_8UC3);
-        blur = true;
-      }
-    }
-    if (blur) {
+    const bool blur = (sensors[0].on && sensors[0].defocus_sigma_px > 0.0) ||
+                      (sensors[1].on && sensors[1].defocus_sigma_px > 0.0);
+    auto each = [&](auto&& body) {
       cv::parallel_for_(cv::Range(0, 2 * stripes), [&](const cv::Range& range) {
         for (int task = range.start; task < range.end; ++task) {
           const int c = task / stripes;
-          const SensorStage& s = sensors[c];
-          if (!s.on || s.defocus_sigma_px <= 0.0) continue;
-          const int r0 = (task % stripes) * kStripeRows, r1 = std::min(h, r0 + kStripeRows);
-          // A row range of the whole image: the filter reads the rows above and below it.
-          cv::Mat dst = s.blurred.rowRange(r0, r1);
-          cv::GaussianBlur(targets[c]->rowRange(r0, r1), dst, cv::Size(), s.defocus_sigma_px,
-                           s.defocus_sigma_px, cv::BORDER_REPLICATE);
+          if (!sensors[c].on) continue;
+          const int r0 = (task % stripes) * kStripeRows;
+          body(c, r0, std::min(h, r0 + kStripeRows));
         }
       });
+    };
+    // Defocus first, into scratch: the filter reads rows of the neighbouring stripes.
+    if (blur) {
+      each([&](int c, int r0, int r1) {
+        SensorStage& s = sensors[c];
+        if (s.defocus_sigma_px <= 0.0) return;
+        // A row range of the whole image: OpenCV's filters read the rows around it.
+        cv::Mat dst = s.blurred.rowRange(r0, r1);
+        cv::GaussianBlur(targets[c]->rowRange(r0, r1), dst, cv::Size(), s.defocus_sigma_px,
+                         s.defocus_sigma_px, cv::BORDER_REPLICATE);
+      });
     }
-    cv::parallel_for_(cv::Range(0, 2 * stripes), [&](const cv::Range& range) {
-      for (int task = range.start; task < range.end; ++task) {
-        const int c = task / stripes;
-        const SensorStage& s = sensors[c];
-        if (!s.on) continue;
-        const int r0 = (task % stripes) * kStripeRows, r1 = std::min(h, r0 + kStripeRows);
-        const bool blurred = s.defocus_sigma_px > 0.0;
-        if (s.pixel) {
-          sensor_pixels(c, blurred ? s.blurred : *targets[c], *targets[c], stamp_ns, r0, r1);
-        } else if (blurred) {
-          s.blurred.rowRange(r0, r1).copyTo(targets[c]->rowRange(r0, r1));
-        }
+    each([&](int c, int r0, int r1) {
+      const SensorStage& s = sensors[c];
+      const bool blurred = s.defocus_sigma_px > 0.0;
+      for (int y = r0; y < r1; ++y) {
+        const uchar* in = blurred ? s.blurred.ptr<uchar>(y) : targets[c]->ptr<uchar>(y);
+        uchar* out = targets[c]->ptr<uchar>(y);
+        if (s.pixel)
+          sensor_pixels(c, in, out, stamp_ns, y);
+        else if (blurred)
+          std::memcpy(out, in, static_cast<std::size_t>(3 * cam.width_px));
       }
     });
     if (cam.jpeg_quality > 0) {
