@@ -2,7 +2,8 @@
 //
 // A z-buffer rasterizer for the 2.5D scene (planar faces, exact ray-cylinder intersection for
 // round objects), deferred shading with mip-mapped procedural textures, Lambertian lighting,
-// optional view-dependent gloss, sensor noise, lens distortion and rig misalignment. The ground
+// optional view-dependent gloss, sensor noise, lens distortion and rig misalignment, and the
+// webcam model of SimSensorParams (defocus, gain, vignetting, shot + read noise, MJPG). The ground
 // truth (depth, disparity, object ids) is rendered in the *rectified* left camera of true_rig(),
 // which equals the raw left camera when SimCameraParams::ideal().
 #pragma once
