@@ -2,9 +2,12 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 
+#include "sensor.hpp"
 #include "svnav/error.hpp"
 #include "util.hpp"
 
@@ -109,6 +112,45 @@ SimCameraParams real_camera(SimCameraParams base, uint64_t rig_seed) {
   c.real_materials = true;
   c.validate();
   return c;
+}
+
+void apply_sensor(const SimSensorParams& sensor, int jpeg_quality, uint64_t noise_seed,
+                  cv::Mat& image) {
+  sensor.validate("apply_sensor: sensor");
+  require(jpeg_quality >= 0 && jpeg_quality <= 100,
+          "apply_sensor: jpeg_quality must be in 0..100, got " + std::to_string(jpeg_quality));
+  require(!image.empty() && (image.type() == CV_8UC1 || image.type() == CV_8UC3),
+          "apply_sensor: the image must be CV_8UC1 or CV_8UC3");
+  if (sensor.defocus_sigma_px > 0.0)
+    cv::GaussianBlur(image, image, cv::Size(), sensor.defocus_sigma_px, sensor.defocus_sigma_px,
+                     cv::BORDER_REPLICATE);
+  const int w = image.cols, h = image.rows, ch = image.channels();
+  const bool noise = sensor.read_noise > 0.0 || sensor.shot_noise > 0.0;
+  if (noise || sensor.gain != 1.0 || sensor.vignetting > 0.0) {
+    const double cx = (w - 1) * 0.5, cy = (h - 1) * 0.5, r2_corner = cx * cx + cy * cy;
+    std::vector<float> gain(static_cast<std::size_t>(w * ch));
+    cv::Mat unit;
+    if (noise) {
+      unit.create(h, w * ch, CV_32F);
+      cv::RNG(detail::stream_seed(noise_seed, 9)).fill(unit, cv::RNG::NORMAL, 0.0, 1.0);
+    }
+    const float r2 = static_cast<float>(sensor.read_noise * sensor.read_noise);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const double rho2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / r2_corner;
+        const float g = static_cast<float>(sensor.gain * (1.0 - sensor.vignetting * rho2));
+        for (int c = 0; c < ch; ++c) gain[static_cast<std::size_t>(x * ch + c)] = g;
+      }
+      uchar* row = image.ptr<uchar>(y);
+      detail::sensor_row(row, gain.data(), noise ? unit.ptr<float>(y) : nullptr, r2,
+                         static_cast<float>(sensor.shot_noise), w * ch, row);
+    }
+  }
+  if (jpeg_quality > 0) {
+    std::vector<uchar> buf;
+    cv::imencode(".jpg", image, buf, {cv::IMWRITE_JPEG_QUALITY, jpeg_quality});
+    image = cv::imdecode(buf, ch == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
+  }
 }
 
 Eigen::Isometry3d left_camera_mount(const SimCameraParams& p) {

@@ -231,3 +231,29 @@ TEST_CASE("real camera: a pair depends only on seed, pose and stamp", "[render][
   r1.render({1.0, 1.0, 0.5}, {}, 1000, d);
   CHECK(cv::norm(a.left_bgr, d.left_bgr, cv::NORM_INF) == 0);
 }
+
+TEST_CASE("real camera: apply_sensor gives any image the sensor model", "[render][real]") {
+  SimSensorParams s;
+  s.gain = 1.1;
+  s.read_noise = 2.0;
+  s.shot_noise = 0.05;
+  cv::Mat grey(200, 300, CV_8UC1, cv::Scalar(100)), again = grey.clone();
+  apply_sensor(s, 0, 5, grey);
+  apply_sensor(s, 0, 5, again);
+  CHECK(cv::norm(grey, again, cv::NORM_INF) == 0);  // deterministic per seed
+  cv::Scalar mean, sd;
+  cv::meanStdDev(grey(cv::Rect(130, 80, 40, 40)), mean, sd);
+  CHECK(mean[0] == Approx(110.0).margin(0.5));
+  CHECK(sd[0] * sd[0] == Approx(4.0 + 0.05 * 110.0).epsilon(0.15));
+  // Vignetting and JPEG; a grey image stays grey.
+  SimSensorParams v;
+  v.vignetting = 0.4;
+  cv::Mat flat(240, 320, CV_8UC1, cv::Scalar(200));
+  apply_sensor(v, 80, 1, flat);
+  REQUIRE(flat.type() == CV_8UC1);
+  const double corner = cv::mean(flat(cv::Rect(0, 0, 4, 4)))[0];
+  const double centre = cv::mean(flat(cv::Rect(150, 110, 20, 20)))[0];
+  CHECK(1.0 - corner / centre == Approx(0.4 * 0.985).margin(0.02));
+  cv::Mat bad(10, 10, CV_16UC1);
+  CHECK_THROWS_WITH(apply_sensor(v, 0, 1, bad), Catch::Contains("CV_8UC1 or CV_8UC3"));
+}

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <opencv2/core.hpp>
 
 #include <array>
 #include <cstdint>
@@ -83,6 +84,14 @@ struct SimCameraParams {
 /// noise_sigma and right_gain are replaced by the sensor model (set to 0 and 1). The ranges are
 /// listed in docs/simulation.md. Throws Error when `base` is invalid.
 SimCameraParams real_camera(SimCameraParams base, uint64_t rig_seed);
+
+/// Applies one camera's sensor model to an image rendered elsewhere (e.g. synthetic
+/// calibration chessboards), as the renderer does to its raw images: defocus, gain x vignetting,
+/// read + shot noise (drawn from `noise_seed`), rounding, then JPEG at `jpeg_quality` (0: none).
+/// `image` is CV_8UC1 or CV_8UC3 and is modified in place. Allocates (not for per-frame use).
+/// Throws Error for another image type or invalid parameters.
+void apply_sensor(const SimSensorParams& sensor, int jpeg_quality, uint64_t noise_seed,
+                  cv::Mat& image);
 
 /// Pose of the raw left camera on the robot (T_robot_leftcam).
 Eigen::Isometry3d left_camera_mount(const SimCameraParams& params);
