@@ -110,6 +110,7 @@ SimCameraParams real_camera(SimCameraParams base, uint64_t rig_seed) {
   for (int i = 0; i < 3; ++i) c.right_offset_m[i] = uniform(-0.001, 0.001);
   c.jpeg_quality = rng.uniform(60, 91);  // 60..90
   c.real_materials = true;
+  c.auto_exposure = true;
   c.validate();
   return c;
 }

@@ -476,7 +476,16 @@ struct StereoRenderer::Impl {
     jpeg_params = {cv::IMWRITE_JPEG_QUALITY, cam.jpeg_quality};
   }
 
-  void setup_sensor(const SimSensorParams& p, SensorStage& s) const {
+  void setup_sensor(SimSensorParams p, SensorStage& s) const {
+    if (cam.auto_exposure) {
+      // Exposure time and analogue gain bring the scene to the brightness of lighting 1; above
+      // unit gain the amplifier scales the sensor's noise (in grey levels) with the signal.
+      const double g = std::clamp(1.0 / scene.world().lighting, 0.25, 4.0);
+      const double analogue = std::max(1.0, g);
+      p.gain *= g;
+      p.read_noise *= analogue;
+      p.shot_noise *= analogue;
+    }
     s.noise = p.read_noise > 0.0 || p.shot_noise > 0.0;
     s.pixel = s.noise || p.gain != 1.0 || p.vignetting > 0.0;
     s.jpeg_quality = cam.jpeg_quality;

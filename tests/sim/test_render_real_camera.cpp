@@ -16,13 +16,14 @@ using namespace svnav::sim;
 namespace {
 
 /// The cameras 0.15 m in front of a plain, fronto-parallel face of grey `level` (RGB) that fills
-/// the whole view: the ideal image is one uniform colour.
-World wall_world(int level = 120) {
+/// the whole view, in a world of `lighting`: the ideal image is one uniform colour.
+World wall_world(int level = 120, const std::string& lighting = "1.0") {
   const std::string c = std::to_string(level);
   return test::square_room(6.0,
-                           "boxes:\n"
-                           "  - {name: wall, center_m: [1.30, 3.0], size_m: [0.1, 3.0, 2.0],\n"
-                           "     surface: {texture: plain, color: [" +
+                           "lighting: " + lighting +
+                               "\nboxes:\n"
+                               "  - {name: wall, center_m: [1.30, 3.0], size_m: [0.1, 3.0, 2.0],\n"
+                               "     surface: {texture: plain, color: [" +
                                c + ", " + c + ", " + c + "]}}\n",
                            "{x_m: 1.0, y_m: 3.0, yaw_deg: 0}");
 }
@@ -256,4 +257,35 @@ TEST_CASE("real camera: apply_sensor gives any image the sensor model", "[render
   CHECK(1.0 - corner / centre == Approx(0.4 * 0.985).margin(0.02));
   cv::Mat bad(10, 10, CV_16UC1);
   CHECK_THROWS_WITH(apply_sensor(v, 0, 1, bad), Catch::Contains("CV_8UC1 or CV_8UC3"));
+}
+
+TEST_CASE("real camera: auto exposure brightens a dim room and makes it noisier",
+          "[render][real]") {
+  SimCameraParams c = clean_camera();
+  c.sensor_left.read_noise = 1.5;
+  c.sensor_left.shot_noise = 0.05;
+  auto stats = [&](const std::string& lighting, bool ae, double& variance) {
+    c.auto_exposure = ae;
+    StereoRenderer renderer(wall_world(150, lighting), c, 5);
+    StereoRender a, b;
+    renderer.render({1.0, 3.0, 0.0}, {}, 1000, a);
+    renderer.render({1.0, 3.0, 0.0}, {}, 2000, b);
+    const cv::Rect roi(200, 140, 240, 200);
+    cv::Mat diff;
+    cv::subtract(a.left_grey(roi), b.left_grey(roi), diff, cv::noArray(), CV_32F);
+    cv::Scalar m, sd;
+    cv::meanStdDev(diff, m, sd);
+    variance = sd[0] * sd[0] / 2.0;
+    return mean_grey(a.left_grey, roi);
+  };
+  double lit_var = 0, dim_var = 0, dim_ae_var = 0;
+  const double lit = stats("1.0", false, lit_var);
+  const double dim = stats("0.3", false, dim_var);
+  const double dim_ae = stats("0.3", true, dim_ae_var);
+  INFO("lit " << lit << " (" << lit_var << "), dim " << dim << " (" << dim_var
+              << "), dim with auto exposure " << dim_ae << " (" << dim_ae_var << ")");
+  CHECK(dim < 0.4 * lit);
+  CHECK(dim_ae == Approx(lit).epsilon(0.03));
+  CHECK(dim_ae_var > 2.0 * lit_var);  // gain 3.3: the noise is amplified with the signal
+  CHECK(real_camera(SimCameraParams{}, 1).auto_exposure);
 }

@@ -64,6 +64,10 @@ struct SimCameraParams {
   SimSensorParams sensor_right{};
   /// MJPG compression of each raw image: cv::imencode JPEG quality 1..100, 0 = none (default).
   int jpeg_quality = 0;
+  /// Webcam auto exposure: each camera's gain is multiplied by 1 / World::lighting (within
+  /// 0.25..4), so a dim room looks as bright as a lit one but noisier (above unit gain the read
+  /// and shot noise scale with it, as an analogue amplifier's do). Off by default.
+  bool auto_exposure = false;
   /// Surfaces as real rooms show them (false: the procedural textures of the world file as
   /// given). True: painted and plain materials are nearly uniform (faint large-scale gradients,
   /// no fine texture), textured ones (wood, brick, carpet, fabric, cardboard, ...) carry the
@@ -80,9 +84,9 @@ struct SimCameraParams {
 /// seed gives the same rig): per-camera gain (left/right within +-10 %), vignetting, defocus,
 /// shot and read noise, MJPG compression, lens distortion (k1 in -0.3..-0.1), misalignment of
 /// the right camera (a few tenths of a degree per axis, about a millimetre of offset), and
-/// real_materials on. Geometry of `base` (size, focal length, baseline, mount) is kept; its
-/// noise_sigma and right_gain are replaced by the sensor model (set to 0 and 1). The ranges are
-/// listed in docs/simulation.md. Throws Error when `base` is invalid.
+/// auto_exposure and real_materials on. Geometry of `base` (size, focal length, baseline, mount) is
+/// kept; its noise_sigma and right_gain are replaced by the sensor model (set to 0 and 1). The
+/// ranges are listed in docs/simulation.md. Throws Error when `base` is invalid.
 SimCameraParams real_camera(SimCameraParams base, uint64_t rig_seed);
 
 /// Applies one camera's sensor model to an image rendered elsewhere (e.g. synthetic
