@@ -1,12 +1,14 @@
 // svnav-bench map RUN_DIR OUT_DIR: scores svnav-reconstruct's output (OUT_DIR) against the
-// simulated world the run recorded (manifest section "sim", key world_yaml):
-//  - 3D: distance from each cloud point observed within --near metres of the camera (the PCD's
-//    `range` field) to the nearest true surface (sim::GroundTruth::distance_to_surface);
-//  - 2D: occupied-cell IoU of map.pgm/map.yaml (sonar) and map_fused.pgm/map_fused.yaml (sonar
-//    and stereo obstacles) against the true occupancy (walls and obstacles in the rover's height
-//    range) with a one-cell tolerance, inside the floor plan: once over the part of the floor
-//    plan the map knows (within the tolerance of a known cell: what the run mapped), once over
-//    the whole floor plan (which also measures how much of the world the run covered).
+// simulated world the run recorded (manifest section "sim", key world_yaml), with the scorers of
+// svnav/sim/map_score.hpp (definitions there and in docs/reconstruction.md, "Scoring"):
+//  - 3D: distance from each cloud point (observed within --near metres of the camera: the PCD's
+//    `range` field; and all points) to the nearest true surface (precision), and completeness:
+//    the share of the true surfaces within 1 m of the camera's true path (sim.truth events) that
+//    a cloud point lies within 2 cm of;
+//  - 2D, for map.yaml (sonar) and map_fused.yaml (sonar + stereo): occupied-cell IoU, precision,
+//    recall against the true occupancy at tolerance 0 and 1 cell, over the whole floor plan
+//    (every map cell counts, phantom cells outside the room as false positives: the headline)
+//    and over the mapped part (floor-plan cells within one cell of a known cell), and coverage.
 #include <nlohmann/json.hpp>
 
 #include <opencv2/imgcodecs.hpp>
@@ -20,6 +22,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "app.hpp"
@@ -27,6 +30,7 @@
 #include "svnav/error.hpp"
 #include "svnav/map2d.hpp"
 #include "svnav/runlog.hpp"
+#include "svnav/sim/map_score.hpp"
 #include "svnav/sim/sim.hpp"
 #ifdef SVNAV_BENCH_HAS_RECONSTRUCTION
 #include "svnav/reconstruction.hpp"
@@ -113,72 +117,40 @@ LoadedMap read_map(const fs::path& yaml_path) {
   return map;
 }
 
-// Whether the cell of `raster` containing `p` is set (false outside).
-bool set_at(const OccupancyRaster& raster, const Eigen::Vector2d& p) {
-  const int c = static_cast<int>(std::floor((p.x() - raster.origin_m.x()) / raster.resolution_m));
-  const int r = static_cast<int>(std::floor((p.y() - raster.origin_m.y()) / raster.resolution_m));
-  return c >= 0 && r >= 0 && c < raster.cells.cols && r < raster.cells.rows &&
-         raster.cells.at<uint8_t>(r, c) != 0;
-}
-
-// Scoring region on the truth lattice: floor-plan cells (walls included) within `dilate` cells
-// of a known cell, or every floor-plan cell when `known` is null.
-OccupancyRaster region_of(const sim::OccupancyGrid& truth, const OccupancyRaster* known,
-                          int dilate) {
-  OccupancyRaster region;
-  region.resolution_m = truth.resolution_m;
-  region.origin_m = truth.origin_m;
-  region.cells = cv::Mat::zeros(truth.cells.size(), CV_8UC1);
-  OccupancyRaster near_known;
-  if (known) {
-    near_known = *known;
-    cv::dilate(known->cells, near_known.cells,
-               cv::getStructuringElement(cv::MORPH_RECT, {2 * dilate + 1, 2 * dilate + 1}));
-  }
-  for (int r = 0; r < truth.cells.rows; ++r) {
-    for (int c = 0; c < truth.cells.cols; ++c) {
-      if (truth.cells.at<uint8_t>(r, c) == sim::OccupancyGrid::kOutside) continue;
-      if (known && !set_at(near_known, truth.cell_center({c, r}))) continue;
-      region.cells.at<uint8_t>(r, c) = 255;
-    }
-  }
-  return region;
-}
-
-// Comparison image on the truth lattice, top row = highest y, as the score counts the cells
-// (tolerance `t`): scored region grey; inside it true cells matched by the map magenta, true
-// cells missed (false negatives) blue, map cells without a true cell near (false positives) red,
-// map cells near a true cell but not on one pink; outside it true cells dark blue, map cells
-// dark red.
+// Comparison image on the truth lattice, top row = highest y, as the whole-plan score counts
+// the cells at tolerance `t`: floor plan grey; true cells matched by the map magenta, true cells
+// missed (false negatives) blue, map cells without a true cell near (false positives, inside or
+// outside the room) red, map cells near a true cell but not on one pink. Map cells beyond the
+// truth grid (0.25 m around the room) are counted by the score but not drawn.
 void write_comparison(const std::string& path, const OccupancyRaster& predicted,
-                      const OccupancyRaster& truth, const OccupancyRaster& region, int t) {
-  cv::Mat P = cv::Mat::zeros(truth.cells.size(), CV_8UC1);
-  for (int r = 0; r < truth.cells.rows; ++r) {
-    for (int c = 0; c < truth.cells.cols; ++c) {
-      const Eigen::Vector2d centre =
-          truth.origin_m + truth.resolution_m * Eigen::Vector2d(c + 0.5, r + 0.5);
-      if (set_at(predicted, centre)) P.at<uint8_t>(r, c) = 255;
+                      const sim::OccupancyGrid& grid, int t) {
+  const cv::Mat T = grid.cells == sim::OccupancyGrid::kOccupied;
+  const cv::Mat plan = grid.cells != sim::OccupancyGrid::kOutside;
+  cv::Mat P = cv::Mat::zeros(grid.cells.size(), CV_8UC1);
+  const Eigen::Vector2d offset = (grid.origin_m - predicted.origin_m) / grid.resolution_m;
+  const int dc = static_cast<int>(std::lround(offset.x())),
+            dr = static_cast<int>(std::lround(offset.y()));
+  for (int r = 0; r < P.rows; ++r) {
+    for (int c = 0; c < P.cols; ++c) {
+      const int pr = r + dr, pc = c + dc;
+      if (pr >= 0 && pc >= 0 && pr < predicted.cells.rows && pc < predicted.cells.cols &&
+          predicted.cells.at<uint8_t>(pr, pc))
+        P.at<uint8_t>(r, c) = 255;
     }
   }
-  const cv::Mat T = truth.cells != 0, R = region.cells != 0;
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, {2 * t + 1, 2 * t + 1});
   cv::Mat P_near, T_near;
-  cv::dilate(P & R, P_near, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-  cv::dilate(T & R, T_near, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-  cv::Mat image(truth.cells.size(), CV_8UC3, cv::Scalar(40, 40, 40));
-  for (int r = 0; r < truth.cells.rows; ++r) {
-    for (int c = 0; c < truth.cells.cols; ++c) {
-      cv::Vec3b& px = image.at<cv::Vec3b>(truth.cells.rows - 1 - r, c);
-      const bool in = R.at<uint8_t>(r, c), pred = P.at<uint8_t>(r, c), tru = T.at<uint8_t>(r, c);
-      if (in) px = {120, 120, 120};
-      if (in && tru) {
+  cv::dilate(P, P_near, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::dilate(T, T_near, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat image(grid.cells.size(), CV_8UC3, cv::Scalar(40, 40, 40));
+  for (int r = 0; r < grid.cells.rows; ++r) {
+    for (int c = 0; c < grid.cells.cols; ++c) {
+      cv::Vec3b& px = image.at<cv::Vec3b>(grid.cells.rows - 1 - r, c);
+      if (plan.at<uint8_t>(r, c)) px = {120, 120, 120};
+      if (T.at<uint8_t>(r, c)) {
         px = P_near.at<uint8_t>(r, c) ? cv::Vec3b(255, 0, 255) : cv::Vec3b(255, 120, 0);
-      } else if (in && pred) {
+      } else if (P.at<uint8_t>(r, c)) {
         px = T_near.at<uint8_t>(r, c) ? cv::Vec3b(200, 150, 255) : cv::Vec3b(0, 0, 255);
-      } else if (tru) {
-        px = {120, 60, 0};
-      } else if (pred) {
-        px = {0, 0, 120};
       }
     }
   }
@@ -186,10 +158,22 @@ void write_comparison(const std::string& path, const OccupancyRaster& predicted,
   require(cv::imwrite(path, image), path + ": cannot write");
 }
 
-json iou_json(const IoUScore& s) {
-  return {{"iou", std::round(s.iou * 1e4) / 1e4}, {"true_positive", s.true_positive},
-          {"false_positive", s.false_positive},   {"false_negative", s.false_negative},
-          {"predicted_cells", s.predicted_cells}, {"true_cells", s.true_cells}};
+json cell_json(const sim::CellScore& s, bool whole_plan) {
+  auto r = [](double v) { return std::round(v * 1e4) / 1e4; };
+  json j = {{"tolerance_cells", s.tolerance_cells},
+            {"iou", r(s.iou)},
+            {"precision", r(s.precision)},
+            {"recall", r(s.recall)},
+            {"true_positive", s.true_positive},
+            {"false_positive", s.false_positive},
+            {"false_negative", s.false_negative},
+            {"predicted_cells", s.predicted_cells},
+            {"true_cells", s.true_cells}};
+  if (whole_plan) {
+    j["predicted_outside_plan"] = s.predicted_outside_plan;
+    j["false_positive_outside_plan"] = s.false_positive_outside_plan;
+  }
+  return j;
 }
 
 json distance_json(std::vector<double> d, double tolerance_m) {
@@ -213,29 +197,58 @@ json distance_json(std::vector<double> d, double tolerance_m) {
 json score_map(const fs::path& yaml, const sim::GroundTruth& truth, const MapOptions& opt,
                const std::string& comparison_png) {
   const LoadedMap map = read_map(yaml);
-  sim::OccupancyParams params;
-  params.resolution_m = map.occupied.resolution_m;
-  const sim::OccupancyGrid grid = truth.occupancy(params);
-  OccupancyRaster true_occupied;
-  true_occupied.resolution_m = grid.resolution_m;
-  true_occupied.origin_m = grid.origin_m;
-  cv::compare(grid.cells, sim::OccupancyGrid::kOccupied, true_occupied.cells, cv::CMP_EQ);
-  const OccupancyRaster mapped = region_of(grid, &map.known, opt.tolerance_cells);
-  const OccupancyRaster floor_plan = region_of(grid, nullptr, 0);
-  const IoUScore in_mapped =
-      occupied_iou(map.occupied, true_occupied, opt.tolerance_cells, &mapped);
-  const IoUScore in_plan =
-      occupied_iou(map.occupied, true_occupied, opt.tolerance_cells, &floor_plan);
-  if (!comparison_png.empty())
-    write_comparison(comparison_png, map.occupied, true_occupied, mapped, opt.tolerance_cells);
+  std::vector<int> tolerances = {0, 1};
+  if (opt.tolerance_cells > 1) tolerances.push_back(opt.tolerance_cells);
+  const sim::MapScore score = sim::score_occupancy_map(map.occupied, map.known, truth, tolerances);
+  json whole, part;
+  for (const sim::MapScoreAtTolerance& a : score.at_tolerance) {
+    const std::string key = "tolerance_" + std::to_string(a.whole_plan.tolerance_cells);
+    whole[key] = cell_json(a.whole_plan, true);
+    part[key] = cell_json(a.mapped_part, false);
+  }
+  if (!comparison_png.empty()) {
+    sim::OccupancyParams params;
+    params.resolution_m = map.occupied.resolution_m;
+    write_comparison(comparison_png, map.occupied, truth.occupancy(params), opt.tolerance_cells);
+  }
+  auto r = [](double v) { return std::round(v * 1e4) / 1e4; };
   return {{"map", yaml.string()},
-          {"resolution_m", map.occupied.resolution_m},
-          {"tolerance_cells", opt.tolerance_cells},
-          {"mapped", iou_json(in_mapped)},
-          {"floor_plan", iou_json(in_plan)},
-          {"coverage", in_plan.true_cells > 0 ? static_cast<double>(in_mapped.true_cells) /
-                                                    static_cast<double>(in_plan.true_cells)
-                                              : 0.0}};
+          {"resolution_m", score.resolution_m},
+          {"whole_plan", whole},
+          {"mapped_part", part},
+          {"known_fraction", r(score.known_fraction)},
+          {"coverage", r(score.coverage)}};
+}
+
+// The camera's true path (rig centre): the sim.truth events' robot poses with the camera
+// mount of the manifest's sim.camera (the simulator's defaults for missing keys).
+std::vector<Eigen::Vector3d> true_camera_path(const std::string& run_dir, const json& sim_json) {
+  sim::SimCameraParams cam;
+  if (sim_json.contains("camera") && sim_json["camera"].is_object()) {
+    const json& c = sim_json["camera"];
+    cam.height_m = c.value("height_m", cam.height_m);
+    cam.forward_m = c.value("forward_m", cam.forward_m);
+    cam.lateral_m = c.value("lateral_m", cam.lateral_m);
+  }
+  RunLogReadOptions options;
+  options.decode_images = false;
+  RunLogReader reader(run_dir, options);
+  RunLogRecord record;
+  std::vector<Eigen::Vector3d> path;
+  while (reader.next(record)) {
+    const auto* e = std::get_if<EventRecord>(&record);
+    if (!e || e->name != "sim.truth") continue;
+    const json j = json::parse(e->text, nullptr, false);
+    if (j.is_discarded() || !j.contains("T_world_robot")) continue;
+    const json& p = j["T_world_robot"];
+    if (!p.is_array() || p.size() != 3 || !p[0].is_number() || !p[1].is_number() ||
+        !p[2].is_number())
+      continue;
+    const Pose2D T{p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
+    path.push_back(T.to_isometry() * Eigen::Vector3d(cam.forward_m, cam.lateral_m, cam.height_m));
+  }
+  require(!path.empty(), run_dir + ": no sim.truth events: the run has no true path");
+  return path;
 }
 
 int score(const MapOptions& opt) {
@@ -271,10 +284,21 @@ int score(const MapOptions& opt) {
       all.push_back(d);
       if (cloud.range_m[i] <= opt.near_m) near.push_back(d);
     }
+    sim::CompletenessParams cp;
+    cp.point_radius_m = opt.surface_tolerance_m;
+    const sim::CloudCompleteness c = sim::score_cloud_completeness(
+        truth, cloud.xyz_m, true_camera_path(opt.run_dir, sim_json), cp);
     result["cloud"] = {{"near_m", opt.near_m},
                        {"tolerance_m", opt.surface_tolerance_m},
                        {"near", distance_json(near, opt.surface_tolerance_m)},
-                       {"all", distance_json(all, opt.surface_tolerance_m)}};
+                       {"all", distance_json(all, opt.surface_tolerance_m)},
+                       {"completeness",
+                        {{"completeness", std::round(c.completeness * 1e4) / 1e4},
+                         {"path_radius_m", cp.path_radius_m},
+                         {"point_radius_m", cp.point_radius_m},
+                         {"sample_spacing_m", cp.sample_spacing_m},
+                         {"surface_samples", c.surface_samples},
+                         {"covered_samples", c.covered_samples}}}};
   }
 #endif
 
@@ -307,15 +331,17 @@ Runner add_map(CLI::App& root) {
                   "3D: score points observed within this distance of the camera, m")
       ->capture_default_str();
   sub->add_option("--surface-tolerance", opt->surface_tolerance_m,
-                  "3D: distance that counts as on the surface for 'within_tolerance', m")
+                  "3D: distance that counts as on the surface for 'within_tolerance' and for "
+                  "completeness (a true surface sample with a point this close is covered), m")
       ->capture_default_str();
   sub->add_option("--tolerance-cells", opt->tolerance_cells,
-                  "2D: IoU match tolerance (Chebyshev distance), cells")
+                  "2D: tolerance (Chebyshev distance, cells) the comparison images draw, and a "
+                  "third tolerance scored when above 1 (0 and 1 are always scored)")
       ->capture_default_str();
   sub->add_option("--comparison-png", opt->comparison_png,
-                  "2D: also write comparison images (scored region grey; in it matched true "
-                  "cells magenta, missed blue, false map cells red, map cells next to a true one "
-                  "pink) to this path and fused_<name> next to it (default: none)");
+                  "2D: also write comparison images of the whole-plan score (floor plan grey; "
+                  "matched true cells magenta, missed blue, false map cells red, map cells next "
+                  "to a true one pink) to this path and fused_<name> next to it (default: none)");
   return [opt] { return score(*opt); };
 }
 

@@ -14,6 +14,7 @@ add_custom_command(
 svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
   camera_model.cpp
   lens.cpp
+  map_score.cpp
   chessboard.cpp
   ground_truth.cpp
   params.cpp

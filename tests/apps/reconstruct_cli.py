@@ -124,7 +124,7 @@ def case_score(t):
     near = s["cloud"]["near"]
     check(near["points"] > 1000, "enough points within 1 m of the camera")
     check(near["median_distance_m"] <= 0.02, "median distance to the true surface <= 2 cm")
-    sonar, fused = s["map2d"]["mapped"]["iou"], s["map2d_fused"]["mapped"]["iou"]
+    sonar, fused = s["map2d"]["mapped_part"]["tolerance_1"]["iou"], s["map2d_fused"]["mapped_part"]["tolerance_1"]["iou"]
     print("2D occupied-cell IoU over the mapped floor plan: sonar %.3f, sonar + stereo %.3f "
           "(target 0.8 on paper-length runs; this 30 s run: see docs/reconstruction.md)"
           % (sonar, fused))
@@ -132,9 +132,9 @@ def case_score(t):
     # before the stereo layer blocked the sonar cones and the fixture fused the compass).
     check(sonar >= 0.5, "sonar map IoU >= 0.5")
     check(fused >= 0.68 and fused > sonar + 0.1, "the stereo layer raises the IoU to >= 0.68")
-    check(s["map2d_fused"]["mapped"]["false_positive"] < s["map2d"]["mapped"]["false_positive"],
+    check(s["map2d_fused"]["mapped_part"]["tolerance_1"]["false_positive"] < s["map2d"]["mapped_part"]["tolerance_1"]["false_positive"],
           "the stereo floor clears sonar false positives")
-    check(s["map2d"]["floor_plan"]["iou"] <= sonar, "whole-floor-plan IoU is not above it")
+    check(s["map2d"]["whole_plan"]["tolerance_1"]["iou"] <= sonar, "whole-floor-plan IoU is not above it")
 
 
 def case_interop(t):
@@ -293,11 +293,11 @@ def score_against_target(t, run_dir, out_dir):
     p = reconstruct(t, run_dir, out_dir)
     check(p.returncode == 0, "svnav-reconstruct exits 0")
     s = bench_map(t, run_dir, out_dir)
-    near, fused = s["cloud"]["near"], s["map2d_fused"]["mapped"]
+    near, fused = s["cloud"]["near"], s["map2d_fused"]["mapped_part"]["tolerance_1"]
     print("3D median %.4f m over %d points within 1 m; fused 2D IoU %.3f (TP %d FP %d FN %d), "
           "sonar alone %.3f" % (near["median_distance_m"], near["points"], fused["iou"],
                                 fused["true_positive"], fused["false_positive"],
-                                fused["false_negative"], s["map2d"]["mapped"]["iou"]))
+                                fused["false_negative"], s["map2d"]["mapped_part"]["tolerance_1"]["iou"]))
     check(near["points"] > 10000 and near["median_distance_m"] <= 0.02,
           "3D: median distance to the true surface <= 2 cm")
     check(fused["iou"] >= 0.8, "2D: fused occupied-cell IoU >= 0.8")
