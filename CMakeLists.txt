@@ -26,6 +26,12 @@ option(SVNAV_BUILD_FIRMWARE "Build the ATmega328P firmware with avr-gcc" ${_svna
 option(SVNAV_INSTALL "Generate install and package-export rules" ${SVNAV_MASTER_PROJECT})
 option(SVNAV_SANITIZE "Build project targets with AddressSanitizer + UBSan" OFF)
 option(SVNAV_WERROR "Treat warnings in project code as errors" ON)
+# Fail the configuration when a part of the test suite cannot be built (cmake/SvnavFullSuite.cmake);
+# OFF builds a reduced suite and prints what it leaves out (scripts/test.sh --reduced).
+option(SVNAV_FULL_SUITE "Require every part of the test suite (tools, Python packages, data)"
+       ${SVNAV_MASTER_PROJECT})
+# The Python the interop tests run (Debian's python3-* packages install for /usr/bin/python3).
+find_program(SVNAV_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -62,3 +68,6 @@ endif()
 if(SVNAV_INSTALL)
   include(SvnavInstall)
 endif()
+
+include(SvnavFullSuite)
+svnav_check_full_suite()

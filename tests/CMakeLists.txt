@@ -16,9 +16,17 @@ find_path(SVNAV_OPENCV_DATA_DIR NAMES aloeL.jpg left01.jpg
           PATHS /usr/share/doc/opencv-doc/examples/data /usr/share/opencv4/samples/data
           NO_DEFAULT_PATH)
 if(NOT SVNAV_OPENCV_DATA_DIR)
+  # The full-suite check (cmake/SvnavFullSuite.cmake) stops here unless SVNAV_FULL_SUITE=OFF.
   message(WARNING "opencv-doc sample data not found: tests that use it will fail. "
                   "Run scripts/install-deps.sh.")
   set(SVNAV_OPENCV_DATA_DIR "/usr/share/doc/opencv-doc/examples/data")
+endif()
+# SVNAV_FULL_SUITE=1 in the tests: a test that cannot run for a missing tool fails instead of
+# passing with a warning (the reduced suite, SVNAV_FULL_SUITE=OFF, lets it skip).
+if(SVNAV_FULL_SUITE)
+  set(_svnav_full_suite 1)
+else()
+  set(_svnav_full_suite 0)
 endif()
 
 # svnav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...])
@@ -31,7 +39,9 @@ function(svnav_add_test name)
   target_compile_definitions(${exe} PRIVATE
     SVNAV_OPENCV_DATA_DIR="${SVNAV_OPENCV_DATA_DIR}"
     SVNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    SVNAV_BINARY_DIR="${PROJECT_BINARY_DIR}")
+    SVNAV_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    SVNAV_PYTHON3="${SVNAV_PYTHON3}"
+    SVNAV_FULL_SUITE=${_svnav_full_suite})
   svnav_target_defaults(${exe})
   catch_discover_tests(${exe} TEST_SPEC "~[slow]" TEST_PREFIX "${name}/" TEST_LIST ${exe}_fast
                        PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -30,19 +30,25 @@ void check_matrix(const nlohmann::json& values, const cv::Mat& m) {
 
 TEST_CASE("ROS camera_info export", "[ros_export][badarg]") {
   SECTION("ROS camera_info files read back with ROS's camera_calibration_parsers") {
-    if (std::system("/usr/bin/python3 -c 'import camera_calibration_parsers' 2>/dev/null") != 0) {
-      WARN(
-          "SKIPPED: /usr/bin/python3 cannot import camera_calibration_parsers (Debian package "
-          "python3-camera-calibration-parsers): ROS read-back not tested");
+    const std::string python = SVNAV_PYTHON3;
+    const std::string probe = python + " -c 'import camera_calibration_parsers' 2>/dev/null";
+    if (python.empty() || std::system(probe.c_str()) != 0) {
+      const std::string why = "'" + python +
+                              "' cannot import camera_calibration_parsers (Debian package "
+                              "python3-camera-calibration-parsers): ROS read-back not tested";
+      // The full suite (SVNAV_FULL_SUITE=ON, the default) requires it; only a reduced suite,
+      // asked for explicitly, lets this part pass untested.
+      if (SVNAV_FULL_SUITE) FAIL("full suite: " << why);
+      WARN("SKIPPED (reduced suite): " << why);
       return;
     }
     const StereoRig& rig = test::opencv_calibration().rig;
     const std::string dir = test::fresh_dir("ros_export");
     write_text(dir + "/left.yaml", ros_camera_info_yaml(rig, false, "stereo/left"));
     write_text(dir + "/right.yaml", ros_camera_info_yaml(rig, true, "stereo/right"));
-    const std::string cmd = "/usr/bin/python3 " SVNAV_SOURCE_DIR
-                            "/tests/calibration/read_camera_info.py " +
-                            dir + "/left.yaml " + dir + "/right.yaml > " + dir + "/parsed.json";
+    const std::string cmd = python +
+                            " " SVNAV_SOURCE_DIR "/tests/calibration/read_camera_info.py " + dir +
+                            "/left.yaml " + dir + "/right.yaml > " + dir + "/parsed.json";
     REQUIRE(std::system(cmd.c_str()) == 0);
     const auto j = nlohmann::json::parse(test::read_text(dir + "/parsed.json"));
     REQUIRE(j.size() == 2);
