@@ -228,6 +228,7 @@ class OccupancyGrid {
   /// so log-odds add), CV_32SC1, written into `out`.
   void fused_log_odds(cv::Mat& out) const;
   /// Occupancy probability of a cell, 1 - 1 / (1 + exp(log-odds)). 0.5 when never observed.
+  /// Throws Error for a cell outside the grid (0 <= row < rows(), 0 <= col < cols()).
   double probability(int row, int col) const;
   /// The cell containing a world point, as (x = col, y = row), or nullopt outside the grid.
   std::optional<cv::Point> cell_at(const Eigen::Vector2d& p_world_m) const;

@@ -11,7 +11,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -407,7 +406,11 @@ void OccupancyGrid::fused_log_odds(cv::Mat& out) const {
 }
 
 double OccupancyGrid::probability(int row, int col) const {
-  assert(row >= 0 && row < rows() && col >= 0 && col < cols());
+  // Caller input, checked in every build type (an assert would vanish in Release).
+  require(row >= 0 && row < rows() && col >= 0 && col < cols(),
+          "OccupancyGrid::probability: cell (row " + std::to_string(row) + ", col " +
+              std::to_string(col) + ") is outside the " + std::to_string(rows()) + " x " +
+              std::to_string(cols()) + " grid");
   const double l = log_odds_.at<int16_t>(row, col) / static_cast<double>(kLogOddsScale);
   return 1.0 - 1.0 / (1.0 + std::exp(l));
 }

@@ -214,8 +214,16 @@ struct BlockMatcher::Impl {
   }
 
   // OpenCV marks invalid pixels with (min_disparity - 1) * 16; every valid value is
-  // >= min_disparity * 16.
+  // >= min_disparity * 16. Without sub-pixel output the value is rounded to the nearest whole
+  // pixel, halves upwards: floor(v / 16 + 1/2). Floor, not C++'s truncating division, so that
+  // negative disparities round like positive ones (-1.25 px -> -1, -1.75 px -> -2; truncation
+  // gave 0 and -1): the rule is the same wherever zero lies in the searched range.
   void convert_opencv(cv::Mat& out) const {
+    auto round_to_pixel = [](int v) {
+      const int h = v + kDisparityScale / 2;
+      const int q = h / kDisparityScale - (h % kDisparityScale < 0 ? 1 : 0);  // floor(h / 16)
+      return q * kDisparityScale;
+    };
     const int lowest = params.min_disparity * kDisparityScale;
     for (int y = 0; y < out.rows; ++y) {
       const int16_t* s = opencv_out.ptr<int16_t>(y);
@@ -226,7 +234,7 @@ struct BlockMatcher::Impl {
           d[x] = kInvalidDisparity16;
           continue;
         }
-        if (!params.subpixel) v = (v + kDisparityScale / 2) / kDisparityScale * kDisparityScale;
+        if (!params.subpixel) v = round_to_pixel(v);
         d[x] = static_cast<int16_t>(v);
       }
     }

@@ -578,8 +578,16 @@ TEST_CASE("map2d rejects bad parameters and arguments", "[map2d][badarg]") {
   CHECK_THROWS_WITH(OccupancyGrid(single_sonar()).integrate({}, {1.0, 1.0, 1.0}),
                     Catch::Contains("three ranges given for 1 mounts"));
 
-  // Outputs of an empty grid, bad thresholds, unwritable paths.
+  // Cells outside the grid, in every build type (Release included).
+  CHECK_THROWS_WITH(OccupancyGrid().probability(0, 0), Catch::Contains("outside the 0 x 0 grid"));
   g.integrate({}, 0, 1.0);
+  REQUIRE(g.rows() > 0);
+  CHECK(g.probability(g.rows() - 1, g.cols() - 1) == 0.5);
+  CHECK_THROWS_WITH(g.probability(g.rows(), 0), Catch::Contains("outside the"));
+  CHECK_THROWS_WITH(g.probability(0, -1), Catch::Contains("col -1"));
+  CHECK_THROWS_AS(g.probability(-1, 0), Error);
+
+  // Outputs of an empty grid, bad thresholds, unwritable paths.
   CHECK_THROWS_WITH(save_map_server(OccupancyGrid(), fresh_dir("bad") + "/map.yaml"),
                     Catch::Contains("empty"));
   CHECK_THROWS_WITH(render_map(OccupancyGrid(), {}), Catch::Contains("empty"));

@@ -515,6 +515,42 @@ TEST_CASE("OpenCV backends behind the same interface", "[matcher]") {
   }
 }
 
+TEST_CASE("OpenCV backend rounds negative disparities to the nearest pixel", "[matcher]") {
+  // Shifts of -1.25 and -1.75 px (the right image's features lie right of the left one's) in a
+  // range starting at -16 px: StereoBM's sub-pixel values, rounded to the nearest whole pixel,
+  // give -1 and -2 (truncating division gave 0 and -1).
+  const cv::Mat left = random_texture({320, 120}, 11, 1.0);
+  for (const auto& [shift, expected_px] : {std::pair{-1.25, -1}, std::pair{-1.75, -2}}) {
+    const cv::Mat right = right_view(left, [&](int, int) { return shift; });
+    MatcherParams p = plain_params();
+    p.backend = MatcherBackend::kOpenCvBM;
+    p.min_disparity = -16;
+    p.num_disparities = 32;
+    p.subpixel = true;
+    const cv::Mat fine = match(p, left, right);
+    p.subpixel = false;
+    const cv::Mat whole = match(p, left, right);
+    std::vector<int> values;
+    int checked = 0, mismatched = 0;
+    for (int y = 20; y < 100; ++y) {
+      for (int x = 60; x < 260; ++x) {
+        const int16_t f = fine.at<int16_t>(y, x), w = whole.at<int16_t>(y, x);
+        REQUIRE(valid(f) == valid(w));
+        if (!valid(f)) continue;
+        ++checked;
+        // Each integer value is the sub-pixel one rounded to the nearest pixel (halves up).
+        mismatched += w != static_cast<int>(std::floor(f / 16.0 + 0.5)) * 16;
+        values.push_back(w);
+      }
+    }
+    INFO("shift " << shift);
+    REQUIRE(checked > 10000);
+    CHECK(mismatched == 0);
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    CHECK(values[values.size() / 2] == expected_px * 16);
+  }
+}
+
 // ---- buffers
 // --------------------------------------------------------------------------------------
 
