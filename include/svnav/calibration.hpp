@@ -76,7 +76,8 @@ class ChessboardDetector {
   /// Looks for the board in `image` (CV_8UC1, CV_8UC3 BGR or CV_8UC4 BGRA). On success writes its
   /// inner_corners.area() corners to `corners_px` (pixels, row-major, rows of
   /// inner_corners.width, first corner the upper end of the board's diagonal) and returns true;
-  /// returns false (corners_px cleared) when no complete board is found.
+  /// returns false (corners_px cleared) when no complete board is found. Throws Error for an
+  /// empty image or another type.
   bool detect(const cv::Mat& image, std::vector<cv::Point2f>& corners_px);
 
   const ChessboardParams& params() const { return params_; }
@@ -90,7 +91,7 @@ class ChessboardDetector {
 /// Reorders `corners_px` (a detection of the same board) so that it matches `reference_px`
 /// corner for corner: among the orderings the board's symmetry allows (reversal; quarter turns
 /// for square boards) picks the one closest to the reference's layout. Used to pair the right
-/// image's corners with the left's.
+/// image's corners with the left's. Throws Error unless both hold inner_corners.area() corners.
 void align_corner_order(const std::vector<cv::Point2f>& reference_px, cv::Size inner_corners,
                         std::vector<cv::Point2f>& corners_px);
 
@@ -107,7 +108,8 @@ struct ViewParams {
   double skew = 0.0;
 };
 
-/// ViewParams of one detection (`corners_px` as ChessboardDetector returns them).
+/// ViewParams of one detection (`corners_px` as ChessboardDetector returns them). Throws Error
+/// unless corners_px holds inner_corners.area() corners (at least 2 x 2).
 ViewParams view_params(const std::vector<cv::Point2f>& corners_px, cv::Size inner_corners,
                        cv::Size image_size);
 
@@ -152,7 +154,7 @@ struct StereoView {
 };
 
 /// Detects the board in both images of a pair into `view` (corners of the right image in the
-/// left's order). Returns view.found(). Both images must have the same size (assert).
+/// left's order). Returns view.found(). Throws Error when the images differ in size.
 bool detect_stereo_view(ChessboardDetector& detector, const cv::Mat& left, const cv::Mat& right,
                         StereoView& view);
 

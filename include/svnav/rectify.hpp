@@ -44,13 +44,13 @@ class Rectifier {
   explicit Rectifier(const StereoRig& rig, const RectifierParams& params = {});
 
   /// Rectifies `left`/`right` (the rig's image size, any depth/channels remap accepts) into
-  /// `left_out`/`right_out` (bilinear, BORDER_CONSTANT black). The outputs must not alias the
-  /// inputs (assert). Throws Error when an image's size differs from the rig's.
+  /// `left_out`/`right_out` (bilinear, BORDER_CONSTANT black). Throws Error when an image's
+  /// size differs from the rig's or an output aliases an input.
   void rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_out, cv::Mat& right_out);
 
   /// Rectified grey pair (CV_8UC1) of a grey (CV_8UC1) or BGR (CV_8UC3, converted as
   /// cv::COLOR_BGR2GRAY) raw pair: the same pixels as cvtColor then rectify(). Throws Error for
-  /// other types or an image size that differs from the rig's. Outputs must not alias inputs.
+  /// other types, an image size that differs from the rig's, or an output aliasing an input.
   void rectify_grey(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_grey_out,
                     cv::Mat& right_grey_out);
 
@@ -127,7 +127,7 @@ struct VerticalMisalignment {
 /// Accumulates y(left) - y(right) of matching point sets (e.g. chessboard corners).
 class VerticalMisalignmentAccumulator {
  public:
-  /// Adds one set of matching points (same length, assert).
+  /// Adds one set of matching points. Throws Error when the two differ in length.
   void add(const std::vector<cv::Point2f>& left_px, const std::vector<cv::Point2f>& right_px);
   /// Statistics of everything added so far (all zero when nothing was added).
   VerticalMisalignment result() const;

@@ -6,7 +6,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -133,8 +132,11 @@ ChessboardDetector::ChessboardDetector(const ChessboardParams& params) : params_
 }
 
 bool ChessboardDetector::detect(const cv::Mat& image, std::vector<cv::Point2f>& corners_px) {
-  assert(!image.empty() && image.depth() == CV_8U &&
-         (image.channels() == 1 || image.channels() == 3 || image.channels() == 4));
+  require(!image.empty() && image.depth() == CV_8U &&
+              (image.channels() == 1 || image.channels() == 3 || image.channels() == 4),
+          "ChessboardDetector::detect: the image must be a non-empty CV_8UC1, CV_8UC3 or CV_8UC4 "
+          "image, got " +
+              (image.empty() ? std::string("an empty one") : cv::typeToString(image.type())));
   corners_px.clear();
   const cv::Mat* gray = &image;
   if (image.channels() != 1) {
@@ -203,8 +205,11 @@ bool ChessboardDetector::detect(const cv::Mat& image, std::vector<cv::Point2f>& 
 
 void align_corner_order(const std::vector<cv::Point2f>& reference_px, cv::Size inner_corners,
                         std::vector<cv::Point2f>& corners_px) {
-  assert(reference_px.size() == corners_px.size() &&
-         corners_px.size() == static_cast<size_t>(inner_corners.area()));
+  require(reference_px.size() == corners_px.size() &&
+              corners_px.size() == static_cast<size_t>(inner_corners.area()),
+          "align_corner_order: reference_px and corners_px must both hold inner_corners.area() (" +
+              std::to_string(inner_corners.area()) + ") corners, got " +
+              std::to_string(reference_px.size()) + " and " + std::to_string(corners_px.size()));
   cv::Point2f ref_c(0, 0), c(0, 0);
   for (size_t k = 0; k < corners_px.size(); ++k) {
     ref_c += reference_px[k];
@@ -234,7 +239,11 @@ void align_corner_order(const std::vector<cv::Point2f>& reference_px, cv::Size i
 
 ViewParams view_params(const std::vector<cv::Point2f>& corners_px, cv::Size inner_corners,
                        cv::Size image_size) {
-  assert(corners_px.size() == static_cast<size_t>(inner_corners.area()));
+  require(inner_corners.width >= 2 && inner_corners.height >= 2 &&
+              corners_px.size() == static_cast<size_t>(inner_corners.area()),
+          "view_params: corners_px must hold inner_corners.area() (" +
+              std::to_string(inner_corners.area()) + ") corners, got " +
+              std::to_string(corners_px.size()));
   const int w = inner_corners.width;
   const cv::Point2d up_left = corners_px.front();
   const cv::Point2d up_right = corners_px[static_cast<size_t>(w - 1)];
@@ -308,7 +317,8 @@ Coverage coverage(const std::vector<ViewParams>& views, const CoverageRanges& ra
 
 bool detect_stereo_view(ChessboardDetector& detector, const cv::Mat& left, const cv::Mat& right,
                         StereoView& view) {
-  assert(left.size() == right.size());
+  require(left.size() == right.size(),
+          "detect_stereo_view: the left and right images differ in size");
   detector.detect(left, view.left_px);
   detector.detect(right, view.right_px);
   if (view.found())

@@ -144,8 +144,8 @@ void Rectifier::rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat& left
                         cv::Mat& right_out) {
   check_size(left, image_size_, "left");
   check_size(right, image_size_, "right");
-  assert(left.data != left_out.data && right.data != right_out.data &&
-         "Rectifier::rectify: outputs must not alias the inputs");
+  require(left.data != left_out.data && right.data != right_out.data,
+          "Rectifier::rectify: the outputs must not alias the inputs");
   if (pass_through_) {
     left.copyTo(left_out);
     right.copyTo(right_out);
@@ -167,8 +167,8 @@ void Rectifier::rectify_grey(const cv::Mat& left, const cv::Mat& right, cv::Mat&
   check_size(right, image_size_, "right");
   if (left.type() != right.type() || (left.type() != CV_8UC1 && left.type() != CV_8UC3))
     throw Error("Rectifier::rectify_grey: images must both be CV_8UC1 or both CV_8UC3 (BGR)");
-  assert(left.data != left_grey_out.data && right.data != right_grey_out.data &&
-         "Rectifier::rectify_grey: outputs must not alias the inputs");
+  require(left.data != left_grey_out.data && right.data != right_grey_out.data,
+          "Rectifier::rectify_grey: the outputs must not alias the inputs");
   if (left.type() == CV_8UC1) {
     rectify(left, right, left_grey_out, right_grey_out);
   } else if (!pass_through_ && !left_table_.entries.empty()) {
@@ -217,7 +217,9 @@ void to_rectifier_output(const StereoRig& rig, bool right_camera,
 
 void VerticalMisalignmentAccumulator::add(const std::vector<cv::Point2f>& left_px,
                                           const std::vector<cv::Point2f>& right_px) {
-  assert(left_px.size() == right_px.size());
+  require(left_px.size() == right_px.size(),
+          "VerticalMisalignmentAccumulator::add: left_px and right_px differ in length (" +
+              std::to_string(left_px.size()) + " and " + std::to_string(right_px.size()) + ")");
   for (size_t i = 0; i < left_px.size(); ++i) {
     const double d = static_cast<double>(left_px[i].y) - right_px[i].y;
     sum_ += d;

@@ -290,3 +290,20 @@ TEST_CASE("corner order and ROS view parameters", "[chessboard]") {
     CHECK_THROWS_WITH(bad.validate(), Catch::Contains("CoverageRanges.skew"));
   }
 }
+
+TEST_CASE("chessboard functions reject bad input in every build type", "[chessboard][badarg]") {
+  ChessboardDetector detector;
+  std::vector<cv::Point2f> corners;
+  CHECK_THROWS_WITH(detector.detect(cv::Mat(), corners), Catch::Contains("an empty one"));
+  CHECK_THROWS_WITH(detector.detect(cv::Mat(100, 100, CV_16UC1, cv::Scalar(0)), corners),
+                    Catch::Contains("CV_16UC1"));
+  const cv::Size inner(9, 6);
+  const std::vector<cv::Point2f> board(54, cv::Point2f(1, 1)), short_board(53);
+  std::vector<cv::Point2f> other = short_board;
+  CHECK_THROWS_WITH(align_corner_order(board, inner, other), Catch::Contains("54"));
+  CHECK_THROWS_WITH(view_params(short_board, inner, {640, 480}), Catch::Contains("got 53"));
+  StereoView view;
+  CHECK_THROWS_WITH(detect_stereo_view(detector, cv::Mat(480, 640, CV_8UC1, cv::Scalar(0)),
+                                       cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), view),
+                    Catch::Contains("differ in size"));
+}

@@ -269,3 +269,13 @@ TEST_CASE("grey rectification equals cv::remap on every SIMD target", "[rectify]
                       Catch::Contains("left image is 320x240"));
   }
 }
+
+TEST_CASE("Rectifier and misalignment reject bad input in every build type", "[rectify][badarg]") {
+  Rectifier rectifier(StereoRig::ideal({64, 48}, 50.0, 0.063));
+  cv::Mat l(48, 64, CV_8UC1, cv::Scalar(1)), r(48, 64, CV_8UC1, cv::Scalar(2));
+  cv::Mat out;
+  CHECK_THROWS_WITH(rectifier.rectify(l, r, l, out), Catch::Contains("must not alias"));
+  CHECK_THROWS_WITH(rectifier.rectify_grey(l, r, out, r), Catch::Contains("must not alias"));
+  VerticalMisalignmentAccumulator acc;
+  CHECK_THROWS_WITH(acc.add({{0, 1}, {2, 3}}, {{0, 1}}), Catch::Contains("differ in length"));
+}
