@@ -17,6 +17,7 @@
 #include "svnav/map2d.hpp"
 #include "svnav/reconstruction.hpp"
 #include "svnav/runlog.hpp"
+#include "svnav/sim/map_score.hpp"
 #include "svnav/sim/sim.hpp"
 #include "svnav/triangulation.hpp"
 
@@ -265,12 +266,22 @@ TEST_CASE("reconstruction rejects bad parameters and inputs", "[reconstruction][
   CHECK_THROWS_WITH(render.validate(), Catch::Contains("CloudRenderParams.view_width_px"));
 }
 
+// The reconstruction defaults (ReconstructionParams, svnav-reconstruct) were tuned on fixture
+// runs and svnav-drive runs of simulator seed 1: seed 1 here is a tuning seed, seed 2 is held
+// out for evaluation (no parameter was chosen on it). Each seed checks the targets (3D median
+// <= 2 cm within 1 m of the camera, <= 5 cm over all points) and regression floors near the
+// values measured on 2026-12-21 with the simulator as it was then (to become its `ideal`
+// profile; re-measure under the realistic one):
+//   seed 1 (tuning):     median within 1 m 0.69 mm, all points 2.35 mm, completeness 0.265
+//   seed 2 (evaluation): median within 1 m 0.70 mm, all points 2.33 mm, completeness 0.264
 TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[reconstruction]") {
-  TempDir dir("simrun");
+  const uint64_t seed = GENERATE(uint64_t{1}, uint64_t{2});
+  TempDir dir("simrun" + std::to_string(seed));
   const std::string run = (dir.path / "run").string();
   test::SimRunOptions options;
   options.duration_s = 3.0;
   options.forward_s = 2.0;
+  options.seed = seed;
   const test::SimRunInfo info = test::write_sim_run(run, options);
   REQUIRE(info.truth.size() == 30);
 
@@ -303,12 +314,26 @@ TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[
     all.push_back(d);
     if (map.range_m[i] <= 1.0) near.push_back(d);
   }
+  // Completeness: the share of the true surfaces within 1 m of the camera's true path that a
+  // point lies within 2 cm of (the svnav-bench map figure).
+  const sim::SimCameraParams cam;
+  std::vector<Eigen::Vector3d> path;
+  for (const Pose2D& T : info.truth)
+    path.push_back(T.to_isometry() * Eigen::Vector3d(cam.forward_m, cam.lateral_m, cam.height_m));
+  const sim::CloudCompleteness completeness = sim::score_cloud_completeness(truth, map.xyz_m, path);
   const double median_near = median(near), median_all = median(all);
-  INFO("points " << map.size() << ", within 1 m " << near.size() << ": median distance "
-                 << median_near << " m; all points " << median_all << " m");
+  INFO("seed " << seed << ": points " << map.size() << ", within 1 m " << near.size()
+               << ": median distance " << median_near << " m; all points " << median_all
+               << " m; completeness " << completeness.completeness);
   CHECK(near.size() > 1000);
+  // The targets.
   CHECK(median_near <= 0.02);
   CHECK(median_all <= 0.05);
+  // Regression floors: the measured values above with about 30 % (distances) and 10 %
+  // (completeness) of room for harmless changes.
+  CHECK(median_near <= 0.0009);
+  CHECK(median_all <= 0.003);
+  CHECK(completeness.completeness >= 0.24);
 }
 
 TEST_CASE("the fused map writes stereo obstacle cells occupied", "[reconstruction][map2d]") {
