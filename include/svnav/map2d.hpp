@@ -1,6 +1,7 @@
 // 2D occupancy grid from the three front ultrasound sensors and the robot's poses, with a second
 // obstacle layer (e.g. stereo-cloud obstacles projected to the floor), ROS map_server output, a
-// PNG render, and the IoU score the map benchmark uses.
+// PNG render, and a tolerant IoU of two rasters (svnav-bench map scores against the simulated
+// world with svnav/sim/map_score.hpp instead).
 //
 // Grid layout (OccupancyGrid and OccupancyRaster): cells are squares of resolution_m in the
 // world x-y plane on a lattice anchored at the world origin. Cell (row, col) covers
@@ -155,7 +156,7 @@ struct OccupancyRaster {
 ///        (2t+1) x (2t+1) square around them)
 ///   FN = true cells without one                     (|truth| - TP)
 ///   FP = predicted cells with no true cell within t cells
-///   IoU = TP / (TP + FP + FN);  1 when both sets are empty.
+///   IoU = TP / (TP + FP + FN);  0 when both sets are empty (an empty map never scores 1).
 /// With t = 0 this is the ordinary intersection over union of the two cell sets.
 struct IoUScore {
   double iou = 0.0;

@@ -123,8 +123,7 @@ IoUScore occupied_iou(const OccupancyRaster& predicted, const OccupancyRaster& t
               std::to_string(predicted.resolution_m) + " and " + std::to_string(res) + " m");
 
   // Window: the union of the non-empty rasters (the region only restricts).
-  IoUScore score;
-  score.iou = 1.0;
+  IoUScore score;  // iou 0 when there is nothing to compare: an empty input never scores 1
   std::vector<LatticeRect> parts;
   for (const OccupancyRaster* r : {&predicted, &truth})
     if (!r->cells.empty()) parts.push_back(lattice_rect(*r));
@@ -158,7 +157,7 @@ IoUScore occupied_iou(const OccupancyRaster& predicted, const OccupancyRaster& t
   score.false_positive = score.predicted_cells - cv::countNonZero(P & T_near);
   const int64_t denominator = score.true_positive + score.false_positive + score.false_negative;
   score.iou = denominator == 0
-                  ? 1.0
+                  ? 0.0
                   : static_cast<double>(score.true_positive) / static_cast<double>(denominator);
   return score;
 }

@@ -425,7 +425,11 @@ TEST_CASE("IoU with a one-cell tolerance, by hand", "[map2d]") {
   CHECK(none.predicted_cells == 0);
   CHECK(none.true_cells == 5);
   CHECK(none.iou == 0.0);
-  CHECK(occupied_iou(OccupancyRaster{}, OccupancyRaster{}, 1).iou == 1.0);
+  // Nothing to compare scores 0, never 1.
+  CHECK(occupied_iou(OccupancyRaster{}, OccupancyRaster{}, 1).iou == 0.0);
+  OccupancyRaster bottom_rows = OccupancyRaster::covering({0.0, 0.0}, {0.99, 0.19}, 0.1);
+  bottom_rows.cells.setTo(255);  // rows 0-1: no true cell there
+  CHECK(occupied_iou(truth, truth, 1, &bottom_rows).iou == 0.0);
 
   // A polygon marks the cells whose centres are inside it, plus its edges.
   OccupancyRaster square = OccupancyRaster::covering({0.0, 0.0}, {0.99, 0.99}, 0.1);
