@@ -15,15 +15,15 @@
 # for a command-line value of NOTFOUND, so that does not hide them),
 # -DCMAKE_DISABLE_FIND_PACKAGE_PCL=ON hides PCL, -DCMAKE_DISABLE_FIND_PACKAGE_PkgConfig=ON simavr.
 
-# Whether clang++ links a libFuzzer target (clang without libclang-rt-14-dev does not).
+# Whether clang++ links a libFuzzer target (clang without libclang-rt-14-dev does not). A
+# success is cached; a failure is checked again at every configuration.
 function(_svnav_libfuzzer_links out)
   set(${out} OFF PARENT_SCOPE)
   if(NOT SVNAV_CLANGXX)
     return()
   endif()
-  if(DEFINED SVNAV_LIBFUZZER_LINKS_CACHED AND
-     SVNAV_LIBFUZZER_LINKS_CLANG STREQUAL SVNAV_CLANGXX)
-    set(${out} ${SVNAV_LIBFUZZER_LINKS_CACHED} PARENT_SCOPE)
+  if("${SVNAV_LIBFUZZER_LINKS_WITH}" STREQUAL "${SVNAV_CLANGXX}")
+    set(${out} ON PARENT_SCOPE)
     return()
   endif()
   set(dir ${PROJECT_BINARY_DIR}/CMakeFiles/svnav_libfuzzer_check)
@@ -34,24 +34,27 @@ function(_svnav_libfuzzer_links out)
   execute_process(COMMAND ${SVNAV_CLANGXX} -fsanitize=fuzzer ${dir}/fuzz.cpp -o ${dir}/fuzz
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
   if(rc EQUAL 0)
-    set(ok ON)
-  else()
-    set(ok OFF)
+    set(SVNAV_LIBFUZZER_LINKS_WITH ${SVNAV_CLANGXX} CACHE INTERNAL "clang++ that links libFuzzer")
+    set(${out} ON PARENT_SCOPE)
   endif()
-  set(SVNAV_LIBFUZZER_LINKS_CACHED ${ok} CACHE INTERNAL "clang++ links -fsanitize=fuzzer")
-  set(SVNAV_LIBFUZZER_LINKS_CLANG ${SVNAV_CLANGXX} CACHE INTERNAL "clang++ checked for libFuzzer")
-  set(${out} ${ok} PARENT_SCOPE)
 endfunction()
 
-# Whether `python` imports `module`.
+# Whether `python` imports `module`. A success is cached (importing open3d takes seconds); a
+# failure is checked again at every configuration, so installing the package is noticed.
 function(_svnav_python_imports out python module)
   set(${out} OFF PARENT_SCOPE)
   if(NOT python)
     return()
   endif()
+  set(cached SVNAV_PYTHON_IMPORTS_${module})
+  if(DEFINED ${cached} AND "${${cached}}" STREQUAL "${python}")
+    set(${out} ON PARENT_SCOPE)
+    return()
+  endif()
   execute_process(COMMAND ${python} -c "import ${module}" RESULT_VARIABLE rc OUTPUT_QUIET
                   ERROR_QUIET)
   if(rc EQUAL 0)
+    set(${cached} ${python} CACHE INTERNAL "${python} imports ${module}")
     set(${out} ON PARENT_SCOPE)
   endif()
 endfunction()
