@@ -2,7 +2,8 @@
 # Install svnav's build and test dependencies from Debian 12 packages (idempotent).
 #
 # Usage: scripts/install-deps.sh [--minimal]
-#   --minimal   only what the core library and apps need (no firmware toolchain, simavr,
+#   --minimal   only what the core library and apps need (no firmware toolchain, simavr, aarch64
+#               cross toolchain and qemu,
 #               test-only Python packages or opencv-doc sample data)
 #
 # Runs apt-get only for packages that are not installed yet, so a second run is a no-op.
@@ -30,10 +31,13 @@ full=(
   python3 python3-numpy
   python3-camera-calibration-parsers               # ROS camera_info reader (interop test)
   python3-open3d                                   # PLY/PCD interop test
+  g++-aarch64-linux-gnu qemu-user                  # matcher kernels cross-built and run on aarch64
+  libhwy-dev:arm64                                 # (Highway for arm64: needs the arm64 architecture)
 )
 
 pkgs=("${core[@]}")
-if [[ "${1:-}" != "--minimal" ]]; then pkgs+=("${full[@]}"); fi
+full_suite=0
+if [[ "${1:-}" != "--minimal" ]]; then pkgs+=("${full[@]}"); full_suite=1; fi
 
 missing=()
 for p in "${pkgs[@]}"; do
@@ -54,6 +58,10 @@ if [[ $(id -u) -ne 0 ]]; then
 fi
 echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
+# libhwy-dev:arm64 is a multiarch package: apt only knows it once arm64 is a foreign architecture.
+if [[ $full_suite -eq 1 ]] && ! dpkg --print-foreign-architectures | grep -qx arm64; then
+  $SUDO dpkg --add-architecture arm64
+fi
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 echo "install-deps: done"
