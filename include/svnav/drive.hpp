@@ -133,6 +133,9 @@ class Perception {
 struct DriveCommandParams {
   int forward_pwm = 255;  ///< FORWARD cruise PWM (255: 0.20 m/s on the paper's rover)
   int turn_pwm = 170;     ///< PWM of turns in place; the firmware slows down near the target
+  /// FORWARD PWM while vision cannot see a half of the view (Decision::reduced_speed): the
+  /// sonars alone watch the path, so the rover creeps (150: about 0.11 m/s).
+  int reduced_forward_pwm = 150;
   /// true: TURN_90 decisions become the protocol's TURN_90_* (the firmware turns 90 degrees by
   /// its compass); false: TURN_LEFT/RIGHT to the policy's target heading.
   bool firmware_turn90 = false;
@@ -184,18 +187,21 @@ struct DriveStats {
   int64_t frames = 0;  ///< frames processed
   /// Decisions per Action (index static_cast<int>(Action)), one per frame.
   std::array<int64_t, 6> decisions{};
-  int64_t commands_sent = 0;       ///< distinct DRIVE commands set on the link (new command ids)
-  int64_t estop_events = 0;        ///< firmware e-stop EVENTs (sonar or cliff)
-  int64_t cliff_events = 0;        ///< firmware cliff-on EVENTs
-  int64_t watchdog_stops = 0;      ///< firmware watchdog-stop EVENTs
-  int64_t refused_commands = 0;    ///< firmware command-refused EVENTs
-  int64_t status_messages = 0;     ///< STATUS messages received
-  int64_t odometry_messages = 0;   ///< ODOMETRY messages received
-  int64_t board_resets = 0;        ///< HELLOs of the encoder board after its first
-  int64_t odometry_jumps = 0;      ///< tick samples rejected as counter jumps
-  int64_t port_events = 0;         ///< link state changes
-  int64_t link_down_events = 0;    ///< ports that went down or were closed after being up
-  int64_t log_frames_dropped = 0;  ///< frames the run log could not take (queue full)
+  int64_t commands_sent = 0;         ///< distinct DRIVE commands set on the link (new command ids)
+  int64_t estop_events = 0;          ///< firmware e-stop EVENTs (sonar or cliff)
+  int64_t cliff_events = 0;          ///< firmware cliff-on EVENTs
+  int64_t watchdog_stops = 0;        ///< firmware watchdog-stop EVENTs
+  int64_t refused_commands = 0;      ///< firmware command-refused EVENTs
+  int64_t status_messages = 0;       ///< STATUS messages received
+  int64_t odometry_messages = 0;     ///< ODOMETRY messages received
+  int64_t board_resets = 0;          ///< HELLOs of the encoder board after its first
+  int64_t odometry_jumps = 0;        ///< tick samples rejected as counter jumps
+  int64_t port_events = 0;           ///< link state changes
+  int64_t link_down_events = 0;      ///< ports that went down or were closed after being up
+  int64_t log_frames_dropped = 0;    ///< frames the run log could not take (queue full)
+  int64_t unknown_view_frames = 0;   ///< frames with an image half below min_confident_fraction
+  int64_t reduced_speed_frames = 0;  ///< FORWARD decisions at reduced speed (VisionUnknown)
+  int64_t escapes = 0;               ///< escape turns started after a stall
   /// Decision latency (Perception total) of every frame, ms, in order.
   std::vector<double> latency_ms;
 };
@@ -215,6 +221,7 @@ struct FrameResult {
   DriveCommand command;    ///< the command now set on the link
   SensorSnapshot sensors;  ///< the snapshot the decision used
   StageTimings timings;    ///< decision latency by stage
+  ViewCoverage view;       ///< confident share of each image half (also in decision.view)
   Pose2D T_world_robot;    ///< odometry pose at the frame
 };
 

@@ -46,6 +46,11 @@ enum class Reason : uint8_t {
   Cliff,                ///< a cliff sensor fired: stop, then turn 90 degrees away from it
   EStop,                ///< the firmware reported an e-stop: stop
   LinkDown,             ///< no link to the robot (sensor data stale): stop
+  /// Vision clear where it can see, but an image half has too few confident pixels to tell
+  /// (NavigationParams::min_confident_fraction): forward on the sonars at reduced speed.
+  VisionUnknown,
+  /// No progress for stall_timeout_ms: turn towards the most open sonar direction.
+  Escape,
 };
 
 /// A sensor a decision refers to.
@@ -79,6 +84,10 @@ struct SensorSnapshot {
   bool estop_event = false;  ///< an e-stop EVENT arrived since the previous snapshot
   bool link_up = true;       ///< the host hears the motion board (STATUS not timed out)
   double heading_rad = 0.0;  ///< robot heading, counter-clockwise-positive, rad (any fixed frame)
+  /// Robot position (e.g. Odometry::pose()), m, in the frame of heading_rad: the stall detector
+  /// measures progress with it. Leave at 0 to disable stall detection in effect.
+  double x_m = 0.0;
+  double y_m = 0.0;
 };
 
 /// Parameters of the NavigationPolicy.
@@ -103,6 +112,18 @@ struct NavigationParams {
   bool keep_turn_direction = true;
   /// Side sonars must differ by more than this to pick the TURN_90 direction by sonar, mm.
   int side_margin_mm = 100;
+  /// An image half whose share of confident (valid-disparity) pixels is below this is unknown:
+  /// neither obstacle nor free. 0 disables. In [0, 1).
+  double min_confident_fraction = 0.08;
+  /// While a half is unknown, the path counts as blocked below this sonar range (instead of
+  /// avoid_distance_mm): the sonars alone must see obstacles before the band does, mm;
+  /// >= avoid_distance_mm.
+  int blind_avoid_distance_mm = 450;
+  /// No progress: when the robot has not moved stall_distance_m from where it was
+  /// stall_timeout_ms ago, it escapes (turns towards the most open sonar direction). 0 disables.
+  int stall_timeout_ms = 20000;
+  double stall_distance_m = 0.5;   ///< progress that resets the stall timer, m; > 0
+  double escape_turn_deg = 135.0;  ///< size of an escape turn, deg; in [90, 180]
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -140,7 +161,12 @@ struct Decision {
   double target_heading_rad = 0.0;
   /// Signed size of the current turn manoeuvre, counter-clockwise positive, rad; 0 otherwise.
   double turn_angle_rad = 0.0;
-  VisionVerdict vision;          ///< what the blobs alone said this frame
+  VisionVerdict vision;        ///< what the blobs alone said this frame
+  ViewCoverage view;           ///< confident share of each image half this frame
+  bool left_unknown = false;   ///< left half below min_confident_fraction
+  bool right_unknown = false;  ///< right half below min_confident_fraction
+  /// Forward at reduced speed (vision cannot vouch for the path: VisionUnknown).
+  bool reduced_speed = false;
   Sensor sensor = Sensor::None;  ///< the sensor behind a sensor reason
   int sensor_value_mm = 0;       ///< its sonar range (sonar reasons), mm; 0 otherwise
 };
@@ -164,9 +190,10 @@ class NavigationPolicy {
   /// Throws svnav::Error for invalid params.
   explicit NavigationPolicy(const NavigationParams& params = {});
 
-  /// Decides what to do now from the frame's blobs (Segmenter output) and the sensors.
-  /// Snapshot stamps must not decrease (assert).
-  Decision decide(const std::vector<Blob>& blobs, const SensorSnapshot& sensors);
+  /// Decides what to do now from the frame's blobs and view coverage (Segmenter output) and the
+  /// sensors. Throws svnav::Error when a snapshot stamp is earlier than the previous one.
+  Decision decide(const std::vector<Blob>& blobs, const SensorSnapshot& sensors,
+                  const ViewCoverage& coverage = {});
 
   /// The paper's vision rule on one frame's blobs: no state, no sensors. This is the per-frame
   /// decision to score against ground truth; decide() adds priorities, debouncing and commitment.
@@ -180,9 +207,12 @@ class NavigationPolicy {
  private:
   enum class Mode : uint8_t { Stopped, Forward, Turning };
 
-  Decision choose(const VisionVerdict& vision, const SensorSnapshot& s, bool after_turn);
+  Decision choose(const VisionVerdict& vision, const SensorSnapshot& s, bool after_turn,
+                  bool blind);
+  Decision start_escape(const SensorSnapshot& s);
+  bool stalled(const SensorSnapshot& s);
   Decision start_turn(Action action, Reason reason, Sensor sensor, int value_mm,
-                      const SensorSnapshot& s);
+                      const SensorSnapshot& s, double size_rad = 0.0);
   Decision start_step(Action wanted, Reason reason, Sensor sensor, int value_mm,
                       const SensorSnapshot& s, bool after_turn);
   Decision start_turn90(Reason reason, Sensor sensor, int value_mm, const VisionVerdict& vision,
@@ -191,7 +221,7 @@ class NavigationPolicy {
                 const SensorSnapshot& s);
   Decision make(Action action, Reason reason, bool continuing, const SensorSnapshot& s) const;
   bool turn90_left(const VisionVerdict& vision, const SensorSnapshot& s) const;
-  bool side_blocked(int sonar_mm) const;  ///< an echo nearer than avoid_distance_mm
+  bool side_blocked(int sonar_mm, int avoid_mm) const;  ///< an echo nearer than avoid_mm
   int free_range_mm(int sonar_mm) const;
 
   NavigationParams params_;
@@ -212,6 +242,9 @@ class NavigationPolicy {
   bool prev_cliff_left_ = false;
   bool prev_cliff_right_ = false;
   bool last_turn_left_ = true;
+  bool blind_ = false;  ///< the current forward run is on the sonars (VisionUnknown)
+  double progress_x_m_ = 0.0, progress_y_m_ = 0.0;  ///< where the stall timer last restarted
+  int64_t progress_ns_ = 0;                         ///< when it did
 };
 
 }  // namespace svnav

@@ -5,7 +5,8 @@
 // whose 3D point lies on the floor (or above a height limit) -> square dilation of the mask to
 // fill matching holes -> connected components -> blobs with at least `min_area_px` in-band
 // pixels, each with its bounding box, centre, area, median depth, position on the robot and the
-// half of the left image its centre is in. See docs/navigation.md.
+// half of the left image its centre is in. Each frame also measures the share of pixels with a
+// valid disparity in each image half (ViewCoverage). See docs/navigation.md.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -62,6 +63,14 @@ struct SegmenterParams {
   void validate() const;
 };
 
+/// How much of each image half the matcher was confident about: the share of pixels with a valid
+/// disparity (any depth, not only the band). A half with few confident pixels is one whose
+/// obstacles vision cannot see (untextured paint, darkness): neither free nor blocked.
+struct ViewCoverage {
+  double left_fraction = 1.0;   ///< valid-disparity pixels / pixels, columns left of the split
+  double right_fraction = 1.0;  ///< the same for the columns at or right of the split
+};
+
 /// One near obstacle in the left image of the rectified pair.
 struct Blob {
   int label = 0;                ///< its value in Segmenter::labels() (>= 1)
@@ -102,6 +111,8 @@ class Segmenter {
   const cv::Mat& labels() const { return labels_; }
   /// Components of the last frame rejected for having fewer than min_area_px in-band pixels.
   int rejected_components() const { return rejected_components_; }
+  /// Confident (valid-disparity) share of each image half in the last frame.
+  const ViewCoverage& coverage() const { return coverage_; }
 
   /// Smallest disparity in the band (depth max_depth_m), 1/16 px, rounded inwards.
   int band_min_disparity_px16() const { return band_min_px16_; }
@@ -125,6 +136,7 @@ class Segmenter {
   void gather_runs(const cv::Mat& components_of, int n);
   void collect_disparities(const cv::Mat& disparity_px16);
   void add_blob(int label);
+  void measure_coverage(const cv::Mat& disparity_px16);
 
   SegmenterParams params_;
   cv::Size image_size_;
@@ -145,6 +157,7 @@ class Segmenter {
   std::vector<int> histograms_;             ///< per blob: counts of each band disparity (1/16 px)
   std::vector<Blob> blobs_;
   int rejected_components_ = 0;
+  ViewCoverage coverage_;
   bool labels_dirty_ = true;  ///< labels_ may hold non-zero labels from an earlier frame
 };
 

@@ -121,7 +121,7 @@ const cv::Mat& Perception::rectified_left() {
 
 Decision Perception::decide(const SensorSnapshot& sensors) {
   const auto t0 = std::chrono::steady_clock::now();
-  Decision d = policy_.decide(segmenter_.blobs(), sensors);
+  Decision d = policy_.decide(segmenter_.blobs(), sensors, segmenter_.coverage());
   timings_.decide_ms = ms_since(t0);
   timings_.total_ms =
       timings_.rectify_ms + timings_.match_ms + timings_.segment_ms + timings_.decide_ms;
@@ -140,6 +140,9 @@ void DriveCommandParams::validate() const {
           "DriveCommandParams.forward_pwm must be in 0..255, got " + std::to_string(forward_pwm));
   require(turn_pwm >= 0 && turn_pwm <= 255,
           "DriveCommandParams.turn_pwm must be in 0..255, got " + std::to_string(turn_pwm));
+  require(reduced_forward_pwm >= 0 && reduced_forward_pwm <= forward_pwm,
+          "DriveCommandParams.reduced_forward_pwm must be in 0..forward_pwm (" +
+              std::to_string(forward_pwm) + "), got " + std::to_string(reduced_forward_pwm));
 }
 
 namespace {
@@ -160,7 +163,7 @@ DriveCommand to_drive_command(const Decision& d, double north_theta_rad,
   switch (d.action) {
     case Action::Forward:
       c.action = proto::kActionForward;
-      c.speed = static_cast<uint8_t>(p.forward_pwm);
+      c.speed = static_cast<uint8_t>(d.reduced_speed ? p.reduced_forward_pwm : p.forward_pwm);
       c.target_heading_cdeg = target;
       break;
     case Action::TurnLeft:

@@ -200,6 +200,8 @@ void DriveSession::on_message(const BoardMessage& m) {
 const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t now_ns) {
   sensors_.stamp_ns = now_ns;
   sensors_.heading_rad = odometry_.pose().theta_rad;
+  sensors_.x_m = odometry_.pose().x_m;
+  sensors_.y_m = odometry_.pose().y_m;
   sensors_.estop_event = pending_estop_event_;
   pending_estop_event_ = false;
   if (link_) sensors_.link_up = link_->board_up(proto::kBoardMotion);
@@ -210,6 +212,7 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
   r.decision = perception_.process(frame, sensors_);
   r.sensors = sensors_;
   r.timings = perception_.timings();
+  r.view = r.decision.view;
   r.T_world_robot = odometry_.pose();
   r.command = to_drive_command(r.decision, odometry_.north_theta_rad(), params_.command);
   if (link_) {
@@ -218,6 +221,9 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
   }
   ++stats_.frames;
   ++stats_.decisions[static_cast<int>(r.decision.action)];
+  if (r.decision.left_unknown || r.decision.right_unknown) ++stats_.unknown_view_frames;
+  if (r.decision.reduced_speed) ++stats_.reduced_speed_frames;
+  if (r.decision.reason == Reason::Escape && !r.decision.continuing) ++stats_.escapes;
   stats_.latency_ms.push_back(r.timings.total_ms);
 
   if (log_) {

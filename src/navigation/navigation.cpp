@@ -1,7 +1,6 @@
 #include "svnav/navigation.hpp"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -70,6 +69,21 @@ void NavigationParams::validate() const {
               std::to_string(heading_tolerance_deg));
   require(turn_timeout_ms > 0, int_rule("turn_timeout_ms", "> 0", turn_timeout_ms));
   require(side_margin_mm >= 0, int_rule("side_margin_mm", ">= 0", side_margin_mm));
+  require(std::isfinite(min_confident_fraction) && min_confident_fraction >= 0.0 &&
+              min_confident_fraction < 1.0,
+          "NavigationParams.min_confident_fraction must be in [0, 1), got " +
+              std::to_string(min_confident_fraction));
+  require(blind_avoid_distance_mm >= avoid_distance_mm,
+          int_rule("blind_avoid_distance_mm", ">= avoid_distance_mm", blind_avoid_distance_mm));
+  require(blind_avoid_distance_mm < sonar_max_range_mm,
+          int_rule("blind_avoid_distance_mm", "< sonar_max_range_mm", blind_avoid_distance_mm));
+  require(stall_timeout_ms >= 0,
+          int_rule("stall_timeout_ms", ">= 0 (0 disables)", stall_timeout_ms));
+  require(std::isfinite(stall_distance_m) && stall_distance_m > 0.0,
+          "NavigationParams.stall_distance_m must be > 0, got " + std::to_string(stall_distance_m));
+  require(std::isfinite(escape_turn_deg) && escape_turn_deg >= 90.0 && escape_turn_deg <= 180.0,
+          "NavigationParams.escape_turn_deg must be in [90, 180], got " +
+              std::to_string(escape_turn_deg));
 }
 
 const char* to_string(Action action) {
@@ -132,6 +146,10 @@ const char* to_string(Reason reason) {
       return "estop";
     case Reason::LinkDown:
       return "link_down";
+    case Reason::VisionUnknown:
+      return "vision_unknown";
+    case Reason::Escape:
+      return "escape";
   }
   return "?";
 }
@@ -174,6 +192,15 @@ std::string describe(const Decision& d) {
     out += std::string(" ") + to_string(d.sensor);
     if (d.sensor_value_mm != 0) out += " " + std::to_string(d.sensor_value_mm) + " mm";
   }
+  std::snprintf(buf, sizeof buf, " view L %.2f R %.2f", d.view.left_fraction,
+                d.view.right_fraction);
+  out += buf;
+  if (d.left_unknown || d.right_unknown) {
+    out += d.left_unknown && d.right_unknown ? " (both halves unknown)"
+           : d.left_unknown                  ? " (left half unknown)"
+                                             : " (right half unknown)";
+  }
+  if (d.reduced_speed) out += " reduced speed";
   std::snprintf(buf, sizeof buf, " target %.3f rad", d.target_heading_rad);
   return out + buf;
 }
@@ -214,18 +241,32 @@ VisionVerdict NavigationPolicy::vision_rule(const std::vector<Blob>& blobs) {
   return v;
 }
 
-Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSnapshot& s) {
-  assert(!started_ || s.stamp_ns >= last_stamp_ns_);
+Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSnapshot& s,
+                                  const ViewCoverage& coverage) {
+  if (started_ && s.stamp_ns < last_stamp_ns_) {
+    throw Error("NavigationPolicy::decide: snapshot stamps must not decrease, got " +
+                std::to_string(s.stamp_ns) + " ns after " + std::to_string(last_stamp_ns_) + " ns");
+  }
   const bool first = !started_;
   if (first) {
     started_ = true;
     mode_since_ns_ = s.stamp_ns;
+    progress_ns_ = s.stamp_ns;
+    progress_x_m_ = s.x_m;
+    progress_y_m_ = s.y_m;
   }
   last_stamp_ns_ = s.stamp_ns;
 
   const VisionVerdict vision = vision_rule(blobs);
+  const double min_fraction = params_.min_confident_fraction;
+  const bool left_unknown = min_fraction > 0.0 && coverage.left_fraction < min_fraction;
+  const bool right_unknown = min_fraction > 0.0 && coverage.right_fraction < min_fraction;
+  // Blind: the halves vision can see are clear, but a half it cannot see might not be. The
+  // sonars then decide alone, from farther away (the band itself is not watched there).
+  const bool blind = (left_unknown || right_unknown) && vision.action == VisionAction::Forward;
+  const int avoid_mm = blind ? params_.blind_avoid_distance_mm : params_.avoid_distance_mm;
   const NearestSonar sonar = nearest_sonar(s);
-  const bool sonar_blocked = sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm;
+  const bool sonar_blocked = sonar.index >= 0 && sonar.range_mm < avoid_mm;
   if (vision.action != VisionAction::Forward || sonar_blocked) {
     ++obstacle_frames_;
     clear_frames_ = 0;
@@ -254,28 +295,68 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   } else if (mode_ == Mode::Forward && sonar.index >= 0 &&
              sonar.range_mm < params_.stop_distance_mm) {
     d = stop(Reason::SonarStop, sonar_sensor(sonar.index), sonar.range_mm, hold_ns, s);
+  } else if (stalled(s)) {
+    d = start_escape(s);
   } else if (mode_ == Mode::Stopped) {
     d = s.stamp_ns - mode_since_ns_ < hold_ns_ ? make(Action::Stop, reason_, true, s)
-                                               : choose(vision, s, false);
+                                               : choose(vision, s, false, blind);
   } else if (mode_ == Mode::Turning) {
     const double error = std::abs(wrap_angle(target_heading_rad_ - s.heading_rad));
     const bool reached = error <= deg_to_rad(params_.heading_tolerance_deg);
-    const bool timed_out =
-        s.stamp_ns - mode_since_ns_ >= static_cast<int64_t>(params_.turn_timeout_ms) * 1000000;
-    d = reached || timed_out ? choose(vision, s, true) : make(turn_action_, reason_, true, s);
+    // Turns larger than 90 degrees (escapes) get proportionally longer.
+    const double timeout_scale = std::max(1.0, std::abs(turn_angle_rad_) / deg_to_rad(90.0));
+    const bool timed_out = s.stamp_ns - mode_since_ns_ >=
+                           static_cast<int64_t>(params_.turn_timeout_ms * timeout_scale * 1e6);
+    d = reached || timed_out ? choose(vision, s, true, blind)
+                             : make(turn_action_, reason_, true, s);
   } else if (obstacle_frames_ >= params_.confirm_frames) {  // Mode::Forward
-    d = choose(vision, s, false);
+    d = choose(vision, s, false, blind);
+  } else if (obstacle_frames_ > 0) {
+    d = make(Action::Forward, Reason::ObstacleUnconfirmed, true, s);
   } else {
-    d = make(Action::Forward, obstacle_frames_ > 0 ? Reason::ObstacleUnconfirmed : reason_, true,
-             s);
+    // A forward run switches between full speed and sonar-only driving as the view changes.
+    const Reason now = blind ? Reason::VisionUnknown : Reason::PathClear;
+    const bool same = reason_ == now;
+    reason_ = now;
+    d = make(Action::Forward, now, same, s);
   }
   d.vision = vision;
+  d.view = coverage;
+  d.left_unknown = left_unknown;
+  d.right_unknown = right_unknown;
+  d.reduced_speed = d.action == Action::Forward && blind;
   if (first) d.continuing = false;
   return d;
 }
 
+bool NavigationPolicy::stalled(const SensorSnapshot& s) {
+  if (params_.stall_timeout_ms <= 0) return false;
+  if (std::hypot(s.x_m - progress_x_m_, s.y_m - progress_y_m_) >= params_.stall_distance_m) {
+    progress_x_m_ = s.x_m;
+    progress_y_m_ = s.y_m;
+    progress_ns_ = s.stamp_ns;
+    return false;
+  }
+  return s.stamp_ns - progress_ns_ >= static_cast<int64_t>(params_.stall_timeout_ms) * 1000000;
+}
+
+Decision NavigationPolicy::start_escape(const SensorSnapshot& s) {
+  // The protocol has no reverse, so the escape is a large turn in place towards the side whose
+  // sonar sees the most free range (ties: the previous turn direction), after which the policy
+  // decides afresh. The stall timer restarts: the next escape comes after another timeout.
+  progress_ns_ = s.stamp_ns;
+  const int left = free_range_mm(s.sonar_mm[kSonarLeft]);
+  const int right = free_range_mm(s.sonar_mm[kSonarRight]);
+  const bool turn_left = left != right ? left > right : last_turn_left_;
+  const int value_mm = turn_left ? s.sonar_mm[kSonarLeft] : s.sonar_mm[kSonarRight];
+  return start_turn(turn_left ? Action::TurnLeft : Action::TurnRight, Reason::Escape,
+                    turn_left ? Sensor::SonarLeft : Sensor::SonarRight,
+                    value_mm == kSonarNoEcho ? 0 : value_mm, s,
+                    deg_to_rad(params_.escape_turn_deg));
+}
+
 Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnapshot& s,
-                                  bool after_turn) {
+                                  bool after_turn, bool blind) {
   if (s.cliff_left || s.cliff_right) {
     const Sensor sensor = cliff_sensor(s);
     if (sensor == Sensor::CliffBoth) {
@@ -294,7 +375,8 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     return start_step(Action::TurnLeft, Reason::BlobRight, Sensor::None, 0, s, after_turn);
   }
   const NearestSonar sonar = nearest_sonar(s);
-  if (sonar.index >= 0 && sonar.range_mm < params_.avoid_distance_mm) {
+  const int avoid_mm = blind ? params_.blind_avoid_distance_mm : params_.avoid_distance_mm;
+  if (sonar.index >= 0 && sonar.range_mm < avoid_mm) {
     const Sensor sensor = sonar_sensor(sonar.index);
     const Action away = sonar.index == kSonarLeft ? Action::TurnRight : Action::TurnLeft;
     // Boxed in (a narrow gap, a corner): both side sonars inside the avoid distance, or the
@@ -302,8 +384,8 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     // 20 degree step away from the nearer side brings the other side nearer, and stepping away
     // from whichever is nearer swings the robot back and forth on the spot forever. Turn 90
     // degrees instead, with the TURN_90 hysteresis: the same way round as the previous turn.
-    const bool both_sides =
-        side_blocked(s.sonar_mm[kSonarLeft]) && side_blocked(s.sonar_mm[kSonarRight]);
+    const bool both_sides = side_blocked(s.sonar_mm[kSonarLeft], avoid_mm) &&
+                            side_blocked(s.sonar_mm[kSonarRight], avoid_mm);
     const bool reversal = after_turn && params_.keep_turn_direction &&
                           reason_ == Reason::SonarAvoid && is_step(turn_action_) &&
                           away != turn_action_;
@@ -316,14 +398,15 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     return start_step(away, Reason::SonarAvoid, sensor, sonar.range_mm, s, false);
   }
   if (clear_frames_ >= params_.clear_frames) {
+    const Reason reason = blind ? Reason::VisionUnknown : Reason::PathClear;
     mode_ = Mode::Forward;
-    reason_ = Reason::PathClear;
+    reason_ = reason;
     sensor_ = Sensor::None;
     sensor_value_mm_ = 0;
     target_heading_rad_ = wrap_angle(s.heading_rad);
     turn_angle_rad_ = 0.0;
     mode_since_ns_ = s.stamp_ns;
-    return make(Action::Forward, Reason::PathClear, false, s);
+    return make(Action::Forward, reason, false, s);
   }
   // Clear, but not for long enough: wait in place (no hold) and look again next frame.
   const Reason reason = mode_ == Mode::Stopped && reason_ == Reason::Startup
@@ -362,8 +445,10 @@ Decision NavigationPolicy::start_turn90(Reason reason, Sensor sensor, int value_
 }
 
 Decision NavigationPolicy::start_turn(Action action, Reason reason, Sensor sensor, int value_mm,
-                                      const SensorSnapshot& s) {
-  const double size_rad = is_step(action) ? deg_to_rad(params_.turn_step_deg) : deg_to_rad(90.0);
+                                      const SensorSnapshot& s, double size_rad) {
+  if (size_rad <= 0.0) {
+    size_rad = is_step(action) ? deg_to_rad(params_.turn_step_deg) : deg_to_rad(90.0);
+  }
   const bool left = turns_left(action);
   mode_ = Mode::Turning;
   reason_ = reason;
@@ -405,8 +490,8 @@ Decision NavigationPolicy::make(Action action, Reason reason, bool continuing,
   return d;
 }
 
-bool NavigationPolicy::side_blocked(int sonar_mm) const {
-  return sonar_mm != kSonarNoEcho && sonar_mm >= 0 && sonar_mm < params_.avoid_distance_mm;
+bool NavigationPolicy::side_blocked(int sonar_mm, int avoid_mm) const {
+  return sonar_mm != kSonarNoEcho && sonar_mm >= 0 && sonar_mm < avoid_mm;
 }
 
 int NavigationPolicy::free_range_mm(int sonar_mm) const {

@@ -31,6 +31,13 @@ void threshold_row(const int16_t* __restrict d, const int16_t* __restrict lo, in
   }
 }
 
+// Pixels of d[0..n) that hold a disparity (not kInvalidDisparity16); the compiler vectorises it.
+int count_valid(const int16_t* __restrict d, int n) {
+  int c = 0;
+  for (int u = 0; u < n; ++u) c += d[u] != kInvalidDisparity16 ? 1 : 0;
+  return c;
+}
+
 // Saturates to the int16 range of disparity maps.
 int16_t clamp_px16(double v) {
   return static_cast<int16_t>(std::clamp(v, -32767.0, 32767.0));
@@ -159,6 +166,7 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
                     band_mask_.ptr<uint8_t>(v), width);
     }
   }
+  measure_coverage(disparity_px16);
   blobs_.clear();
   rejected_components_ = 0;
   if (cv::countNonZero(band_mask_) == 0) {  // the usual frame while driving: nothing near
@@ -191,6 +199,20 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
     return a.area_px != b.area_px ? a.area_px > b.area_px : a.label < b.label;
   });
   return blobs_;
+}
+
+void Segmenter::measure_coverage(const cv::Mat& disparity_px16) {
+  const int width = image_size_.width, height = image_size_.height;
+  const int split = std::clamp(static_cast<int>(std::ceil(split_column_px_)), 0, width);
+  int64_t left = 0, right = 0;
+  for (int v = 0; v < height; ++v) {
+    const int16_t* d = disparity_px16.ptr<int16_t>(v);
+    left += count_valid(d, split);
+    right += count_valid(d + split, width - split);
+  }
+  coverage_.left_fraction = split > 0 ? static_cast<double>(left) / (double(split) * height) : 0.0;
+  coverage_.right_fraction =
+      split < width ? static_cast<double>(right) / (double(width - split) * height) : 0.0;
 }
 
 void Segmenter::gather_runs(const cv::Mat& components_of, int n) {

@@ -13,3 +13,12 @@ svnav_add_test(drive
 if(_drive_defs)
   target_compile_definitions(test_drive PRIVATE ${_drive_defs})
 endif()
+target_compile_definitions(test_drive PRIVATE
+  SVNAV_DRIVE_WORLDS="${CMAKE_CURRENT_SOURCE_DIR}/worlds")
+
+# Tuning tool for Perception's defaults (not a test; see tune_perception.cpp).
+add_executable(tune_perception tune_perception.cpp)
+target_link_libraries(tune_perception PRIVATE svnav::svnav ${_drive_libs})
+target_compile_definitions(tune_perception PRIVATE
+  SVNAV_DRIVE_WORLDS="${CMAKE_CURRENT_SOURCE_DIR}/worlds")
+svnav_target_defaults(tune_perception)

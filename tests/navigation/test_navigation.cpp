@@ -32,10 +32,11 @@ const std::vector<Blob> kBoth{blob(ImageSide::Left, 3000), blob(ImageSide::Right
 struct Driver {
   NavigationPolicy policy;
   SensorSnapshot s;
+  ViewCoverage view;  // both halves fully confident unless a test says otherwise
   explicit Driver(const NavigationParams& p = {}) : policy(p) {}
   Decision step(const std::vector<Blob>& blobs) {
     s.stamp_ns += kFrameNs;
-    const Decision d = policy.decide(blobs, s);
+    const Decision d = policy.decide(blobs, s, view);
     s.estop_event = false;
     return d;
   }
@@ -570,5 +571,140 @@ TEST_CASE("navigation rejects bad parameters", "[navigation][badarg]") {
   fails_with([](NavigationParams& p) { p.turn_timeout_ms = 0; },
              "NavigationParams.turn_timeout_ms");
   fails_with([](NavigationParams& p) { p.side_margin_mm = -1; }, "NavigationParams.side_margin_mm");
+  fails_with([](NavigationParams& p) { p.min_confident_fraction = 1.0; },
+             "NavigationParams.min_confident_fraction must be in [0, 1)");
+  fails_with([](NavigationParams& p) { p.blind_avoid_distance_mm = 250; },
+             "NavigationParams.blind_avoid_distance_mm must be >= avoid_distance_mm");
+  fails_with([](NavigationParams& p) { p.stall_timeout_ms = -1; },
+             "NavigationParams.stall_timeout_ms");
+  fails_with([](NavigationParams& p) { p.stall_distance_m = 0.0; },
+             "NavigationParams.stall_distance_m");
+  fails_with([](NavigationParams& p) { p.escape_turn_deg = 200.0; },
+             "NavigationParams.escape_turn_deg");
   CHECK_NOTHROW(NavigationParams{}.validate());
+}
+
+TEST_CASE("navigation: a snapshot stamp earlier than the previous one throws", "[navigation]") {
+  NavigationPolicy policy;
+  SensorSnapshot s;
+  s.stamp_ns = 1'000'000'000;
+  policy.decide(kNone, s);
+  s.stamp_ns -= 1;
+  CHECK_THROWS_WITH(policy.decide(kNone, s), Catch::Contains("stamps must not decrease"));
+  CHECK_THROWS_AS(policy.decide(kNone, s), Error);
+  s.stamp_ns += 1;  // equal stamps are allowed
+  CHECK_NOTHROW(policy.decide(kNone, s));
+}
+
+TEST_CASE("navigation: an image half without confident pixels is unknown, not free",
+          "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 1;
+  Driver drv(p);
+  drv.view.left_fraction = 0.02;  // e.g. a plain wall fills the left half
+  Decision d = drv.step(kNone);
+  d = drv.step(kNone);
+  REQUIRE(d.action == Action::Forward);
+  CHECK(d.reason == Reason::VisionUnknown);
+  CHECK(d.reduced_speed);
+  CHECK(d.left_unknown);
+  CHECK_FALSE(d.right_unknown);
+  CHECK_THAT(describe(d), Catch::Contains("vision_unknown") &&
+                              Catch::Contains("left half unknown") &&
+                              Catch::Contains("reduced speed"));
+  // On the sonars alone the path counts as blocked from blind_avoid_distance_mm on, farther
+  // than with vision (avoid_distance_mm): a 400 mm echo turns the robot away.
+  drv.s.sonar_mm = {400, kSonarNoEcho, kSonarNoEcho};
+  d = drv.step(kNone);
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.reason == Reason::SonarAvoid);
+  // The same echo with the whole view confident does not block (400 > avoid_distance_mm).
+  Driver seeing(p);
+  REQUIRE(seeing.start_forward() > 0);
+  seeing.s.sonar_mm = {400, kSonarNoEcho, kSonarNoEcho};
+  d = seeing.step(kNone);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.reason == Reason::PathClear);
+  CHECK_FALSE(d.reduced_speed);
+}
+
+TEST_CASE("navigation: a blob in the half vision sees still decides; confidence returns full speed",
+          "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 1;
+  Driver drv(p);
+  drv.view.right_fraction = 0.0;
+  REQUIRE(drv.start_forward() > 0);
+  Decision d = drv.step(kNone);
+  CHECK(d.reason == Reason::VisionUnknown);
+  CHECK(d.reduced_speed);
+  drv.view.right_fraction = 0.5;
+  d = drv.step(kNone);
+  CHECK(d.action == Action::Forward);
+  CHECK(d.reason == Reason::PathClear);
+  CHECK_FALSE(d.reduced_speed);
+  drv.view.right_fraction = 0.0;
+  d = drv.step(kLeft);  // an obstacle is an obstacle, whatever the other half shows
+  CHECK(d.action == Action::TurnRight);
+  CHECK(d.reason == Reason::BlobLeft);
+  CHECK_FALSE(d.reduced_speed);
+}
+
+TEST_CASE("navigation: min_confident_fraction 0 never calls a half unknown", "[navigation]") {
+  NavigationParams p;
+  p.min_confident_fraction = 0.0;
+  Driver drv(p);
+  drv.view = {0.0, 0.0};
+  REQUIRE(drv.start_forward() > 0);
+  const Decision d = drv.step(kNone);
+  CHECK(d.reason == Reason::PathClear);
+  CHECK_FALSE(d.left_unknown);
+}
+
+TEST_CASE("navigation: no progress for stall_timeout_ms starts an escape towards the open side",
+          "[navigation]") {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 1;
+  p.stall_timeout_ms = 2000;
+  p.stall_distance_m = 0.5;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  // Moving: progress restarts the timer, no escape however long it runs.
+  for (int i = 0; i < 100; ++i) {
+    drv.s.x_m += 0.02;  // 0.4 m/s
+    REQUIRE(drv.step(kNone).reason != Reason::Escape);
+  }
+  // Stuck in front of something vision sees on the left, the right sonar farther than the left:
+  // after the policy's own steps the stall turns the robot 135 degrees to the right.
+  drv.s.sonar_mm = {600, kSonarNoEcho, 1500};
+  int frames = 0;
+  Decision d;
+  do {
+    d = drv.step(kLeft);
+    ++frames;
+  } while (d.reason != Reason::Escape && frames < 200);
+  CHECK(frames == 2000 / 50);
+  CHECK(d.action == Action::TurnRight);
+  CHECK_FALSE(d.continuing);
+  CHECK(d.turn_angle_rad == Approx(-deg(135.0)));
+  CHECK(d.target_heading_rad == Approx(wrap_angle(drv.s.heading_rad - deg(135.0))));
+  // Committed like any turn: continues until the heading is reached (or 1.5x the timeout).
+  d = drv.step(kLeft);
+  CHECK(d.reason == Reason::Escape);
+  CHECK(d.continuing);
+  drv.s.heading_rad = d.target_heading_rad;
+  d = drv.step(kNone);
+  CHECK(d.reason != Reason::Escape);
+  // The timer restarted at the escape: no second escape before another timeout.
+  for (int i = 0; i < 2000 / 50 - 3; ++i) CHECK(drv.step(kNone).reason != Reason::Escape);
+}
+
+TEST_CASE("navigation: stall escape is disabled with stall_timeout_ms 0", "[navigation]") {
+  NavigationParams p;
+  p.stall_timeout_ms = 0;
+  Driver drv(p);
+  for (int i = 0; i < 2000; ++i) REQUIRE(drv.step(kLeft).reason != Reason::Escape);
 }

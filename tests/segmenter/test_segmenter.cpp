@@ -412,3 +412,23 @@ TEST_CASE("segmenter rejects bad rigs and disparity maps", "[segmenter][badarg]"
   cv::Mat wrong_size(240, 320, CV_16S, cv::Scalar(0));
   CHECK_THROWS_WITH(seg.segment(wrong_size), Catch::Contains("320x240"));
 }
+
+TEST_CASE("segmenter: coverage is the share of valid-disparity pixels in each image half",
+          "[segmenter]") {
+  Segmenter seg(level_rig());
+  cv::Mat d = empty_map();
+  seg.segment(d);
+  CHECK(seg.coverage().left_fraction == 0.0);
+  CHECK(seg.coverage().right_fraction == 0.0);
+  paint(d, {0, 0, 160, 480}, 2.0);    // a quarter of the image, all in the left half: far
+  paint(d, {320, 0, 32, 240}, 0.30);  // 1/20 of the right half, in the band
+  seg.segment(d);
+  CHECK(seg.coverage().left_fraction == Approx(0.5));
+  CHECK(seg.coverage().right_fraction == Approx(0.05));
+  SegmenterParams p;
+  p.split_column_px = 160.0;  // the split moves the halves
+  Segmenter shifted(level_rig(), p);
+  shifted.segment(d);
+  CHECK(shifted.coverage().left_fraction == Approx(1.0));
+  CHECK(shifted.coverage().right_fraction == Approx(32.0 * 240 / (480.0 * 480)));
+}
