@@ -17,6 +17,7 @@ svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
   chessboard.cpp
   ground_truth.cpp
   params.cpp
+  realism.cpp
   renderer.cpp
   scene.cpp
   simulated_boards.cpp

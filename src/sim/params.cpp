@@ -109,6 +109,9 @@ void RoverParams::validate() const {
 }
 
 void SimParams::validate() const {
+  require(realism == Realism::kIdeal || realism == Realism::kReal,
+          "SimParams.realism must be kIdeal or kReal");
+  real.validate();
   camera.validate();
   rover.validate();
   sonar.validate();

@@ -5,6 +5,7 @@
 
 #include "svnav/sim/camera_model.hpp"
 #include "svnav/sim/chessboard.hpp"
+#include "svnav/sim/realism.hpp"
 #include "svnav/sim/ground_truth.hpp"
 #include "svnav/sim/renderer.hpp"
 #include "svnav/sim/robot_backend.hpp"

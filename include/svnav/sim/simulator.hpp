@@ -11,6 +11,7 @@
 
 #include "svnav/sim/camera_model.hpp"
 #include "svnav/sim/ground_truth.hpp"
+#include "svnav/sim/realism.hpp"
 #include "svnav/sim/renderer.hpp"
 #include "svnav/sim/rover.hpp"
 #include "svnav/sim/sensors.hpp"
@@ -19,7 +20,11 @@
 namespace svnav::sim {
 
 /// Everything about the simulated robot (the world file describes only the environment).
+/// A default-constructed SimParams is the `real` profile: the plain fields below plus the
+/// effects of `real` (see realism.hpp); set realism = Realism::kIdeal for exact truth.
 struct SimParams {
+  Realism realism = Realism::kReal;     ///< profile: kReal adds `real`'s effects, kIdeal not
+  RealismParams real;                   ///< magnitudes of the real profile (used under kReal)
   SimCameraParams camera;               ///< stereo rig
   RoverParams rover;                    ///< drive and footprint
   SonarParams sonar;                    ///< ultrasound sensors

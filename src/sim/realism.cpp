@@ -1,0 +1,50 @@
+// The realism profile: names and the validation of its magnitudes.
+#include "svnav/sim/realism.hpp"
+
+#include <cmath>
+
+#include "svnav/error.hpp"
+#include "util.hpp"
+
+namespace svnav::sim {
+
+using detail::fmt;
+
+const char* to_string(Realism realism) {
+  switch (realism) {
+    case Realism::kIdeal:
+      return "ideal";
+    case Realism::kReal:
+      return "real";
+  }
+  return "unknown";
+}
+
+Realism parse_realism(const std::string& name) {
+  if (name == "real") return Realism::kReal;
+  if (name == "ideal") return Realism::kIdeal;
+  throw Error("unknown realism profile '" + name + "' (expected 'real' or 'ideal')");
+}
+
+namespace {
+
+void in_range(double v, double lo, double hi, const char* field) {
+  require(std::isfinite(v) && v >= lo && v <= hi, std::string("RealismParams.") + field +
+                                                      " must be in " + fmt(lo) + ".." + fmt(hi) +
+                                                      ", got " + fmt(v));
+}
+
+}  // namespace
+
+void RealismParams::validate() const {
+  in_range(wheel_diameter_error_sigma, 0.0, 0.1, "wheel_diameter_error_sigma");
+  in_range(track_error_sigma, 0.0, 0.1, "track_error_sigma");
+  in_range(turn_slip, 0.0, 0.3, "turn_slip");
+  in_range(turn_slip_sigma, 0.0, 0.1, "turn_slip_sigma");
+  in_range(sonar_smooth_glancing_deg, 1.0, 89.0, "sonar_smooth_glancing_deg");
+  in_range(sonar_dropout_probability, 0.0, 1.0, "sonar_dropout_probability");
+  in_range(sonar_false_short_probability, 0.0, 1.0, "sonar_false_short_probability");
+  in_range(sonar_crosstalk_probability, 0.0, 1.0, "sonar_crosstalk_probability");
+}
+
+}  // namespace svnav::sim
