@@ -39,19 +39,20 @@ namespace svnav {
 /// Matcher parameters svnav-drive uses by default: the full disparity range 0..175 px (depth
 /// down to 0.198 m with f = 550 px, B = 63 mm), so the 20-40 cm band (86.6..173.3 px) is
 /// covered and every farther surface finds its true match instead of a false one inside the
-/// band; the log then holds full-range disparity maps for reconstruction (a range of 80..175 px
-/// would cost 10 % less but makes far surfaces match falsely inside the band: 8.7 false blobs
-/// per frame against 1.2). 1 thread, no speckle filter: at 20-30 cm it cuts the matched
-/// surfaces of near walls into pieces the segmenter then sees as separate blobs on both sides
-/// (docs/drive.md, decision quality). A 7x7 window (the paper: 9x9) copes better with surfaces
-/// seen at a glancing angle, whose disparity changes fast across the window: obstacle recall
-/// 99.75 % against 98.25 % on the decision-quality frames. Other fields as MatcherParams.
+/// band; the log then holds full-range disparity maps for reconstruction. 1 thread, no speckle
+/// filter (under the real camera it cuts near surfaces into fragments: recall 0.45 against
+/// 0.80 with the segmenter's support rule). A 9x9 window and texture_threshold 30: chosen on
+/// real-camera frames (docs/navigation.md, "Perception that copes"; the 7x7 window of the ideal
+/// renderer gives fewer confident pixels under real sensor noise). Other fields as
+/// MatcherParams.
 MatcherParams drive_matcher_params();
 
 /// Segmenter parameters svnav-drive uses by default: the paper's band 0.20-0.40 m, a 9x9
 /// dilation (joins the fragments block matching leaves on a near surface into one blob, so a
-/// wall does not show up in both image halves) and min_area_px 800 (a 2.8 cm square at 0.40 m;
-/// matching noise stays below it). Other fields as SegmenterParams.
+/// wall does not show up in both image halves), min_area_px 800 (a 2.8 cm square at 0.40 m)
+/// and the support rule min_support 0.25 over 9x9 (noise matches on untextured surfaces are
+/// scattered and no longer dilate into blobs; a 1 cm leg at 0.4 m is 14 px wide and dense).
+/// Other fields as SegmenterParams.
 SegmenterParams drive_segmenter_params();
 
 /// Parameters of Perception.

@@ -114,7 +114,7 @@ struct NavigationParams {
   int side_margin_mm = 100;
   /// An image half whose share of confident (valid-disparity) pixels is below this is unknown:
   /// neither obstacle nor free. 0 disables. In [0, 1).
-  double min_confident_fraction = 0.08;
+  double min_confident_fraction = 0.15;
   /// While a half is unknown, the path counts as blocked below this sonar range (instead of
   /// avoid_distance_mm): the sonars alone must see obstacles before the band does, mm;
   /// >= avoid_distance_mm.

@@ -54,6 +54,18 @@ struct SegmenterParams {
   /// Drop pixels whose 3D point is higher than this above the floor (overhangs the robot passes
   /// under), m; 0 disables. Must exceed the camera height when enabled.
   double max_height_m = 0.0;
+  /// Support rule against matching noise: before dilation, an in-band pixel is kept only when
+  /// at least this share of the support_window_px square around it is in the band too. Noise
+  /// matches on untextured surfaces are scattered (a few % of the pixels, random disparities)
+  /// and would otherwise be dilated into one large blob; a surface in the band, even a 1 cm leg
+  /// at 0.4 m (14 px wide), is dense. 0 disables. In [0, 1].
+  double min_support = 0.0;
+  int support_window_px = 9;  ///< side of the support square, px; odd, 3..31
+  /// View coverage (Segmenter::coverage) counts square cells of this side, px, >= 2: a cell is
+  /// confident when at least coverage_min_valid of its pixels hold a disparity. Scattered noise
+  /// matches on an untextured surface (about 10 % of its pixels) do not make it confident.
+  int coverage_cell_px = 8;
+  double coverage_min_valid = 0.3;  ///< share of valid pixels of a confident cell, in (0, 1]
   SideRule side_rule = SideRule::ImageHalf;  ///< how blobs are assigned to a side
   /// Column (px) that splits the left image into halves for SideRule::ImageHalf; a blob centre
   /// with x < split is Left. Negative: image_width / 2.
@@ -63,12 +75,14 @@ struct SegmenterParams {
   void validate() const;
 };
 
-/// How much of each image half the matcher was confident about: the share of pixels with a valid
-/// disparity (any depth, not only the band). A half with few confident pixels is one whose
-/// obstacles vision cannot see (untextured paint, darkness): neither free nor blocked.
+/// How much of each image half the matcher was confident about: the share of the half's cells
+/// (SegmenterParams::coverage_cell_px squares) in which at least coverage_min_valid of the
+/// pixels have a valid disparity (any depth, not only the band). A half with few confident
+/// cells is one whose obstacles vision cannot see (untextured paint, darkness): neither free
+/// nor blocked.
 struct ViewCoverage {
-  double left_fraction = 1.0;   ///< valid-disparity pixels / pixels, columns left of the split
-  double right_fraction = 1.0;  ///< the same for the columns at or right of the split
+  double left_fraction = 1.0;   ///< confident cells / cells whose centre is left of the split
+  double right_fraction = 1.0;  ///< the same for the cells at or right of the split
 };
 
 /// One near obstacle in the left image of the rectified pair.
@@ -104,7 +118,7 @@ class Segmenter {
   /// Blobs of the last segment() call.
   const std::vector<Blob>& blobs() const { return blobs_; }
   /// CV_8U mask of the last frame: 255 where the disparity is in the band and the pixel was not
-  /// rejected as floor/overhead, before dilation.
+  /// rejected as floor/overhead or by the support rule, before dilation.
   const cv::Mat& band_mask() const { return band_mask_; }
   /// CV_32S component labels of the last frame (of the dilated mask; 0 = background).
   /// Components smaller than min_area_px keep their label but produce no Blob.
@@ -149,9 +163,11 @@ class Segmenter {
   int band_max_px16_ = 0;
   cv::Mat min_disparity_px16_;  ///< CV_16S per-pixel lower bound (floor/height rejection)
   cv::Mat dilation_kernel_;
-  cv::Mat band_mask_;                       ///< CV_8U
-  cv::Mat dilated_mask_;                    ///< CV_8U
-  cv::Mat labels_;                          ///< CV_32S
+  cv::Mat support_;              ///< CV_8U: mean of the band mask over the support window
+  std::vector<int> cell_valid_;  ///< valid pixels per coverage cell of the current cell row
+  cv::Mat band_mask_;            ///< CV_8U
+  cv::Mat dilated_mask_;         ///< CV_8U
+  cv::Mat labels_;               ///< CV_32S
   std::vector<ComponentStats> components_;  ///< per label of the last frame
   std::vector<Run> runs_;                   ///< foreground runs with in-band pixels
   std::vector<int> histograms_;             ///< per blob: counts of each band disparity (1/16 px)

@@ -41,11 +41,25 @@ void annotate_frame(const cv::Mat& disparity_px16, const cv::Mat& band_mask,
     cv::putText(out_bgr, label, {b.bbox_px.x + 3, label_y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, colour,
                 1, cv::LINE_AA);
   }
+  // Halves vision cannot see (too few confident cells): marked, the policy drives on the sonars.
+  for (int side = 0; side < 2; ++side) {
+    const bool unknown = side == 0 ? decision.left_unknown : decision.right_unknown;
+    if (!unknown) continue;
+    const int x0 = side == 0 ? 0 : split, x1 = side == 0 ? split : w;
+    for (int y = 30 - (x1 - x0); y < h; y += 24) {  // diagonal hatching
+      cv::line(out_bgr, {x0, y}, {x1, y + (x1 - x0)}, cv::Scalar(0, 200, 255), 1);
+    }
+    cv::putText(out_bgr, "unknown", {x0 + 8, h / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.8,
+                cv::Scalar(0, 200, 255), 2, cv::LINE_AA);
+  }
   // Decision banner.
   cv::rectangle(out_bgr, {0, 0}, {w - 1, 22}, cv::Scalar(0, 0, 0), cv::FILLED);
+  char view[64];
+  std::snprintf(view, sizeof view, ", view L %.2f R %.2f", decision.view.left_fraction,
+                decision.view.right_fraction);
   const std::string head = std::string(to_string(decision.action)) + "  (" +
                            to_string(decision.reason) + ", vision " +
-                           to_string(decision.vision.action) + ")";
+                           to_string(decision.vision.action) + view + ")";
   cv::putText(out_bgr, head, {6, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1,
               cv::LINE_AA);
 }

@@ -35,7 +35,8 @@ MatcherParams drive_matcher_params() {
   MatcherParams p;
   p.min_disparity = 0;
   p.num_disparities = 176;
-  p.window = 7;
+  p.window = 9;
+  p.texture_threshold = 30;
   p.speckle_window = 0;
   p.threads = 1;
   return p;
@@ -45,6 +46,7 @@ SegmenterParams drive_segmenter_params() {
   SegmenterParams p;
   p.dilation_size_px = 9;
   p.min_area_px = 800;
+  p.min_support = 0.25;
   return p;
 }
 

@@ -65,6 +65,17 @@ void SegmenterParams::validate() const {
   require(max_height_m == 0.0 || !reject_floor || max_height_m > floor_margin_m,
           "SegmenterParams.max_height_m must exceed floor_margin_m (" + num(floor_margin_m) +
               "), got " + num(max_height_m));
+  require(std::isfinite(min_support) && min_support >= 0.0 && min_support <= 1.0,
+          "SegmenterParams.min_support must be in [0, 1], got " + num(min_support));
+  require(support_window_px >= 3 && support_window_px <= 31 && support_window_px % 2 == 1,
+          "SegmenterParams.support_window_px must be odd and in 3..31, got " +
+              std::to_string(support_window_px));
+  require(
+      coverage_cell_px >= 2 && coverage_cell_px <= 64,
+      "SegmenterParams.coverage_cell_px must be in 2..64, got " + std::to_string(coverage_cell_px));
+  require(
+      std::isfinite(coverage_min_valid) && coverage_min_valid > 0.0 && coverage_min_valid <= 1.0,
+      "SegmenterParams.coverage_min_valid must be in (0, 1], got " + num(coverage_min_valid));
   require(std::isfinite(split_column_px),
           "SegmenterParams.split_column_px must be finite (negative = image middle)");
 }
@@ -176,6 +187,22 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
     return blobs_;
   }
   labels_dirty_ = true;
+  if (params_.min_support > 0.0) {
+    // Mean of the 0/255 mask over the window (OpenCV's box filter: running sums, 8-bit out),
+    // then keep the in-band pixels whose neighbourhood is dense enough.
+    const int k = params_.support_window_px;
+    cv::boxFilter(band_mask_, support_, CV_8U, {k, k}, {-1, -1}, true, cv::BORDER_CONSTANT);
+    const double level = params_.min_support * 255.0;
+    cv::compare(support_, cv::Scalar(std::max(0.0, std::ceil(level - 1e-9) - 0.5)), support_,
+                cv::CMP_GT);
+    cv::bitwise_and(band_mask_, support_, band_mask_);
+    if (cv::countNonZero(band_mask_) == 0) {
+      labels_.create(image_size_, CV_32S);
+      labels_.setTo(cv::Scalar(0));
+      labels_dirty_ = false;
+      return blobs_;
+    }
+  }
   const cv::Mat* components_of = &band_mask_;
   if (!dilation_kernel_.empty()) {
     cv::dilate(band_mask_, dilated_mask_, dilation_kernel_, {-1, -1}, 1, cv::BORDER_CONSTANT,
@@ -202,17 +229,33 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
 }
 
 void Segmenter::measure_coverage(const cv::Mat& disparity_px16) {
+  // One pass: valid pixels are summed per cell of the current cell row, then each cell is
+  // judged and counted for the half its centre lies in (partial cells at the right and bottom
+  // edges are judged on their own pixels).
   const int width = image_size_.width, height = image_size_.height;
-  const int split = std::clamp(static_cast<int>(std::ceil(split_column_px_)), 0, width);
-  int64_t left = 0, right = 0;
-  for (int v = 0; v < height; ++v) {
-    const int16_t* d = disparity_px16.ptr<int16_t>(v);
-    left += count_valid(d, split);
-    right += count_valid(d + split, width - split);
+  const int cell = params_.coverage_cell_px;
+  const int cols = (width + cell - 1) / cell;
+  cell_valid_.assign(static_cast<std::size_t>(cols), 0);
+  int64_t confident[2] = {0, 0}, cells[2] = {0, 0};
+  for (int v0 = 0; v0 < height; v0 += cell) {
+    const int v1 = std::min(height, v0 + cell);
+    std::fill(cell_valid_.begin(), cell_valid_.end(), 0);
+    for (int v = v0; v < v1; ++v) {
+      const int16_t* d = disparity_px16.ptr<int16_t>(v);
+      for (int c = 0; c < cols; ++c) {
+        const int u0 = c * cell;
+        cell_valid_[c] += count_valid(d + u0, std::min(cell, width - u0));
+      }
+    }
+    for (int c = 0; c < cols; ++c) {
+      const int u0 = c * cell, w = std::min(cell, width - u0);
+      const int side = u0 + 0.5 * w < split_column_px_ ? 0 : 1;
+      ++cells[side];
+      confident[side] += cell_valid_[c] >= params_.coverage_min_valid * w * (v1 - v0) ? 1 : 0;
+    }
   }
-  coverage_.left_fraction = split > 0 ? static_cast<double>(left) / (double(split) * height) : 0.0;
-  coverage_.right_fraction =
-      split < width ? static_cast<double>(right) / (double(width - split) * height) : 0.0;
+  coverage_.left_fraction = cells[0] ? static_cast<double>(confident[0]) / cells[0] : 0.0;
+  coverage_.right_fraction = cells[1] ? static_cast<double>(confident[1]) / cells[1] : 0.0;
 }
 
 void Segmenter::gather_runs(const cv::Mat& components_of, int n) {

@@ -5,11 +5,16 @@
 // (same parameters) finds in the TRUE disparity map, restricted to pixels both cameras see (the
 // block matcher can find the true match: visible in the right image, its window inside both
 // images at the true disparity). Per frame:
-// - positive: a true blob exists. A hit needs an estimated blob whose in-band pixels overlap the
-//   true blobs' region (their dilated components) by at least kMinOverlapPx: a blob elsewhere in
-//   the frame is no hit. Thin positives: the true blobs include a cylinder of radius <= 3 cm.
+// - positive: a true blob exists. Plain positives: no true blob has min_area_px pixels within a
+//   matcher window of a textured surface (plain paint only: block matching cannot see them);
+//   they are "covered" when detected or when their half is unknown (handed to the sonars), and
+//   are kept out of the recall, which is over the textured positives. A hit needs an estimated blob
+//   whose in-band pixels overlap the true blobs' region (their dilated components) by at least
+//   kMinOverlapPx: a blob elsewhere in the frame is no hit. Thin positives: the true blobs include
+//   a cylinder of radius <= 3 cm.
 // - negative: not one true in-band pixel. False: the vision rule says anything but FORWARD.
-// - agreement: the vision rule on the estimated blobs equals the rule on the true blobs.
+// - agreement: the vision rule on the estimated blobs equals the rule on the true blobs, over
+//   all scored frames but the plain positives (scored by their coverage instead).
 // - unknown: the policy would call an image half unknown (min_confident_fraction): the frame's
 //   decision then falls to the sonars at reduced speed. Counted and reported apart; a positive
 //   whose only true blobs lie in unknown halves is "handed to the sonars" (not a hit).
@@ -23,6 +28,8 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "svnav/drive.hpp"
 #include "svnav/sim/sim.hpp"
 
@@ -35,9 +42,13 @@ struct DqScore {
   int thin_positives = 0;      // positives with a thin cylinder (leg) among the true blobs
   int thin_detected = 0;       // ... detected
   int to_sonar = 0;            // positives missed, all of whose true blobs lie in unknown halves
+  int plain_positives = 0;     // positives whose true blobs are all untextured (see above)
+  int plain_detected = 0;      // ... detected by vision
+  int plain_covered = 0;       // ... detected, or handed to the sonars (their half unknown)
   int negatives = 0;           // frames without a single true in-band pixel
   int false_actions = 0;       // ... in which the vision rule said anything but FORWARD
-  int agree = 0;               // vision rule on estimated blobs == on true blobs
+  int scored = 0;              // frames scored for agreement (all but the plain positives)
+  int agree = 0;               // ... in which the vision rule on estimated blobs == on true
   int unknown = 0;             // frames with an image half below min_confident_fraction
   int too_near = 0;            // frames skipped: a true surface nearer than the band
   double confident_sum = 0.0;  // sum over frames of the mean confident fraction of both halves
@@ -49,16 +60,27 @@ struct DqScore {
     thin_positives += o.thin_positives;
     thin_detected += o.thin_detected;
     to_sonar += o.to_sonar;
+    plain_positives += o.plain_positives;
+    plain_detected += o.plain_detected;
+    plain_covered += o.plain_covered;
     negatives += o.negatives;
     false_actions += o.false_actions;
     agree += o.agree;
+    scored += o.scored;
     unknown += o.unknown;
     too_near += o.too_near;
     confident_sum += o.confident_sum;
   }
-  double recall() const { return positives ? double(detected) / positives : 0.0; }
+  /// Recall over the positives vision can see (a textured true blob): plain ones excluded.
+  double recall() const {
+    const int n = positives - plain_positives;
+    return n > 0 ? double(detected - plain_detected) / n : 0.0;
+  }
+  double plain_coverage() const {
+    return plain_positives ? double(plain_covered) / plain_positives : 1.0;
+  }
   double false_rate() const { return negatives ? double(false_actions) / negatives : 1.0; }
-  double agreement() const { return frames ? double(agree) / frames : 0.0; }
+  double agreement() const { return scored ? double(agree) / scored : 0.0; }
   double thin_recall() const {
     return thin_positives ? double(thin_detected) / thin_positives : 0.0;
   }
@@ -92,6 +114,9 @@ struct DqSetup {
   uint64_t seed = 1;  // poses and simulator seed
   PerceptionParams perception;
   sim::SimParams sim;  // its seed is replaced by `seed`
+  /// Render with the imperfections of two cheap webcams drawn from `seed` (sim::real_camera:
+  /// gain, vignetting, defocus, shot and read noise, MJPG, distortion, misalignment).
+  bool real_camera = true;
   bool verbose = std::getenv("SVNAV_DQ_VERBOSE") != nullptr;
 };
 
@@ -100,6 +125,8 @@ struct DqSetup {
 inline DqScore score_world(const DqSetup& setup) {
   sim::SimParams sp = setup.sim;
   sp.seed = setup.seed;
+  sp.realism = sim::Realism::kReal;
+  if (setup.real_camera) sp.camera = sim::real_camera(sp.camera, setup.seed);
   sim::Simulator sim(sim::resolve_world(setup.world), sp);
   const PerceptionParams& pp = setup.perception;
   Perception perception(sim.rig(), pp);
@@ -108,7 +135,7 @@ inline DqScore score_world(const DqSetup& setup) {
   const sim::World& world = sim.world();
   const double min_fraction = pp.navigation.min_confident_fraction;
   sim::StereoRender r;
-  cv::Mat visible, truth_disparity, truth_region, overlap;
+  cv::Mat visible, truth_disparity, truth_region, overlap, textured;
   StereoFrame f;
   DqScore s;
   int neutral = 0;
@@ -138,8 +165,18 @@ inline DqScore score_world(const DqSetup& setup) {
     // The true blobs' region (their dilated components) and whether a thin leg is among them.
     truth_region = cv::Mat::zeros(r.disparity_px16.size(), CV_8U);
     bool thin = false;
+    // Textured: a true blob with at least min_area_px pixels within a window's reach of a
+    // textured surface (the renderer's textured_mask). A positive whose blobs are all plain
+    // paint cannot be seen by block matching; its half should then be unknown (sonar).
+    sim.renderer().textured_mask(r, textured);
+    cv::dilate(textured, textured,
+               cv::getStructuringElement(cv::MORPH_RECT, {pp.matcher.window, pp.matcher.window}));
+    bool any_textured = false;
     for (const Blob& b : truth) {
       truth_region.setTo(255, truth_segmenter.labels() == b.label);
+      any_textured |=
+          cv::countNonZero((truth_segmenter.labels() == b.label) & truth_segmenter.band_mask() &
+                           textured) >= pp.segmenter.min_area_px;
       cv::Mat ids = r.object_id(b.bbox_px);
       cv::Mat in_blob = truth_segmenter.labels()(b.bbox_px) == b.label;
       for (int y = 0; y < ids.rows && !thin; ++y) {
@@ -204,23 +241,33 @@ inline DqScore score_world(const DqSetup& setup) {
         ++s.thin_positives;
         s.thin_detected += hit ? 1 : 0;
       }
+      if (!any_textured) {
+        ++s.plain_positives;
+        s.plain_detected += hit ? 1 : 0;
+        s.plain_covered += hit || !truth_in_known_half ? 1 : 0;
+      }
     }
     if (negative) {
       ++s.negatives;
       s.false_actions += est.action != VisionAction::Forward ? 1 : 0;
     }
-    s.agree += est.action == truth_verdict.action ? 1 : 0;
+    if (!positive || any_textured) {
+      ++s.scored;
+      s.agree += est.action == truth_verdict.action ? 1 : 0;
+    }
   }
   return s;
 }
 
 inline void print_score(const char* what, const DqScore& s) {
   std::printf(
-      "decision quality %-10s too near %3d frames %4d recall %4d/%4d = %.4f (thin %3d/%3d, to "
-      "sonar %2d) false %3d/%4d = %.4f agree %4d/%4d = %.4f unknown %3d confident %.3f\n",
-      what, s.too_near, s.frames, s.detected, s.positives, s.recall(), s.thin_detected,
-      s.thin_positives, s.to_sonar, s.false_actions, s.negatives, s.false_rate(), s.agree, s.frames,
-      s.agreement(), s.unknown, s.frames ? s.confident_sum / s.frames : 0.0);
+      "decision quality %-10s too near %3d frames %4d recall %4d/%4d = %.4f (thin %3d/%3d) "
+      "plain %3d/%3d = %.3f covered (to sonar %2d) false %3d/%4d = %.4f agree %4d/%4d = %.4f "
+      "unknown %3d confident %.3f\n",
+      what, s.too_near, s.frames, s.detected - s.plain_detected, s.positives - s.plain_positives,
+      s.recall(), s.thin_detected, s.thin_positives, s.plain_covered, s.plain_positives,
+      s.plain_coverage(), s.to_sonar, s.false_actions, s.negatives, s.false_rate(), s.agree,
+      s.scored, s.agreement(), s.unknown, s.frames ? s.confident_sum / s.frames : 0.0);
 }
 
 }  // namespace svnav::test

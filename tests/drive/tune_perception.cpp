@@ -3,7 +3,14 @@
 // asserts them on other seeds. Usage:
 //   tune_perception [key=value ...]
 //   keys: worlds=office,corridor,...  seed=11  want=60  texture=N  uniqueness=N  lr=N
-//         window=N  min_area=N  dilation=N  thin_height=N  thin_area=N  min_fraction=F
+//         window=N  speckle=N  min_area=N  dilation=N  support=F  support_window=N  cell_valid=F
+//         min_fraction=F  real_camera=0|1 verbose=0|1  latency=1 (Perception against cv::StereoBM
+//         instead of quality)
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
+
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
@@ -13,6 +20,61 @@
 #include "decision_quality.hpp"
 
 using namespace svnav;
+
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+// Decision latency of Perception (rectify + match + segment + decide) against cv::StereoBM alone
+// (same rectified grey pair, same disparities, window, texture, uniqueness, left-right and
+// speckle settings), both on 1 thread, interleaved frame by frame in the same run so machine
+// load hits both alike. Frames: `want` free poses of the world under the real camera.
+int latency(const test::DqSetup& setup) {
+  cv::setNumThreads(1);
+  sim::SimParams sp = setup.sim;
+  sp.seed = setup.seed;
+  if (setup.real_camera) sp.camera = sim::real_camera(sp.camera, setup.seed);
+  sim::Simulator sim(sim::resolve_world(setup.world), sp);
+  Perception perception(sim.rig(), setup.perception);
+  cv::Ptr<cv::StereoBM> bm = make_opencv_stereo_bm(setup.perception.matcher);
+  sim::StereoRender r;
+  std::vector<StereoFrame> frames;
+  for (const Pose2D& p : sim.random_free_poses(setup.want, setup.seed)) {
+    sim.teleport(p);
+    sim.render(r);
+    StereoFrame f;
+    r.left_bgr.copyTo(f.left);
+    r.right_bgr.copyTo(f.right);
+    frames.push_back(std::move(f));
+  }
+  std::vector<double> ours, opencv;
+  cv::Mat bm_out, left, right;
+  SensorSnapshot s;
+  for (int round = 0; round < 3; ++round) {
+    for (const StereoFrame& f : frames) {
+      s.stamp_ns += 100'000'000;
+      perception.process(f, s);
+      ours.push_back(perception.timings().total_ms);
+      perception.rectified_grey().left.copyTo(left);
+      perception.rectified_grey().right.copyTo(right);
+      const auto t0 = std::chrono::steady_clock::now();
+      bm->compute(left, right, bm_out);
+      opencv.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    }
+  }
+  const double a = median(ours), b = median(opencv);
+  std::printf(
+      "latency %s: %zu frames, Perception median %.2f ms, cv::StereoBM median %.2f ms, "
+      "ratio %.3f (SIMD %s)\n",
+      setup.world.c_str(), ours.size(), a, b, a / b, perception.matcher().simd_target().c_str());
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   test::DqSetup setup;
@@ -24,6 +86,7 @@ int main(int argc, char** argv) {
                                      SVNAV_DRIVE_WORLDS "/thin_legs.yaml"};
   setup.want = 60;
   setup.seed = 11;
+  bool measure_latency = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto eq = a.find('=');
@@ -61,8 +124,18 @@ int main(int argc, char** argv) {
       sg.min_area_px = std::stoi(v);
     } else if (k == "dilation") {
       sg.dilation_size_px = std::stoi(v);
+    } else if (k == "support") {
+      sg.min_support = std::stod(v);
+    } else if (k == "support_window") {
+      sg.support_window_px = std::stoi(v);
+    } else if (k == "cell_valid") {
+      sg.coverage_min_valid = std::stod(v);
     } else if (k == "min_fraction") {
       setup.perception.navigation.min_confident_fraction = std::stod(v);
+    } else if (k == "real_camera") {
+      setup.real_camera = v == "1";
+    } else if (k == "latency") {
+      measure_latency = v == "1";
     } else if (k == "verbose") {
       setup.verbose = v == "1";
     } else {
@@ -71,6 +144,13 @@ int main(int argc, char** argv) {
     }
   }
   try {
+    if (measure_latency) {
+      for (const std::string& w : worlds) {
+        setup.world = w;
+        latency(setup);
+      }
+      return 0;
+    }
     test::DqScore all;
     for (const std::string& w : worlds) {
       setup.world = w;

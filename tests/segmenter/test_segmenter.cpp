@@ -432,3 +432,47 @@ TEST_CASE("segmenter: coverage is the share of valid-disparity pixels in each im
   CHECK(shifted.coverage().left_fraction == Approx(1.0));
   CHECK(shifted.coverage().right_fraction == Approx(32.0 * 240 / (480.0 * 480)));
 }
+
+TEST_CASE("segmenter: scattered noise matches do not make a half confident", "[segmenter]") {
+  Segmenter seg(level_rig());
+  cv::Mat d = empty_map();
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> px(0, 639 * 480);
+  for (int i = 0; i < 640 * 480 / 10; ++i) {  // 10 % of the pixels, random disparities
+    const int k = px(rng);
+    d.at<int16_t>(k / 640, k % 640) = static_cast<int16_t>(16 * (k % 170));
+  }
+  seg.segment(d);
+  CHECK(seg.coverage().left_fraction < 0.02);
+  CHECK(seg.coverage().right_fraction < 0.02);
+}
+
+TEST_CASE("segmenter: the support rule drops scattered in-band specks, keeps a thin leg",
+          "[segmenter]") {
+  SegmenterParams p = params_without_floor();
+  p.dilation_size_px = 9;
+  p.min_area_px = 800;
+  cv::Mat d = empty_map();
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> px(0, 639 * 480);
+  for (int i = 0; i < 640 * 480 / 20; ++i) {  // 5 % of the pixels in the band
+    const int k = px(rng);
+    d.at<int16_t>(k / 640, k % 640) = px16_at_depth(0.3);
+  }
+  Segmenter plain(level_rig(), p);
+  CHECK_FALSE(plain.segment(d).empty());  // without the rule the specks dilate into blobs
+  p.min_support = 0.35;
+  Segmenter supported(level_rig(), p);
+  CHECK(supported.segment(d).empty());
+  // A 1 cm leg at 0.40 m is about 14 px wide; matched with holes (every fourth pixel missing).
+  for (int y = 0; y < 480; ++y) {
+    for (int x = 400; x < 414; ++x) {
+      if ((x + y) % 4 != 0) d.at<int16_t>(y, x) = px16_at_depth(0.39);
+    }
+  }
+  const std::vector<Blob>& blobs = supported.segment(d);
+  REQUIRE(blobs.size() == 1);
+  CHECK(blobs[0].bbox_px.x <= 404);
+  CHECK(blobs[0].bbox_px.x + blobs[0].bbox_px.width >= 410);
+  CHECK(blobs[0].bbox_px.height >= 400);
+}
