@@ -29,11 +29,15 @@ struct SimRobot {
   DriveSession session;
 
   SimRobot(const std::string& world, const BackendFactory& make, RunLogWriter* log = nullptr,
-           const DriveSessionParams& params = {}, uint64_t seed = 1)
+           const DriveSessionParams& params = {}, uint64_t seed = 1,
+           sim::Realism realism = sim::Realism::kReal)
       : sim(sim::resolve_world(world),
-            [seed] {
+            [seed, realism] {
               sim::SimParams p;
               p.seed = seed;
+              p.realism = realism;
+              // The real profile's camera: two cheap webcams drawn from the seed.
+              if (realism == sim::Realism::kReal) p.camera = sim::real_camera(p.camera, seed);
               return p;
             }()),
         robot(make(sim)),
