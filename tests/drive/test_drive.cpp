@@ -39,6 +39,11 @@ TEST_CASE("drive commands: actions, speeds and compass headings", "[drive]") {
   CHECK(c.action == proto::kActionForward);
   CHECK(c.speed == 240);
   CHECK(c.target_heading_cdeg == 9000);
+  Decision creep = decision(Action::Forward, 0.0);
+  creep.reduced_speed = true;  // vision cannot see a half: forward on the sonars, slowly
+  p.reduced_forward_pwm = 120;
+  CHECK(to_drive_command(creep, north, p).speed == 120);
+  CHECK(to_drive_command(creep, north, p).action == proto::kActionForward);
   c = to_drive_command(decision(Action::TurnLeft, kPi / 2), north, p);  // facing north
   CHECK(c.action == proto::kActionTurnLeft);
   CHECK(c.speed == 150);
@@ -103,6 +108,9 @@ TEST_CASE("drive parameters: bad values name the field", "[drive]") {
   c = DriveCommandParams{};
   c.turn_pwm = -1;
   CHECK_THROWS_WITH(c.validate(), Catch::Contains("DriveCommandParams.turn_pwm"));
+  c = DriveCommandParams{};
+  c.reduced_forward_pwm = 256;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("DriveCommandParams.reduced_forward_pwm"));
   DriveSessionParams s;
   s.log_images_every = 0;
   CHECK_THROWS_WITH(s.validate(), Catch::Contains("DriveSessionParams.log_images_every"));

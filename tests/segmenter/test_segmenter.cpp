@@ -384,6 +384,13 @@ TEST_CASE("segmenter rejects bad parameters", "[segmenter][badarg]") {
   fails_with([](SegmenterParams& p) { p.max_height_m = 0.02; }, "SegmenterParams.max_height_m");
   fails_with([](SegmenterParams& p) { p.split_column_px = NAN; },
              "SegmenterParams.split_column_px");
+  fails_with([](SegmenterParams& p) { p.min_support = 1.5; }, "SegmenterParams.min_support");
+  fails_with([](SegmenterParams& p) { p.support_window_px = 8; },
+             "SegmenterParams.support_window_px must be odd and in 3..31, got 8");
+  fails_with([](SegmenterParams& p) { p.coverage_cell_px = 1; },
+             "SegmenterParams.coverage_cell_px");
+  fails_with([](SegmenterParams& p) { p.coverage_min_valid = 0.0; },
+             "SegmenterParams.coverage_min_valid");
   CHECK_NOTHROW(SegmenterParams{}.validate());
 }
 
