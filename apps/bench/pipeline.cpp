@@ -31,7 +31,7 @@ struct PipelineOptions {
   int num_disparities = drive_matcher_params().num_disparities;
   int speckle_window = drive_matcher_params().speckle_window;
   int window = drive_matcher_params().window;
-  bool ideal = false;
+  std::string realism = "real";
   std::string simd;  // "" = best this CPU supports
   uint64_t seed = 1;
 };
@@ -60,14 +60,17 @@ int run_pipeline(const PipelineOptions& o) {
   cv::setNumThreads(o.threads);
   sim::SimParams sp;
   sp.seed = o.seed;
-  if (!o.ideal) {
-    // A real calibrated pair: lens distortion and a slightly misaligned right camera, so the
-    // Rectifier remaps both images as it does on the robot.
+  sp.realism = sim::parse_realism(o.realism);
+  if (sp.realism == sim::Realism::kReal && sim::effective_camera(sp).ideal()) {
+    // A real pair needs rectification: when the profile's camera has no lens model of its own,
+    // lens distortion and a slightly misaligned right camera, so the Rectifier remaps both
+    // images as it does on the robot.
     sp.camera.distortion_left = {-0.2, 0.05, 0.0008, -0.0005, 0.0};
     sp.camera.distortion_right = {-0.18, 0.04, -0.0006, 0.0007, 0.0};
     sp.camera.right_rotation_deg = {0.3, -0.4, 0.2};
   }
   sim::Simulator sim(sim::resolve_world(o.world), sp);
+  // The timing does not depend on the calibration's small errors: the true rig stands in for it.
   // Scenes: free poses, half of them with an obstacle in the band (segmentation work).
   std::vector<StereoFrame> scenes;
   const std::vector<Pose2D> poses = sim.random_free_poses(o.scenes * 20, o.seed);
@@ -124,7 +127,8 @@ int run_pipeline(const PipelineOptions& o) {
       {"scenes", scenes.size()},
       {"scenes_with_band_obstacle", with_band},
       {"threads", o.threads},
-      {"rectified", !o.ideal},
+      {"realism", sim::to_string(sp.realism)},
+      {"rectified", sim.rig().rectify},
       {"min_disparity", o.min_disparity},
       {"num_disparities", o.num_disparities},
       {"speckle_window", o.speckle_window},
@@ -169,8 +173,12 @@ Runner add_pipeline(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--window", o->window, "Matcher: SAD window side, px (odd)")
       ->capture_default_str();
-  cmd->add_flag("--ideal", o->ideal,
-                "Ideal rig (no distortion): rectification passes through and costs nothing");
+  cmd->add_option("--realism", o->realism,
+                  "Simulation profile: real (camera imperfections, lens distortion and "
+                  "misalignment: the Rectifier remaps as on the robot) or ideal (ideal rig: "
+                  "rectification passes through and costs nothing)")
+      ->check(CLI::IsMember({"real", "ideal"}))
+      ->capture_default_str();
   cmd->add_option("--simd", o->simd,
                   "SIMD instruction set of the matcher and rectifier kernels (e.g. AVX2; empty = "
                   "the best this CPU supports)")

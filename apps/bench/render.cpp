@@ -31,6 +31,7 @@ struct RenderOptions {
   bool no_noise = false;
   bool stereo_check = false;
   bool physics = false;
+  std::string realism = "real";
 };
 
 /// Wall-clock seconds to simulate 240 s (the paper's run) of physics: the rover circling at
@@ -73,6 +74,7 @@ int run_render(const RenderOptions& o) {
   if (o.threads > 0) cv::setNumThreads(o.threads);
   sim::SimParams params;
   params.seed = o.seed;
+  params.realism = sim::parse_realism(o.realism);
   if (o.no_noise) params.camera.noise_sigma = 0.0;
   if (o.distortion) {
     params.camera.distortion_left = {-0.2, 0.05, 0.0008, -0.0005, 0.0};
@@ -109,6 +111,7 @@ int run_render(const RenderOptions& o) {
   nlohmann::ordered_json j;
   j["bench"] = "render";
   j["world"] = sim.world().name;
+  j["realism"] = sim::to_string(params.realism);
   j["width"] = params.camera.width_px;
   j["height"] = params.camera.height_px;
   j["outputs"] = "left+right BGR and grey, depth, disparity, object ids";
@@ -156,6 +159,10 @@ Runner add_render(CLI::App& root) {
   cmd->add_flag("--distortion", o->distortion,
                 "Render with lens distortion and a misaligned right camera (off by default)");
   cmd->add_flag("--no-noise", o->no_noise, "Render without sensor noise (off by default)");
+  cmd->add_option("--realism", o->realism,
+                  "Simulation profile: real (the robot's camera imperfections on top) or ideal")
+      ->check(CLI::IsMember({"real", "ideal"}))
+      ->capture_default_str();
   cmd->add_flag("--physics", o->physics,
                 "Also time 240 s of simulated physics, 1 ms steps, sensors read at 10 Hz (off by "
                 "default)");

@@ -37,6 +37,9 @@ struct Options {
   // simulation
   uint64_t seed = 1;
   double sim_frame_rate_hz = 10.0;
+  std::string realism = "real";  ///< --realism: sim::parse_realism
+  std::string latency;           ///< --latency: "" (profile default), none, measured or ms
+  std::string calib_cache;       ///< --calib-cache ("" = sim::default_cache_dir())
   // robot
   int baud = 115200;
   DriveSessionParams session;

@@ -170,7 +170,42 @@ struct Run {
   StereoRig rig;
   std::string world_name;
   std::string backend_description;
+  sim::SimCalibration calibration;  ///< simulated modes: the rig driven with and its error
 };
+
+/// --latency: "" = the profile's default (one frame period under real, none under ideal),
+/// "none", "measured" or a fixed latency in ms.
+void set_latency(const std::string& spec, sim::Realism realism, DriveLoopParams& loop) {
+  if (spec.empty()) {
+    if (realism == sim::Realism::kIdeal) loop.latency = DecisionLatency::kNone;
+  } else if (spec == "none" || spec == "measured") {
+    loop.latency = parse_decision_latency(spec);
+  } else {
+    std::size_t used = 0;
+    double ms = -1.0;
+    try {
+      ms = std::stod(spec, &used);
+    } catch (const std::exception&) {
+    }
+    require(used == spec.size() && ms >= 0.0 && ms <= 10000.0,
+            "--latency expects none, measured or a latency in ms (0..10000), got '" + spec + "'");
+    loop.latency = DecisionLatency::kFixed;
+    loop.fixed_latency_ns = static_cast<int64_t>(ms * 1e6 + 0.5);
+  }
+}
+
+json calibration_json(const sim::SimCalibration& c) {
+  return {{"calibrated", c.calibrated},
+          {"from_cache", c.from_cache},
+          {"cache_file", c.file.string()},
+          {"rms_px", c.rms_px},
+          {"pairs_used", c.pairs_used},
+          {"focal_rel_error", c.error.focal_rel},
+          {"baseline_rel_error", c.error.baseline_rel},
+          {"epipolar_rms_px", c.error.epipolar_rms_px},
+          {"depth_rms_rel_error_0_3m", c.error.depth_rms_rel_0_3m},
+          {"depth_rms_rel_error_1m", c.error.depth_rms_rel_1m}};
+}
 
 int drive(Options& o) {
   const int modes =
@@ -197,11 +232,14 @@ int drive(Options& o) {
   const bool simulated = o.sim || o.firmware_sim;
 
   if (simulated) {
-    require(o.calib.empty(), "--calib is not used in simulated modes (the true rig is used)");
+    require(o.calib.empty(),
+            "--calib is not used in simulated modes (the simulated calibration is used)");
     require(o.serial.empty(), "--serial is not used in simulated modes");
     run.mode = o.sim ? "sim" : "firmware-sim";
     sim::SimParams sp;
     sp.seed = o.seed;
+    sp.realism = sim::parse_realism(o.realism);
+    set_latency(o.latency, sp.realism, loop_params);
     run.sim = std::make_unique<sim::Simulator>(sim::resolve_world(o.world), sp);
     run.world_name = run.sim->world().name;
     if (o.sim) {
@@ -218,7 +256,20 @@ int drive(Options& o) {
 #endif
     }
     run.backend_description = run.robot->describe();
-    run.rig = run.sim->rig();
+    // Under `real` the robot drives with what svnav's calibration made of rendered chessboard
+    // pairs of its camera (cached per rig), under `ideal` with the true rig.
+    run.calibration =
+        sim::calibrate_sim_rig(sp, o.calib_cache.empty() ? sim::default_cache_dir()
+                                                         : std::filesystem::path(o.calib_cache));
+    run.rig = run.calibration.rig;
+    if (!o.quiet && run.calibration.calibrated) {
+      const sim::RigCalibrationError& e = run.calibration.error;
+      std::cerr << "svnav-drive: calibration " << (run.calibration.from_cache ? "from " : "in ")
+                << (run.calibration.file.empty() ? "memory" : run.calibration.file.string())
+                << ": against the true rig epipolar " << e.epipolar_rms_px
+                << " px rms, depth error " << 100.0 * e.depth_rms_rel_0_3m << " % at 0.3 m, "
+                << 100.0 * e.depth_rms_rel_1m << " % at 1 m (rms)" << std::endl;
+    }
     o.session.initial_pose = run.sim->true_pose();
     sim::SimStereoSourceParams cam;
     cam.frame_rate_hz = o.sim_frame_rate_hz;
@@ -284,6 +335,9 @@ int drive(Options& o) {
                                 {"world_name", run.world_name},
                                 {"world_yaml", sim::world_to_yaml(run.sim->world())},
                                 {"seed", o.seed},
+                                {"realism", sim::to_string(run.sim->params().realism)},
+                                {"decision_latency", to_string(loop_params.latency)},
+                                {"calibration", calibration_json(run.calibration)},
                                 {"camera", sim_camera_json(run.sim->params().camera)},
                                 {"physics_step_ns", run.sim->params().physics_step_ns}};
       m.sections_json["sim"] = sim_section.dump();
@@ -417,8 +471,13 @@ int drive(Options& o) {
     const Pose2D& tp = run.sim->true_pose();
     summary["world"] = run.world_name;
     summary["seed"] = o.seed;
+    summary["realism"] = sim::to_string(run.sim->params().realism);
+    summary["decision_latency"] = to_string(loop_params.latency);
+    summary["decision_latency_last_ms"] = loop.last_latency_ns() * 1e-6;
+    summary["calibration"] = calibration_json(run.calibration);
     summary["distance_travelled_m"] = run.sim->distance_travelled_m();
     summary["collisions"] = run.sim->collisions();
+    summary["person_contacts"] = run.sim->person_contacts();
     summary["falls"] = run.sim->falls();
     summary["wheel_drops"] = run.sim->wheel_drops();
     summary["final_pose_true"] = {tp.x_m, tp.y_m, tp.theta_rad};
@@ -533,6 +592,19 @@ int main(int argc, char** argv) {
   cli.add_option("--seed", o.seed, "Simulation seed (noise, slip, camera)")->capture_default_str();
   cli.add_option("--frame-rate", o.sim_frame_rate_hz, "Simulated camera frame rate, Hz")
       ->capture_default_str();
+  cli.add_option("--realism", o.realism,
+                 "Simulation profile: real (camera, calibration from rendered chessboards, "
+                 "odometry, latency and sonar imperfections; docs/simulation.md) or ideal "
+                 "(exact truth)")
+      ->check(CLI::IsMember({"real", "ideal"}))
+      ->capture_default_str();
+  cli.add_option("--latency", o.latency,
+                 "Simulated decision latency: none, measured (the frame's processing time, at "
+                 "least one frame period) or a fixed latency in ms; default: one frame period "
+                 "under --realism real, none under ideal");
+  cli.add_option("--calib-cache", o.calib_cache,
+                 "Cache directory of the simulated calibrations (default $SVNAV_CACHE_DIR, "
+                 "$XDG_CACHE_HOME/svnav or ~/.cache/svnav)");
   cli.add_option("--forward-pwm", o.session.command.forward_pwm,
                  "Forward cruise PWM, 0..255 (255 = 0.20 m/s on the paper's rover)")
       ->capture_default_str();

@@ -321,6 +321,17 @@ class SimulatedDriveClock final : public DriveClock {
   std::function<void(int64_t)> advance_to_;
 };
 
+/// Simulated clocks: when a frame's decision reaches the robot (see DriveLoopParams).
+enum class DecisionLatency : uint8_t {
+  kNone,      ///< at the frame's own instant (the world waits for the computer: kinder than real)
+  kFixed,     ///< fixed_latency_ns after the frame was rendered
+  kMeasured,  ///< after the measured processing time of the frame, at least min_latency_ns
+};
+/// "none", "fixed", "measured".
+const char* to_string(DecisionLatency latency);
+/// Parses "none", "fixed" or "measured"; throws svnav::Error otherwise.
+DecisionLatency parse_decision_latency(const std::string& name);
+
 /// Parameters of DriveLoop.
 struct DriveLoopParams {
   /// Run length from the loop's start, ns; <= 0 runs until the source ends or stop is requested.
@@ -333,6 +344,18 @@ struct DriveLoopParams {
   int64_t connect_timeout_ns = 3'000'000'000;
   /// After the end or a stop request: keep polling this long so the STOP goes out, ns; >= 0.
   int64_t shutdown_flush_ns = 200'000'000;
+  /// Simulated clocks: the world moves on while a frame is processed. The frame is rendered at
+  /// t; the link is not polled again (so the decision's command does not go out and the boards
+  /// keep the previous one) until t + latency, as on the real rover whose loop is busy. Default
+  /// kFixed at one frame period: the USB webcam's delivery delay, which the processing (7 ms
+  /// median on a quiet machine) stays below; kMeasured makes runs depend on the machine's load
+  /// (docs/simulation.md).
+  DecisionLatency latency = DecisionLatency::kFixed;
+  /// kFixed: the latency, ns; < 0 = one frame period.
+  int64_t fixed_latency_ns = -1;
+  /// kMeasured: the floor of the latency, ns; < 0 = one frame period (the USB webcam delivers a
+  /// frame about one frame period after its exposure).
+  int64_t min_latency_ns = -1;
 
   /// Throws svnav::Error naming the field and the rule.
   void validate() const;
@@ -351,7 +374,8 @@ const char* to_string(LoopEnd end);
 /// Runs a DriveSession: polls the link, hands its messages to the session, reads frames from
 /// the source and processes them, until the duration, the end of the source or a stop request;
 /// then commands STOP and flushes it. In simulated time it polls every poll_period_ns and reads
-/// a frame every frame_period_ns (the source renders at the clock's time); in real time the
+/// a frame every frame_period_ns (the source renders at the clock's time), and the decision on
+/// a frame reaches the link only after DriveLoopParams::latency; in real time the
 /// camera paces the loop (read() blocks until the next frame) and the link is polled around
 /// every frame (keep the camera faster than the firmware's 500 ms watchdog).
 class DriveLoop {
@@ -369,10 +393,13 @@ class DriveLoop {
 
   /// Clock time at which run() started, ns.
   int64_t start_ns() const { return start_ns_; }
+  /// Simulated clocks: latency applied to the last frame's decision, ns (0 before a frame).
+  int64_t last_latency_ns() const { return last_latency_ns_; }
 
  private:
   void poll(int64_t t_ns);
   void shutdown(const std::string& why);
+  int64_t decision_latency_ns(const FrameResult& r) const;
 
   DriveSession& session_;
   StereoSource& source_;
@@ -381,6 +408,7 @@ class DriveLoop {
   DriveLoopParams params_;
   StereoFrame frame_;
   int64_t start_ns_ = 0;
+  int64_t last_latency_ns_ = 0;
 };
 
 // ---- annotation ---------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
 // DriveLoop: runs a DriveSession against a clock (real time or simulated), and SteadyDriveClock.
+#include <algorithm>
 #include <chrono>
 #include <string>
 #include <thread>
@@ -27,8 +28,30 @@ void DriveLoopParams::validate() const {
                                    std::to_string(frame_period_ns) + " ns");
   require(connect_timeout_ns >= 0, "DriveLoopParams.connect_timeout_ns must be >= 0, got " +
                                        std::to_string(connect_timeout_ns) + " ns");
+  require(latency == DecisionLatency::kNone || latency == DecisionLatency::kFixed ||
+              latency == DecisionLatency::kMeasured,
+          "DriveLoopParams.latency must be kNone, kFixed or kMeasured");
   require(shutdown_flush_ns >= 0, "DriveLoopParams.shutdown_flush_ns must be >= 0, got " +
                                       std::to_string(shutdown_flush_ns) + " ns");
+}
+
+const char* to_string(DecisionLatency latency) {
+  switch (latency) {
+    case DecisionLatency::kNone:
+      return "none";
+    case DecisionLatency::kFixed:
+      return "fixed";
+    case DecisionLatency::kMeasured:
+      return "measured";
+  }
+  return "unknown";
+}
+
+DecisionLatency parse_decision_latency(const std::string& name) {
+  if (name == "none") return DecisionLatency::kNone;
+  if (name == "fixed") return DecisionLatency::kFixed;
+  if (name == "measured") return DecisionLatency::kMeasured;
+  throw Error("unknown decision latency '" + name + "' (expected none, fixed or measured)");
 }
 
 const char* to_string(LoopEnd end) {
@@ -55,6 +78,21 @@ void DriveLoop::poll(int64_t t_ns) {
   if (!link_) return;
   link_->poll(t_ns);
   session_.handle_messages(t_ns);
+}
+
+int64_t DriveLoop::decision_latency_ns(const FrameResult& r) const {
+  switch (params_.latency) {
+    case DecisionLatency::kNone:
+      return 0;
+    case DecisionLatency::kFixed:
+      return params_.fixed_latency_ns < 0 ? params_.frame_period_ns : params_.fixed_latency_ns;
+    case DecisionLatency::kMeasured: {
+      const int64_t floor =
+          params_.min_latency_ns < 0 ? params_.frame_period_ns : params_.min_latency_ns;
+      return std::max(floor, static_cast<int64_t>(r.timings.total_ms * 1e6));
+    }
+  }
+  return 0;
 }
 
 void DriveLoop::shutdown(const std::string& why) {
@@ -120,6 +158,15 @@ LoopEnd DriveLoop::run(const std::atomic<bool>* stop_requested, const FrameCallb
           }
           const FrameResult& r = session_.process_frame(frame_, t);
           if (on_frame) on_frame(r, frame_);
+          // The world moves on while the frame is processed: the boards keep the previous
+          // command until the loop polls the link again at t + latency (rounded up to polls).
+          const int64_t latency = decision_latency_ns(r);
+          last_latency_ns_ = latency;
+          if (latency > 0) {
+            t += (latency + params_.poll_period_ns - 1) / params_.poll_period_ns *
+                 params_.poll_period_ns;
+            continue;
+          }
         }
         t += params_.poll_period_ns;
       }

@@ -12,6 +12,7 @@ add_custom_command(
   VERBATIM)
 
 svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
+  calibrated_rig.cpp
   camera_model.cpp
   lens.cpp
   chessboard.cpp

@@ -1,6 +1,8 @@
 // The realism profile: names and the validation of its magnitudes.
 #include "svnav/sim/realism.hpp"
 
+#include "svnav/sim/simulator.hpp"
+
 #include <cmath>
 
 #include "svnav/error.hpp"
@@ -37,14 +39,20 @@ void in_range(double v, double lo, double hi, const char* field) {
 }  // namespace
 
 void RealismParams::validate() const {
-  in_range(wheel_diameter_error_sigma, 0.0, 0.1, "wheel_diameter_error_sigma");
-  in_range(track_error_sigma, 0.0, 0.1, "track_error_sigma");
+  in_range(wheel_diameter_error, 0.0, 0.1, "wheel_diameter_error");
+  in_range(track_error, 0.0, 0.1, "track_error");
   in_range(turn_slip, 0.0, 0.3, "turn_slip");
   in_range(turn_slip_sigma, 0.0, 0.1, "turn_slip_sigma");
   in_range(sonar_smooth_glancing_deg, 1.0, 89.0, "sonar_smooth_glancing_deg");
   in_range(sonar_dropout_probability, 0.0, 1.0, "sonar_dropout_probability");
   in_range(sonar_false_short_probability, 0.0, 1.0, "sonar_false_short_probability");
   in_range(sonar_crosstalk_probability, 0.0, 1.0, "sonar_crosstalk_probability");
+}
+
+SimCameraParams effective_camera(const SimParams& params) {
+  // The camera realism comes with the renderer's real-camera model (real_camera); until then
+  // the camera is the one given.
+  return params.camera;
 }
 
 }  // namespace svnav::sim

@@ -82,32 +82,33 @@ double Scene::floor_height(const geom::Vec2& p) const {
 
 void Scene::people_solids(const std::vector<PersonPose>& poses, std::vector<Solid>& out) const {
   const std::size_t n = std::min(poses.size(), world_.people.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    const Person& q = world_.people[i];
-    const PersonPose& pose = poses[i];
-    const geom::Vec2 fwd(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
-    const geom::Vec2 side(-fwd.y(), fwd.x());
-    const double h = q.height_m;
-    const double swing = 0.16 * std::sin(pose.gait_phase_rad);
-    const int id = ids_.first_person + static_cast<int>(i);
-    auto part = [&](const geom::Vec2& c, double r, double z0, double z1, int k) {
-      Solid s;
-      s.shape = Solid::Shape::kCircle;
-      s.center = c;
-      s.radius = r;
-      s.z0 = z0;
-      s.z1 = z1;
-      s.object_id = id;
-      s.part = k;
-      s.finish();
-      out.push_back(s);
-    };
-    const double leg_r = 0.065, torso_r = std::min(0.18, q.radius_m);
-    part(pose.position_m + 0.09 * side + swing * fwd, leg_r, 0.0, 0.48 * h, 0);
-    part(pose.position_m - 0.09 * side - swing * fwd, leg_r, 0.0, 0.48 * h, 1);
-    part(pose.position_m, torso_r, 0.48 * h, 0.83 * h, 2);
-    part(pose.position_m, 0.095, 0.87 * h, h, 3);
-  }
+  for (std::size_t i = 0; i < n; ++i) person_solids(i, poses[i], out);
+}
+
+void Scene::person_solids(std::size_t i, const PersonPose& pose, std::vector<Solid>& out) const {
+  const Person& q = world_.people[i];
+  const geom::Vec2 fwd(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
+  const geom::Vec2 side(-fwd.y(), fwd.x());
+  const double h = q.height_m;
+  const double swing = 0.16 * std::sin(pose.gait_phase_rad);
+  const int id = ids_.first_person + static_cast<int>(i);
+  auto part = [&](const geom::Vec2& c, double r, double z0, double z1, int k) {
+    Solid s;
+    s.shape = Solid::Shape::kCircle;
+    s.center = c;
+    s.radius = r;
+    s.z0 = z0;
+    s.z1 = z1;
+    s.object_id = id;
+    s.part = k;
+    s.finish();
+    out.push_back(s);
+  };
+  const double leg_r = 0.065, torso_r = std::min(0.18, q.radius_m);
+  part(pose.position_m + 0.09 * side + swing * fwd, leg_r, 0.0, 0.48 * h, 0);
+  part(pose.position_m - 0.09 * side - swing * fwd, leg_r, 0.0, 0.48 * h, 1);
+  part(pose.position_m, torso_r, 0.48 * h, 0.83 * h, 2);
+  part(pose.position_m, 0.095, 0.87 * h, h, 3);
 }
 
 namespace {
@@ -129,6 +130,13 @@ bool footprint_meets(const Solid& s, const geom::Polygon& footprint) {
 }
 
 }  // namespace
+
+bool Scene::parts_meet(const std::vector<Solid>& parts, const geom::Polygon& footprint,
+                       double z_min, double z_max) {
+  for (const Solid& s : parts)
+    if (z_overlap(s, z_min, z_max) && footprint_meets(s, footprint)) return true;
+  return false;
+}
 
 int Scene::footprint_hit(const geom::Polygon& footprint, double z_min, double z_max,
                          const std::vector<Solid>& extra) const {
@@ -204,7 +212,8 @@ bool cast_ray(const SolidSets& sets, const geom::Vec2& origin, const geom::Vec2&
 }
 
 bool sonar_echo(const SolidSets& sets, const geom::Vec2& origin, double yaw, double z,
-                const SonarParams& params, double& range) {
+                const SonarParams& params, double& range,
+                const std::vector<double>* cos_glancing_by_object) {
   const double half = deg_to_rad(0.5 * params.cone_deg);
   const double tan_half = std::tan(half);
   const double cos_glancing = std::cos(deg_to_rad(params.glancing_deg));
@@ -217,8 +226,11 @@ bool sonar_echo(const SolidSets& sets, const geom::Vec2& origin, double yaw, dou
   for (int i = 0; i < rays; ++i) {
     const double a = yaw - half + 2.0 * half * i / (rays - 1);
     const geom::Vec2 d(std::cos(a), std::sin(a));
-    if (cast_ray(sets, origin, d, z, tan_half, hit) && std::abs(hit.normal.dot(d)) >= cos_glancing)
-      best = std::min(best, hit.t);
+    if (!cast_ray(sets, origin, d, z, tan_half, hit)) continue;
+    const double limit = cos_glancing_by_object
+                             ? (*cos_glancing_by_object)[static_cast<std::size_t>(hit.object_id)]
+                             : cos_glancing;
+    if (std::abs(hit.normal.dot(d)) >= limit) best = std::min(best, hit.t);
   }
   // Exact candidates: the foot of the perpendicular on a flat face and the nearest point of a
   // round one (normal incidence) when they lie inside the cone and are not hidden.

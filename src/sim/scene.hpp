@@ -80,6 +80,11 @@ class Scene {
 
   /// The body parts of every person at `poses` (kPersonParts circles each), appended to `out`.
   void people_solids(const std::vector<PersonPose>& poses, std::vector<Solid>& out) const;
+  /// The body parts of person `i` (World::people index) at `pose`, appended to `out`.
+  void person_solids(std::size_t i, const PersonPose& pose, std::vector<Solid>& out) const;
+  /// Whether any of `parts` reaching into [z_min, z_max] meets the filled polygon `footprint`.
+  static bool parts_meet(const std::vector<Solid>& parts, const geom::Polygon& footprint,
+                         double z_min, double z_max);
 
   /// Whether the filled polygon `footprint` meets any solid (of `solids` and `extra`) reaching
   /// into [z_min, z_max]; the object id of the first one hit, or 0.
@@ -111,7 +116,10 @@ bool cast_ray(const SolidSets& sets, const geom::Vec2& origin, const geom::Vec2&
 /// The ultrasound echo range (noise-free) of a sensor at `origin` (height z) looking along
 /// `yaw`: the nearest unoccluded surface point in the cone whose incidence is within
 /// params.glancing_deg. Returns false when there is no such point within max_range_m.
+/// `cos_glancing_by_object` (optional, indexed by object id) replaces params.glancing_deg by a
+/// per-object limit (the cosine of the largest incidence angle that still echoes).
 bool sonar_echo(const SolidSets& sets, const geom::Vec2& origin, double yaw, double z,
-                const SonarParams& params, double& range);
+                const SonarParams& params, double& range,
+                const std::vector<double>* cos_glancing_by_object = nullptr);
 
 }  // namespace svnav::sim::detail

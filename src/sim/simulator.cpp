@@ -24,7 +24,22 @@ struct Walker {
   std::size_t target = 0;  // index of the waypoint walked to
   int direction = 1;       // +1 / -1 along the path (back and forth when not looping)
   double pause_left_s = 0.0;
+  bool pressing = false;  // a person who does not yield, held up against the rover last step
 };
+
+/// A draw of magnitude uniform in [max/2, max] with a random sign: the `real` profile's
+/// systematic per-robot errors ("about 1-2 %" for max = 0.02).
+double signed_error(double max, cv::RNG& rng) {
+  const double magnitude = rng.uniform(0.5 * max, max);
+  return rng.uniform(0, 2) == 0 ? -magnitude : magnitude;
+}
+
+/// Surfaces that reflect 40 kHz ultrasound specularly (roughness far below the 8.6 mm
+/// wavelength): everything but woven cloth, carpet pile and brick with its mortar joints.
+bool acoustically_smooth(const Surface& s) {
+  return !(s.texture == TextureKind::kFabric || s.texture == TextureKind::kBrick ||
+           s.name == "carpet");
+}
 
 /// Ornstein-Uhlenbeck step: a zero-mean process with standard deviation `sigma` and
 /// correlation time `tau_s`, advanced by dt_s.
@@ -77,17 +92,27 @@ struct Simulator::Impl {
 
   cv::RNG rng_physics, rng_sonar, rng_cliff, rng_compass;
 
+  // ---- the `real` profile (identity values under kIdeal) ----
+  bool real = false;
+  EncoderTruth encoder_truth;              // the free wheels as they are
+  cv::RNG rng_sonar_real;                  // the profile's own sonar stream (ideal runs unchanged)
+  std::vector<double> sonar_cos_glancing;  // per object id: cos of the largest echoing incidence
+  int person_contacts = 0;
+  std::vector<detail::Solid> part_scratch;  // one person's body parts (non-yielding walkers)
+
   Impl(World world, SimParams p)
       : scene(world),
         params(std::move(p)),
-        rig(true_rig(params.camera)),
+        rig(true_rig(effective_camera(params))),
         truth(scene.world()),
         rng_physics(detail::stream_seed(params.seed, 1)),
         rng_sonar(detail::stream_seed(params.seed, 2)),
         rng_cliff(detail::stream_seed(params.seed, 3)),
-        rng_compass(detail::stream_seed(params.seed, 4)) {
+        rng_compass(detail::stream_seed(params.seed, 4)),
+        rng_sonar_real(detail::stream_seed(params.seed, 21)) {
     params.validate();
     const World& w = scene.world();
+    init_realism();
     for (const Person& q : w.people) {
       Walker k;
       k.target = q.path_m.size() > 1 ? 1 : 0;
@@ -105,6 +130,45 @@ struct Simulator::Impl {
     const std::string why = pose_problem(w.start);
     require(why.empty(), "world '" + w.name + "': the start pose " + describe(w.start) + " " + why);
     rover.T_world_robot = w.start;
+  }
+
+  /// Draws the robot's systematic errors and tabulates the surfaces' sonar behaviour.
+  void init_realism() {
+    real = params.realism == Realism::kReal;
+    const EncoderParams& ep = params.encoders;
+    encoder_truth.wheel_diameter_m = {ep.wheel_diameter_m, ep.wheel_diameter_m};
+    encoder_truth.track_m = ep.track_m;
+    encoder_truth.turn_slip = 0.0;
+    if (!real) return;
+    const RealismParams& rp = params.real;
+    cv::RNG rng(detail::stream_seed(params.seed, 20));
+    for (double& d : encoder_truth.wheel_diameter_m)
+      d *= 1.0 + signed_error(rp.wheel_diameter_error, rng);
+    encoder_truth.track_m *= 1.0 + signed_error(rp.track_error, rng);
+    encoder_truth.turn_slip =
+        std::clamp(rp.turn_slip + rng.gaussian(1.0) * rp.turn_slip_sigma, 0.0, 0.3);
+    // Sonar: smooth surfaces echo only near normal incidence.
+    const World& w = scene.world();
+    const detail::ObjectIds& ids = scene.ids();
+    const double rough = std::cos(deg_to_rad(params.sonar.glancing_deg));
+    const double smooth =
+        std::cos(deg_to_rad(std::min(rp.sonar_smooth_glancing_deg, params.sonar.glancing_deg)));
+    sonar_cos_glancing.assign(static_cast<std::size_t>(ids.count), rough);
+    auto set = [&](int id, const Surface& sf) {
+      sonar_cos_glancing[static_cast<std::size_t>(id)] = acoustically_smooth(sf) ? smooth : rough;
+    };
+    set(ids.floor, w.room.floor);
+    set(ids.ceiling, w.room.ceiling);
+    for (std::size_t i = 0; i < w.room.polygon_m.size(); ++i)
+      set(ids.first_wall + static_cast<int>(i),
+          i < w.room.walls.size() ? w.room.walls[i] : w.room.wall);
+    for (std::size_t i = 0; i < w.boxes.size(); ++i)
+      set(ids.first_box + static_cast<int>(i), w.boxes[i].surface);
+    for (std::size_t i = 0; i < w.cylinders.size(); ++i)
+      set(ids.first_cylinder + static_cast<int>(i), w.cylinders[i].surface);
+    for (std::size_t i = 0; i < w.ledges.size(); ++i)
+      set(ids.first_ledge + static_cast<int>(i), w.ledges[i].surface);
+    // People (clothes) keep the rough limit.
   }
 
   /// People walk straight between waypoints and only avoid the rover: their paths must keep
@@ -271,8 +335,9 @@ struct Simulator::Impl {
       const int hit =
           scene.footprint_hit(fp_scratch, rp.body_z_min_m, rp.body_z_max_m, people_solids);
       if (hit) {
-        // Blocked: the rover stops against the obstacle (the motors stall).
-        if (!rover.in_contact) ++collisions;
+        // Blocked: the rover stops against the obstacle (the motors stall). A person who does
+        // not yield and walked into the rover is not the rover's collision (person_contacts).
+        if (!rover.in_contact && !pressed_by_person(hit)) ++collisions;
         rover.in_contact = true;
         motor_v[0] = motor_v[1] = 0.0;
         rover.v_left_mps = rover.v_right_mps = 0.0;
@@ -300,15 +365,20 @@ struct Simulator::Impl {
     rover.omega_radps = w;
     distance_m += std::abs(v) * dt;
 
-    // Free wheels roll with the body (with slip); encoder channels follow their rotation.
+    // Free wheels roll with the body (with slip; under `real` with their true diameters and
+    // track and the skid-steer scrub of turns); encoder channels follow their rotation.
     const double t0_ns = static_cast<double>(t_ns);
     const std::size_t first_edge = edges.size();
+    const double turning = std::abs(w) * 0.5 * encoder_truth.track_m;
+    const double scrub =
+        turning > 0.0 ? 1.0 - encoder_truth.turn_slip * turning / (std::abs(v) + turning) : 1.0;
     for (int s = 0; s < 2; ++s) {
+      const auto si = static_cast<std::size_t>(s);
       const double side = s == 0 ? -1.0 : 1.0;
-      const double ds = (v + side * w * 0.5 * ep.track_m) * dt;
-      const double scale = (1.0 + slip[s]) * (1.0 + ep.scale_error[static_cast<std::size_t>(s)]);
-      const double before = enc.wheel_angle_rad[static_cast<std::size_t>(s)];
-      const double after = before + ds * scale / (0.5 * ep.wheel_diameter_m);
+      const double ds = (v + side * w * 0.5 * encoder_truth.track_m) * dt;
+      const double scale = (1.0 + slip[s]) * (1.0 + ep.scale_error[si]) * scrub;
+      const double before = enc.wheel_angle_rad[si];
+      const double after = before + ds * scale / (0.5 * encoder_truth.wheel_diameter_m[si]);
       enc.wheel_angle_rad[static_cast<std::size_t>(s)] = after;
       const double c0 = cycles(before, ep.pulses_per_rev), c1 = cycles(after, ep.pulses_per_rev);
       enc.ticks[static_cast<std::size_t>(s)] = static_cast<int64_t>(std::floor(c1));
@@ -347,6 +417,13 @@ struct Simulator::Impl {
     }
   }
 
+  /// Whether object `id` is a person who walked into the rover (held up against it).
+  bool pressed_by_person(int id) const {
+    const int i = id - scene.ids().first_person;
+    return i >= 0 && i < static_cast<int>(walkers.size()) &&
+           walkers[static_cast<std::size_t>(i)].pressing;
+  }
+
   void walk_people(double dt) {
     const World& w = scene.world();
     if (w.people.empty()) return;
@@ -368,12 +445,26 @@ struct Simulator::Impl {
       const bool arrive = dist <= stride;
       const Eigen::Vector2d next =
           arrive ? q.path_m[k.target] : Eigen::Vector2d(pose.position_m + to * (stride / dist));
-      // A person keeps clear of the rover: wait while it is close to the next position.
-      const double reach = std::max(q.radius_m, 0.26);
-      if (geom::distance_to_region(next, fp) < reach + q.yield_distance_m) continue;
-      if (dist > 0.0) pose.heading_rad = std::atan2(to.y(), to.x());
-      pose.gait_phase_rad =
+      const double heading = dist > 0.0 ? std::atan2(to.y(), to.x()) : pose.heading_rad;
+      const double phase =
           std::fmod(pose.gait_phase_rad + 2.0 * kPi * std::min(dist, stride) / 1.4, 2.0 * kPi);
+      if (q.yield) {
+        // A person keeps clear of the rover: wait while it is close to the next position.
+        const double reach = std::max(q.radius_m, 0.26);
+        if (geom::distance_to_region(next, fp) < reach + q.yield_distance_m) continue;
+      } else {
+        // A person who does not give way walks on until the next step would put a leg or the
+        // body into the rover, and waits there (pressed against it) until the rover moves.
+        part_scratch.clear();
+        scene.person_solids(i, PersonPose{next, heading, phase}, part_scratch);
+        const bool blocked = detail::Scene::parts_meet(part_scratch, fp, params.rover.body_z_min_m,
+                                                       params.rover.body_z_max_m);
+        if (blocked && !k.pressing) ++person_contacts;
+        k.pressing = blocked;
+        if (blocked) continue;
+      }
+      pose.heading_rad = heading;
+      pose.gait_phase_rad = phase;
       pose.position_m = next;
       moved = true;
       if (arrive) {
@@ -395,20 +486,44 @@ struct Simulator::Impl {
     const SonarParams& sp = params.sonar;
     require(index >= 0 && index < static_cast<int>(sp.mounts.size()),
             "Simulator::sonar: no sensor " + std::to_string(index));
-    const SonarMount& m = sp.mounts[static_cast<std::size_t>(index)];
     const Pose2D& pose = rover.T_world_robot;
     const detail::SolidSets sets{&scene.solids(), &people_solids};
     double range = 0.0;
     SonarReading out;
     const double noise = rng_sonar.gaussian(1.0) * sp.noise_m;
     const bool dropout = rng_sonar.uniform(0.0, 1.0) < sp.dropout_probability;
-    if (!dropout && detail::sonar_echo(sets, to_world(pose, m.x_m, m.y_m),
-                                       pose.theta_rad + deg_to_rad(m.yaw_deg), m.z_m, sp, range)) {
+    const std::vector<double>* limits = real ? &sonar_cos_glancing : nullptr;
+    // The `real` profile's random effects (drawn every reading so the stream stays aligned).
+    const RealismParams& rp = params.real;
+    const double u_drop = real ? rng_sonar_real.uniform(0.0, 1.0) : 1.0;
+    const double u_short = real ? rng_sonar_real.uniform(0.0, 1.0) : 1.0;
+    const double u_cross = real ? rng_sonar_real.uniform(0.0, 1.0) : 1.0;
+    const double u_value = real ? rng_sonar_real.uniform(0.0, 1.0) : 0.0;
+    int source = index;  // whose echo this sensor hears
+    if (u_cross < rp.sonar_crosstalk_probability && sp.mounts.size() > 1) {
+      // Crosstalk: the echo of a neighbour's ping (the next sensor, or the previous at the end).
+      const int last = static_cast<int>(sp.mounts.size()) - 1;
+      const bool lower = u_cross < 0.5 * rp.sonar_crosstalk_probability;
+      source = index == 0 ? 1 : index == last ? last - 1 : (lower ? index - 1 : index + 1);
+    }
+    const SonarMount& ms = sp.mounts[static_cast<std::size_t>(source)];
+    const bool echo =
+        !dropout && !(u_drop < rp.sonar_dropout_probability) &&
+        detail::sonar_echo(sets, to_world(pose, ms.x_m, ms.y_m),
+                           pose.theta_rad + deg_to_rad(ms.yaw_deg), ms.z_m, sp, range, limits);
+    if (echo) {
       range = std::max(sp.min_range_m, range + noise);
       if (range <= sp.max_range_m) {
         out.echo = true;
         out.range_m = range;
       }
+    }
+    if (u_short < rp.sonar_false_short_probability) {
+      // A false short reading (electrical noise, a spurious early echo): uniform between the
+      // minimum range and the true range (or 0.5 m without an echo).
+      const double top = out.echo ? std::min(out.range_m, 0.5) : 0.5;
+      out.echo = true;
+      out.range_m = sp.min_range_m + u_value * std::max(0.0, top - sp.min_range_m);
     }
     out.echo_pulse_us =
         out.echo ? 2.0 * out.range_m / sp.speed_of_sound_mps * 1e6 : sp.no_echo_pulse_us;
@@ -535,6 +650,12 @@ std::vector<Pose2D> Simulator::random_free_poses(int count, uint64_t seed) const
 int Simulator::collisions() const {
   return impl_->collisions;
 }
+int Simulator::person_contacts() const {
+  return impl_->person_contacts;
+}
+const EncoderTruth& Simulator::encoder_truth() const {
+  return impl_->encoder_truth;
+}
 int Simulator::falls() const {
   return impl_->falls;
 }
@@ -569,8 +690,9 @@ void Simulator::take_encoder_edges(std::vector<EncoderEdge>& edges) {
 }
 StereoRenderer& Simulator::renderer() {
   if (!impl_->renderer)
-    impl_->renderer = std::make_unique<StereoRenderer>(impl_->scene.world(), impl_->params.camera,
-                                                       detail::stream_seed(impl_->params.seed, 5));
+    impl_->renderer =
+        std::make_unique<StereoRenderer>(impl_->scene.world(), effective_camera(impl_->params),
+                                         detail::stream_seed(impl_->params.seed, 5));
   return *impl_->renderer;
 }
 void Simulator::render(StereoRender& out, const RenderRequest& request) {

@@ -308,7 +308,7 @@ World parse_root(const Reader& r, const cv::FileNode& root) {
   r.each(root, "", "people", [&](const cv::FileNode& n, const std::string& p) {
     r.check_map(n, p,
                 {"name", "path_m", "speed_mps", "radius_m", "height_m", "pause_s", "loop",
-                 "yield_distance_m", "shirt", "trousers"});
+                 "yield_distance_m", "yield", "shirt", "trousers"});
     Person q;
     q.name = r.string(n, p, "name", "");
     r.require_key(n, p, "path_m");
@@ -319,6 +319,7 @@ World parse_root(const Reader& r, const cv::FileNode& root) {
     q.pause_s = r.number(n, p, "pause_s", q.pause_s);
     q.loop = r.boolean(n, p, "loop", q.loop);
     q.yield_distance_m = r.number(n, p, "yield_distance_m", q.yield_distance_m);
+    q.yield = r.boolean(n, p, "yield", q.yield);
     q.shirt = surface_ref(r, table, n, p, "shirt", q.shirt);
     q.trousers = surface_ref(r, table, n, p, "trousers", q.trousers);
     w.people.push_back(q);
@@ -639,7 +640,8 @@ std::string world_to_yaml(const World& w) {
       << ", speed_mps: " << Y::num(q.speed_mps) << ", radius_m: " << Y::num(q.radius_m)
       << ", height_m: " << Y::num(q.height_m) << ", pause_s: " << Y::num(q.pause_s)
       << ", loop: " << (q.loop ? "true" : "false")
-      << ", yield_distance_m: " << Y::num(q.yield_distance_m) << ", shirt: " << Y::surface(q.shirt)
+      << ", yield_distance_m: " << Y::num(q.yield_distance_m)
+      << ", yield: " << (q.yield ? "true" : "false") << ", shirt: " << Y::surface(q.shirt)
       << ", trousers: " << Y::surface(q.trousers) << "}\n";
   o << "lighting: " << Y::num(w.lighting) << "\n";
   o << "ambient: " << Y::num(w.ambient) << "\n";

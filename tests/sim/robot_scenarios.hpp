@@ -27,8 +27,10 @@ using BackendFactory = std::function<std::unique_ptr<RobotBackend>(Simulator&)>;
 
 /// Encoder wheel travel per tick (400 pulses per revolution of the 85 mm free wheel), m.
 inline double metres_per_tick(const Simulator& sim) {
-  const EncoderParams& e = sim.params().encoders;
-  return kPi * e.wheel_diameter_m / e.pulses_per_rev;
+  // The true encoder wheels (under the real profile they differ from EncoderParams by 1-2 %).
+  const EncoderTruth& t = sim.encoder_truth();
+  return kPi * 0.5 * (t.wheel_diameter_m[0] + t.wheel_diameter_m[1]) /
+         sim.params().encoders.pulses_per_rev;
 }
 
 /// Smallest signed difference a - b of two angles, degrees.
@@ -205,8 +207,16 @@ struct ForwardResult {
 
 /// DRIVE forward at full speed for `seconds` in the open room: the rover moves at ~0.2 m/s in
 /// a straight line and the ODOMETRY ticks match the distance (400 ticks per revolution).
+/// The real profile without false short sonar readings: the firmware e-stops on a single
+/// reading below its stop distance, and such a spurious stop would end the drive measured here.
+inline SimParams real_without_false_shorts() {
+  SimParams p;
+  p.real.sonar_false_short_probability = 0.0;
+  return p;
+}
+
 inline ForwardResult scenario_forward(const BackendFactory& make, double seconds = 6.0,
-                                      const SimParams& params = {}) {
+                                      const SimParams& params = real_without_false_shorts()) {
   Rover r(open_room(), params, make);
   r.connect();
   const auto odom0 = r.link->last_odometry();

@@ -15,19 +15,6 @@ World big_room(const std::string& extra = "") {
   return test::square_room(20.0, extra, "{x_m: 1.0, y_m: 10.0, yaw_deg: 180}");
 }
 
-/// Centre sonar (index 1, at x = 0.16 on the robot) looking at the wall x = 0 from distance
-/// `distance` (sensor to wall, along the sensor axis), the axis turned `angle_deg` off the normal.
-SonarReading centre_sonar_at(Simulator& sim, double distance, double angle_deg) {
-  const double a = deg_to_rad(angle_deg);
-  const SonarMount& m = sim.params().sonar.mounts[1];
-  // Sensor at (distance * cos(a), 10 + distance * sin(a)) looking along 180 deg + a... place
-  // the robot so the sensor ends up there.
-  const double heading = kPi + a;
-  const double sx = distance * std::cos(a), sy = 10.0 + distance * std::sin(a);
-  sim.teleport({sx - m.x_m * std::cos(heading), sy - m.x_m * std::sin(heading), heading});
-  return sim.sonar(1);
-}
-
 }  // namespace
 
 TEST_CASE("sonar: range to a wall at a known distance and angle", "[sensors][sonar]") {
@@ -37,7 +24,7 @@ TEST_CASE("sonar: range to a wall at a known distance and angle", "[sensors][son
     INFO("angle " << angle);
     const double along = 1.2;  // distance along the sensor axis to the wall
     const double perpendicular = along * std::cos(deg_to_rad(angle));
-    const SonarReading s = centre_sonar_at(sim, along, angle);
+    const SonarReading s = test::centre_sonar_at(sim, along, angle);
     REQUIRE(s.echo);
     // Within the cone the perpendicular is the nearest point; beyond it, the cone edge nearest
     // to the normal.
@@ -53,18 +40,18 @@ TEST_CASE("sonar: no echo from a glancing wall, beyond the range, and noise stat
   SimParams p = test::noiseless();
   Simulator sim(big_room(), p);
   // Cone edge incidence = angle - 7.5 deg; the glancing threshold is 40 deg.
-  CHECK(centre_sonar_at(sim, 1.0, 47.0).echo);
-  const SonarReading glancing = centre_sonar_at(sim, 1.0, 48.5);
+  CHECK(test::centre_sonar_at(sim, 1.0, 47.0).echo);
+  const SonarReading glancing = test::centre_sonar_at(sim, 1.0, 48.5);
   CHECK_FALSE(glancing.echo);
   CHECK(glancing.echo_pulse_us == Approx(38000.0));
-  CHECK_FALSE(centre_sonar_at(sim, 4.2, 0.0).echo);
-  CHECK(centre_sonar_at(sim, 3.9, 0.0).echo);
-  CHECK(centre_sonar_at(sim, 0.01, 0.0).range_m == Approx(0.02));  // below minimum range
+  CHECK_FALSE(test::centre_sonar_at(sim, 4.2, 0.0).echo);
+  CHECK(test::centre_sonar_at(sim, 3.9, 0.0).echo);
+  CHECK(test::centre_sonar_at(sim, 0.01, 0.0).range_m == Approx(0.02));  // below minimum range
 
   p.sonar.noise_m = 0.01;
   Simulator noisy(big_room(), p);
   std::vector<double> r;
-  for (int i = 0; i < 2000; ++i) r.push_back(centre_sonar_at(noisy, 1.0, 0.0).range_m);
+  for (int i = 0; i < 2000; ++i) r.push_back(test::centre_sonar_at(noisy, 1.0, 0.0).range_m);
   const double mean = std::accumulate(r.begin(), r.end(), 0.0) / r.size();
   double var = 0;
   for (double x : r) var += (x - mean) * (x - mean);

@@ -11,6 +11,7 @@
 // their sources are in docs/simulation.md.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -27,21 +28,30 @@ const char* to_string(Realism realism);
 /// Parses "ideal" or "real"; throws svnav::Error naming the accepted values otherwise.
 Realism parse_realism(const std::string& name);
 
+/// The free encoder wheels as they are (Simulator::encoder_truth): what odometry would need to
+/// know to be exact. Under kIdeal they equal EncoderParams.
+struct EncoderTruth {
+  std::array<double, 2> wheel_diameter_m{0.085, 0.085};  ///< left, right encoder wheel, m
+  double track_m = 0.25;                                 ///< distance between the encoder wheels, m
+  double turn_slip = 0.0;  ///< scrub fraction in a turn on the spot (see RealismParams)
+};
+
 /// Magnitudes of the `real` profile's effects (used only when SimParams::realism is kReal).
 /// Per-robot errors are drawn once from SimParams::seed (a robot is one seed).
 struct RealismParams {
   // ---- odometry: the free wheels the encoders sit on differ from what odometry assumes ----
-  /// Relative error of each encoder wheel's diameter against EncoderParams::wheel_diameter_m
-  /// (1 sigma, drawn per wheel per robot, clipped at 2 sigma), 0..0.1.
-  double wheel_diameter_error_sigma = 0.01;
-  /// Relative error of the encoder wheels' track against EncoderParams::track_m (1 sigma,
-  /// drawn per robot, clipped at 2 sigma), 0..0.1.
-  double track_error_sigma = 0.01;
+  /// Largest relative error of each encoder wheel's diameter against
+  /// EncoderParams::wheel_diameter_m: each wheel draws a magnitude uniform in [error / 2, error]
+  /// with a random sign, once per robot (0.02: errors of 1-2 %), 0..0.1.
+  double wheel_diameter_error = 0.02;
+  /// Largest relative error of the encoder wheels' track against EncoderParams::track_m (drawn
+  /// as wheel_diameter_error), 0..0.1.
+  double track_error = 0.02;
   /// Skid-steer scrub of the free wheels while turning: in a turn on the spot the encoder wheels
   /// register this fraction less rotation than the body turned (in arcs in proportion to the
   /// turning share of the wheel speed), 0..0.3.
   double turn_slip = 0.04;
-  /// Random part of the turning scrub (1 sigma of the per-robot draw around turn_slip), 0..0.1.
+  /// Spread of the per-robot turning scrub (1 sigma around turn_slip), 0..0.1.
   double turn_slip_sigma = 0.01;
 
   // ---- sonar (HC-SR04) ----
@@ -53,9 +63,9 @@ struct RealismParams {
   double sonar_dropout_probability = 0.02;
   /// Chance that a reading is a false short range (uniform in min_range_m..the true range or
   /// 0.5 m), 0..1.
-  double sonar_false_short_probability = 0.005;
+  double sonar_false_short_probability = 0.002;
   /// Chance that a sensor reads its neighbour's echo instead of its own (crosstalk), 0..1.
-  double sonar_crosstalk_probability = 0.01;
+  double sonar_crosstalk_probability = 0.005;
 
   // ---- camera ----
   /// Apply the camera realism (per-camera gain and exposure, vignetting, defocus, sensor noise,

@@ -3,10 +3,11 @@
 // board model (robot_backend.hpp).
 #pragma once
 
+#include "svnav/sim/calibrated_rig.hpp"
 #include "svnav/sim/camera_model.hpp"
 #include "svnav/sim/chessboard.hpp"
-#include "svnav/sim/realism.hpp"
 #include "svnav/sim/ground_truth.hpp"
+#include "svnav/sim/realism.hpp"
 #include "svnav/sim/renderer.hpp"
 #include "svnav/sim/robot_backend.hpp"
 #include "svnav/sim/rover.hpp"

@@ -38,6 +38,10 @@ struct SimParams {
   void validate() const;
 };
 
+/// The camera the simulation renders with: params.camera, and under the `real` profile (with
+/// RealismParams::camera) the robot's own camera imperfections drawn from params.seed on top.
+SimCameraParams effective_camera(const SimParams& params);
+
 /// One simulated run. Not thread-safe.
 class Simulator {
  public:
@@ -85,8 +89,16 @@ class Simulator {
   /// headings (deterministic for a seed): scenes for rendering-based tests and scoring. Fewer
   /// only when 1000 * count random tries found fewer; throws Error when none is found.
   std::vector<Pose2D> random_free_poses(int count, uint64_t seed) const;
-  /// Collisions so far: blocked steps while not already in contact (RoverState::in_contact).
+  /// Collisions so far: steps in which the rover's own motion was blocked while not already in
+  /// contact (RoverState::in_contact). The rover driving into a person counts; a person who does
+  /// not yield (Person::yield false) and walks into the rover does not (person_contacts), and
+  /// neither does the rover pushing against such a person while the person presses on it.
   int collisions() const;
+  /// Times a person who does not yield walked into the rover (its next step was blocked by the
+  /// rover's footprint after a free step): contacts that are not the rover's collisions.
+  int person_contacts() const;
+  /// The true encoder wheels (per-robot errors of the `real` profile drawn from the seed).
+  const EncoderTruth& encoder_truth() const;
   /// Falls over a ledge so far (0 or 1: a fallen rover stays down). See RoverState::fallen.
   int falls() const;
   /// Times a wheel went over a drop-off edge (more wheels over a ledge than the step before),
@@ -118,7 +130,7 @@ class Simulator {
   void render(StereoRender& out, const RenderRequest& request = {});
   /// The renderer (created on first use).
   StereoRenderer& renderer();
-  /// True calibration of the simulated rig (true_rig(params().camera)).
+  /// True calibration of the simulated rig (true_rig(effective_camera(params()))).
   const StereoRig& rig() const;
   /// Ground truth of the static world.
   const GroundTruth& ground_truth() const;

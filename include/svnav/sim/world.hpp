@@ -94,7 +94,10 @@ struct Ledge {
 };
 
 /// A person walking along a path (moving obstacle). Rendered as two swinging legs, a torso and a
-/// head; waits while the rover is within `yield_distance_m` of its next position.
+/// head. A person who yields waits while the rover is within `yield_distance_m` of its next
+/// position; one who does not (`yield: false`) walks on until it touches the rover and waits
+/// only while its next step would overlap the rover (it walks into the rover; see
+/// Simulator::person_contacts for how such contacts are counted).
 struct Person {
   std::string name;                         ///< optional label
   std::vector<Eigen::Vector2d> path_m;      ///< waypoints, >= 1 (one waypoint: standing still)
@@ -104,6 +107,7 @@ struct Person {
   double pause_s = 1.0;                     ///< wait at each waypoint, >= 0
   bool loop = true;                         ///< true: last waypoint -> first; false: walk back
   double yield_distance_m = 0.3;            ///< clearance kept to the rover footprint, >= 0
+  bool yield = true;                        ///< false: does not give way (ignores the rover)
   Surface shirt = surface_preset("shirt");  ///< torso
   Surface trousers = surface_preset("trousers");  ///< legs
 };
