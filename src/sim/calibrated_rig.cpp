@@ -44,6 +44,10 @@ std::string key_text(const SimCameraParams& c, const SimCalibrationParams& s) {
   for (double d : c.distortion_left) o << " " << d;
   for (double d : c.distortion_right) o << " " << d;
   for (int i = 0; i < 3; ++i) o << " " << c.right_rotation_deg[i] << " " << c.right_offset_m[i];
+  for (const SimSensorParams& t : {c.sensor_left, c.sensor_right})
+    o << " " << t.gain << " " << t.vignetting << " " << t.defocus_sigma_px << " " << t.read_noise
+      << " " << t.shot_noise;
+  o << " jpeg " << c.jpeg_quality;
   o << " pairs " << s.pairs << " seed " << s.seed;
   return o.str();
 }

@@ -50,8 +50,8 @@ void RealismParams::validate() const {
 }
 
 SimCameraParams effective_camera(const SimParams& params) {
-  // The camera realism comes with the renderer's real-camera model (real_camera); until then
-  // the camera is the one given.
+  if (params.realism == Realism::kReal && params.real.camera)
+    return real_camera(params.camera, detail::stream_seed(params.seed, 30));
   return params.camera;
 }
 

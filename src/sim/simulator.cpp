@@ -37,8 +37,9 @@ double signed_error(double max, cv::RNG& rng) {
 /// Surfaces that reflect 40 kHz ultrasound specularly (roughness far below the 8.6 mm
 /// wavelength): everything but woven cloth, carpet pile and brick with its mortar joints.
 bool acoustically_smooth(const Surface& s) {
-  return !(s.texture == TextureKind::kFabric || s.texture == TextureKind::kBrick ||
-           s.name == "carpet");
+  const std::string& m = s.material.empty() ? s.name : s.material;
+  return !(s.texture == TextureKind::kFabric || s.texture == TextureKind::kBrick || m == "carpet" ||
+           m == "fabric" || m == "brick");
 }
 
 /// Ornstein-Uhlenbeck step: a zero-mean process with standard deviation `sigma` and

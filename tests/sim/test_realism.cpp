@@ -233,10 +233,8 @@ TEST_CASE("calibrated rig: the ideal profile keeps the truth, the real one calib
   CHECK(cv::norm(exact.rig.P1, exact.truth.P1) == 0.0);
   CHECK(exact.error.epipolar_rms_px < 1e-9);
 
-  SimParams p;  // real profile with a distorted, misaligned pair
-  p.camera.distortion_left = {-0.12, 0.03, 0, 0, 0};
-  p.camera.distortion_right = {-0.10, 0.02, 0, 0, 0};
-  p.camera.right_rotation_deg = {0.3, -0.4, 0.2};
+  SimParams p;  // real profile: the robot's own distorted, misaligned, noisy pair
+  CHECK_FALSE(effective_camera(p).ideal());
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / "svnav_test_calibrated_rig";
   std::filesystem::remove_all(dir);
@@ -263,8 +261,8 @@ TEST_CASE("calibrated rig: the ideal profile keeps the truth, the real one calib
   CHECK(again.from_cache);
   CHECK(cv::norm(again.rig.P1, c.rig.P1) < 1e-9);
   CHECK(again.rig.T_robot_cam.isApprox(c.rig.T_robot_cam, 1e-9));
-  // Another rig, another cache entry.
-  p.camera.right_rotation_deg = {0.0, 0.5, 0.0};
+  // Another robot (seed), another camera, another cache entry.
+  p.seed = 2;
   CHECK(calibrate_sim_rig(p, dir, session).key != c.key);
   std::filesystem::remove_all(dir);
 }
