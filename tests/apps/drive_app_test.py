@@ -69,8 +69,14 @@ def dry_run_log(exe, reader, work):
     with open(os.path.join(d, "manifest.json")) as f:
         manifest = json.load(f)
     sim = manifest["sections"]["sim"]
-    for k in ("mode", "world", "world_name", "world_yaml", "seed", "camera", "physics_step_ns"):
+    for k in ("mode", "world", "world_name", "world_yaml", "seed", "realism", "calibration",
+              "camera", "physics_step_ns"):
         check(k in sim, "manifest sim section lacks " + k)
+    # The real profile by default, driving with svnav's own calibration of the rendered rig.
+    check(summary["realism"] == "real" and sim["realism"] == "real", "realism not real")
+    calib = summary["calibration"]
+    check(calib["calibrated"] and calib["depth_rms_rel_error_0_3m"] < 0.01 and
+          calib["epipolar_rms_px"] < 0.5, "calibration %s" % calib)
     check(sim["mode"] == "sim" and sim["world_name"] == "office", "sim section values")
     check(manifest["config"]["matcher"]["num_disparities"] == 176, "config matcher")
     check(manifest["rig_yaml"], "manifest without rig")
@@ -108,6 +114,8 @@ def bad_args(exe, reader, work):
         (["--sim", "--num-disparities", "64"], "band"),
         (["--sim", "--forward-pwm", "300"], "forward_pwm"),
         (["--sim", "--window", "4"], "window"),
+        (["--sim", "--realism", "perfect"], "realism"),
+        (["--sim", "--latency", "soon"], "--latency"),
         (["--sim", "--serial", "/dev/ttyUSB0,/dev/ttyUSB1"], "--serial"),
         (["--replay", "a.avi,b.avi", "--calib", "x.yaml"], "x.yaml"),
         (["--replay", "only_one", "--calib", "x.yaml"], "two comma-separated"),

@@ -55,7 +55,8 @@ SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& option
   sim_params.seed = options.seed;
   sim::Simulator sim(sim::resolve_world(options.world), sim_params);
   sim::SimStereoSource camera(sim, {options.frame_rate_hz, true, false, -1});
-  const StereoRig rig = sim::true_rig(sim_params.camera);
+  // As svnav-drive --sim: the calibration svnav computed for this robot's camera (cached).
+  const StereoRig rig = sim::calibrated_rig(sim_params, sim::default_cache_dir());
 
   // Horopter over 0.3..2 m, as svnav-drive sets the matcher up.
   MatcherParams matcher_params;
@@ -64,12 +65,13 @@ SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& option
   matcher_params.num_disparities = horopter.num_disparities;
   BlockMatcher matcher(matcher_params);
 
-  const sim::SimCameraParams& cam = sim_params.camera;
+  const sim::SimCameraParams cam = sim::effective_camera(sim_params);
   const nlohmann::json sim_section = {{"mode", "sim"},
                                       {"world", options.world},
                                       {"world_name", sim.world().name},
                                       {"world_yaml", sim::world_to_yaml(sim.world())},
                                       {"seed", options.seed},
+                                      {"realism", sim::to_string(sim_params.realism)},
                                       {"camera",
                                        {{"width_px", cam.width_px},
                                         {"height_px", cam.height_px},

@@ -1,5 +1,5 @@
 // A short simulated run directory, written exactly as svnav-drive --sim writes one
-// (CONVENTIONS: manifest with rig = sim::true_rig(camera) and the "sim" section carrying
+// (CONVENTIONS: manifest with rig = sim::calibrated_rig(params) and the "sim" section carrying
 // world_yaml, frame records with odometry poses, sonar and the matcher's disparity, a
 // "sim.truth" event after each frame). For the reconstruction tests and benchmarks.
 #pragma once
