@@ -114,8 +114,8 @@ struct DqSetup {
   uint64_t seed = 1;  // poses and simulator seed
   PerceptionParams perception;
   sim::SimParams sim;  // its seed is replaced by `seed`
-  /// Render with the imperfections of two cheap webcams drawn from `seed` (sim::real_camera:
-  /// gain, vignetting, defocus, shot and read noise, MJPG, distortion, misalignment).
+  /// Render under the `real` profile (sim::effective_camera: the imperfections of two cheap
+  /// webcams drawn from `seed`; real materials); false: `ideal`.
   bool real_camera = true;
   bool verbose = std::getenv("SVNAV_DQ_VERBOSE") != nullptr;
 };
@@ -125,8 +125,9 @@ struct DqSetup {
 inline DqScore score_world(const DqSetup& setup) {
   sim::SimParams sp = setup.sim;
   sp.seed = setup.seed;
-  sp.realism = sim::Realism::kReal;
-  if (setup.real_camera) sp.camera = sim::real_camera(sp.camera, setup.seed);
+  // The real profile renders with the robot's webcam pair drawn from the seed (real_camera)
+  // and real materials; ideal renders the world as given.
+  sp.realism = setup.real_camera ? sim::Realism::kReal : sim::Realism::kIdeal;
   sim::Simulator sim(sim::resolve_world(setup.world), sp);
   const PerceptionParams& pp = setup.perception;
   Perception perception(sim.rig(), pp);

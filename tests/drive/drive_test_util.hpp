@@ -36,8 +36,6 @@ struct SimRobot {
               sim::SimParams p;
               p.seed = seed;
               p.realism = realism;
-              // The real profile's camera: two cheap webcams drawn from the seed.
-              if (realism == sim::Realism::kReal) p.camera = sim::real_camera(p.camera, seed);
               return p;
             }()),
         robot(make(sim)),

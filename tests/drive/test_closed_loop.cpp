@@ -1,6 +1,7 @@
 // Closed loop in shipped worlds and the development worlds of tests/drive/worlds: the whole
 // pipeline (rendered pairs -> Perception -> policy -> DRIVE -> simulated boards -> physics) in
-// simulated time under the `real` profile (sim::real_camera drawn from the seed), scored by the
+// simulated time under the `real` profile (real camera and materials, sonar misses, odometry
+// errors, one frame period of decision latency), scored by the
 // simulator's truth. Evaluation seed 5; the drive defaults were tuned on seed 1 runs and on the
 // decision-quality tuning seed (docs/navigation.md).
 #include <catch2/catch.hpp>

@@ -36,7 +36,7 @@ int latency(const test::DqSetup& setup) {
   cv::setNumThreads(1);
   sim::SimParams sp = setup.sim;
   sp.seed = setup.seed;
-  if (setup.real_camera) sp.camera = sim::real_camera(sp.camera, setup.seed);
+  sp.realism = setup.real_camera ? sim::Realism::kReal : sim::Realism::kIdeal;
   sim::Simulator sim(sim::resolve_world(setup.world), sp);
   Perception perception(sim.rig(), setup.perception);
   cv::Ptr<cv::StereoBM> bm = make_opencv_stereo_bm(setup.perception.matcher);
