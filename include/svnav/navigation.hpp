@@ -85,7 +85,9 @@ struct SensorSnapshot {
   bool link_up = true;       ///< the host hears the motion board (STATUS not timed out)
   double heading_rad = 0.0;  ///< robot heading, counter-clockwise-positive, rad (any fixed frame)
   /// Robot position (e.g. Odometry::pose()), m, in the frame of heading_rad: the stall detector
-  /// measures progress with it. Leave at 0 to disable stall detection in effect.
+  /// measures progress with it. A host without a position must set
+  /// NavigationParams::stall_timeout_ms = 0, or the robot looks stalled and escapes every
+  /// stall_timeout_ms.
   double x_m = 0.0;
   double y_m = 0.0;
 };
