@@ -39,19 +39,20 @@ namespace svnav {
 /// Matcher parameters svnav-drive uses by default: the full disparity range 0..175 px (depth
 /// down to 0.198 m with f = 550 px, B = 63 mm), so the 20-40 cm band (86.6..173.3 px) is
 /// covered and every farther surface finds its true match instead of a false one inside the
-/// band; the log then holds full-range disparity maps for reconstruction (a range of 80..175 px
-/// would cost 10 % less but makes far surfaces match falsely inside the band: 8.7 false blobs
-/// per frame against 1.2). 1 thread, no speckle filter: at 20-30 cm it cuts the matched
-/// surfaces of near walls into pieces the segmenter then sees as separate blobs on both sides
-/// (docs/drive.md, decision quality). A 7x7 window (the paper: 9x9) copes better with surfaces
-/// seen at a glancing angle, whose disparity changes fast across the window: obstacle recall
-/// 99.75 % against 98.25 % on the decision-quality frames. Other fields as MatcherParams.
+/// band; the log then holds full-range disparity maps for reconstruction. 1 thread, no speckle
+/// filter (under the real camera it cuts near surfaces into fragments: recall 0.45 against
+/// 0.80 with the segmenter's support rule). A 9x9 window and texture_threshold 30: chosen on
+/// real-camera frames (docs/navigation.md, "Perception that copes"; the 7x7 window of the ideal
+/// renderer gives fewer confident pixels under real sensor noise). Other fields as
+/// MatcherParams.
 MatcherParams drive_matcher_params();
 
 /// Segmenter parameters svnav-drive uses by default: the paper's band 0.20-0.40 m, a 9x9
 /// dilation (joins the fragments block matching leaves on a near surface into one blob, so a
-/// wall does not show up in both image halves) and min_area_px 800 (a 2.8 cm square at 0.40 m;
-/// matching noise stays below it). Other fields as SegmenterParams.
+/// wall does not show up in both image halves), min_area_px 800 (a 2.8 cm square at 0.40 m)
+/// and the support rule min_support 0.25 over 9x9 (noise matches on untextured surfaces are
+/// scattered and no longer dilate into blobs; a 1 cm leg at 0.4 m is 14 px wide and dense).
+/// Other fields as SegmenterParams.
 SegmenterParams drive_segmenter_params();
 
 /// Parameters of Perception.
@@ -133,6 +134,9 @@ class Perception {
 struct DriveCommandParams {
   int forward_pwm = 255;  ///< FORWARD cruise PWM (255: 0.20 m/s on the paper's rover)
   int turn_pwm = 170;     ///< PWM of turns in place; the firmware slows down near the target
+  /// FORWARD PWM while vision cannot see a half of the view (Decision::reduced_speed): the
+  /// sonars alone watch the path, so the rover creeps (150: about 0.11 m/s).
+  int reduced_forward_pwm = 150;
   /// true: TURN_90 decisions become the protocol's TURN_90_* (the firmware turns 90 degrees by
   /// its compass); false: TURN_LEFT/RIGHT to the policy's target heading.
   bool firmware_turn90 = false;
@@ -184,18 +188,21 @@ struct DriveStats {
   int64_t frames = 0;  ///< frames processed
   /// Decisions per Action (index static_cast<int>(Action)), one per frame.
   std::array<int64_t, 6> decisions{};
-  int64_t commands_sent = 0;       ///< distinct DRIVE commands set on the link (new command ids)
-  int64_t estop_events = 0;        ///< firmware e-stop EVENTs (sonar or cliff)
-  int64_t cliff_events = 0;        ///< firmware cliff-on EVENTs
-  int64_t watchdog_stops = 0;      ///< firmware watchdog-stop EVENTs
-  int64_t refused_commands = 0;    ///< firmware command-refused EVENTs
-  int64_t status_messages = 0;     ///< STATUS messages received
-  int64_t odometry_messages = 0;   ///< ODOMETRY messages received
-  int64_t board_resets = 0;        ///< HELLOs of the encoder board after its first
-  int64_t odometry_jumps = 0;      ///< tick samples rejected as counter jumps
-  int64_t port_events = 0;         ///< link state changes
-  int64_t link_down_events = 0;    ///< ports that went down or were closed after being up
-  int64_t log_frames_dropped = 0;  ///< frames the run log could not take (queue full)
+  int64_t commands_sent = 0;         ///< distinct DRIVE commands set on the link (new command ids)
+  int64_t estop_events = 0;          ///< firmware e-stop EVENTs (sonar or cliff)
+  int64_t cliff_events = 0;          ///< firmware cliff-on EVENTs
+  int64_t watchdog_stops = 0;        ///< firmware watchdog-stop EVENTs
+  int64_t refused_commands = 0;      ///< firmware command-refused EVENTs
+  int64_t status_messages = 0;       ///< STATUS messages received
+  int64_t odometry_messages = 0;     ///< ODOMETRY messages received
+  int64_t board_resets = 0;          ///< HELLOs of the encoder board after its first
+  int64_t odometry_jumps = 0;        ///< tick samples rejected as counter jumps
+  int64_t port_events = 0;           ///< link state changes
+  int64_t link_down_events = 0;      ///< ports that went down or were closed after being up
+  int64_t log_frames_dropped = 0;    ///< frames the run log could not take (queue full)
+  int64_t unknown_view_frames = 0;   ///< frames with an image half below min_confident_fraction
+  int64_t reduced_speed_frames = 0;  ///< FORWARD decisions at reduced speed (VisionUnknown)
+  int64_t escapes = 0;               ///< escape turns started after a stall
   /// Decision latency (Perception total) of every frame, ms, in order.
   std::vector<double> latency_ms;
 };
@@ -215,6 +222,7 @@ struct FrameResult {
   DriveCommand command;    ///< the command now set on the link
   SensorSnapshot sensors;  ///< the snapshot the decision used
   StageTimings timings;    ///< decision latency by stage
+  ViewCoverage view;       ///< confident share of each image half (also in decision.view)
   Pose2D T_world_robot;    ///< odometry pose at the frame
 };
 
@@ -321,6 +329,17 @@ class SimulatedDriveClock final : public DriveClock {
   std::function<void(int64_t)> advance_to_;
 };
 
+/// Simulated clocks: when a frame's decision reaches the robot (see DriveLoopParams).
+enum class DecisionLatency : uint8_t {
+  kNone,      ///< at the frame's own instant (the world waits for the computer: kinder than real)
+  kFixed,     ///< fixed_latency_ns after the frame was rendered
+  kMeasured,  ///< after the measured processing time of the frame, at least min_latency_ns
+};
+/// "none", "fixed", "measured".
+const char* to_string(DecisionLatency latency);
+/// Parses "none", "fixed" or "measured"; throws svnav::Error otherwise.
+DecisionLatency parse_decision_latency(const std::string& name);
+
 /// Parameters of DriveLoop.
 struct DriveLoopParams {
   /// Run length from the loop's start, ns; <= 0 runs until the source ends or stop is requested.
@@ -333,6 +352,18 @@ struct DriveLoopParams {
   int64_t connect_timeout_ns = 3'000'000'000;
   /// After the end or a stop request: keep polling this long so the STOP goes out, ns; >= 0.
   int64_t shutdown_flush_ns = 200'000'000;
+  /// Simulated clocks: the world moves on while a frame is processed. The frame is rendered at
+  /// t; the link is not polled again (so the decision's command does not go out and the boards
+  /// keep the previous one) until t + latency, as on the real rover whose loop is busy. Default
+  /// kFixed at one frame period: the USB webcam's delivery delay, which the processing (7 ms
+  /// median on a quiet machine) stays below; kMeasured makes runs depend on the machine's load
+  /// (docs/simulation.md).
+  DecisionLatency latency = DecisionLatency::kFixed;
+  /// kFixed: the latency, ns; < 0 = one frame period.
+  int64_t fixed_latency_ns = -1;
+  /// kMeasured: the floor of the latency, ns; < 0 = one frame period (the USB webcam delivers a
+  /// frame about one frame period after its exposure).
+  int64_t min_latency_ns = -1;
 
   /// Throws svnav::Error naming the field and the rule.
   void validate() const;
@@ -351,7 +382,8 @@ const char* to_string(LoopEnd end);
 /// Runs a DriveSession: polls the link, hands its messages to the session, reads frames from
 /// the source and processes them, until the duration, the end of the source or a stop request;
 /// then commands STOP and flushes it. In simulated time it polls every poll_period_ns and reads
-/// a frame every frame_period_ns (the source renders at the clock's time); in real time the
+/// a frame every frame_period_ns (the source renders at the clock's time), and the decision on
+/// a frame reaches the link only after DriveLoopParams::latency; in real time the
 /// camera paces the loop (read() blocks until the next frame) and the link is polled around
 /// every frame (keep the camera faster than the firmware's 500 ms watchdog).
 class DriveLoop {
@@ -369,10 +401,13 @@ class DriveLoop {
 
   /// Clock time at which run() started, ns.
   int64_t start_ns() const { return start_ns_; }
+  /// Simulated clocks: latency applied to the last frame's decision, ns (0 before a frame).
+  int64_t last_latency_ns() const { return last_latency_ns_; }
 
  private:
   void poll(int64_t t_ns);
   void shutdown(const std::string& why);
+  int64_t decision_latency_ns(const FrameResult& r) const;
 
   DriveSession& session_;
   StereoSource& source_;
@@ -381,6 +416,7 @@ class DriveLoop {
   DriveLoopParams params_;
   StereoFrame frame_;
   int64_t start_ns_ = 0;
+  int64_t last_latency_ns_ = 0;
 };
 
 // ---- annotation ---------------------------------------------------------------------------------

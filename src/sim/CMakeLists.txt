@@ -12,12 +12,14 @@ add_custom_command(
   VERBATIM)
 
 svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
+  calibrated_rig.cpp
   camera_model.cpp
   lens.cpp
   map_score.cpp
   chessboard.cpp
   ground_truth.cpp
   params.cpp
+  realism.cpp
   renderer.cpp
   scene.cpp
   simulated_boards.cpp

@@ -384,6 +384,13 @@ TEST_CASE("segmenter rejects bad parameters", "[segmenter][badarg]") {
   fails_with([](SegmenterParams& p) { p.max_height_m = 0.02; }, "SegmenterParams.max_height_m");
   fails_with([](SegmenterParams& p) { p.split_column_px = NAN; },
              "SegmenterParams.split_column_px");
+  fails_with([](SegmenterParams& p) { p.min_support = 1.5; }, "SegmenterParams.min_support");
+  fails_with([](SegmenterParams& p) { p.support_window_px = 8; },
+             "SegmenterParams.support_window_px must be odd and in 3..31, got 8");
+  fails_with([](SegmenterParams& p) { p.coverage_cell_px = 1; },
+             "SegmenterParams.coverage_cell_px");
+  fails_with([](SegmenterParams& p) { p.coverage_min_valid = 0.0; },
+             "SegmenterParams.coverage_min_valid");
   CHECK_NOTHROW(SegmenterParams{}.validate());
 }
 
@@ -411,4 +418,68 @@ TEST_CASE("segmenter rejects bad rigs and disparity maps", "[segmenter][badarg]"
   CHECK_THROWS_WITH(seg.segment(wrong_type), Catch::Contains("CV_16S"));
   cv::Mat wrong_size(240, 320, CV_16S, cv::Scalar(0));
   CHECK_THROWS_WITH(seg.segment(wrong_size), Catch::Contains("320x240"));
+}
+
+TEST_CASE("segmenter: coverage is the share of valid-disparity pixels in each image half",
+          "[segmenter]") {
+  Segmenter seg(level_rig());
+  cv::Mat d = empty_map();
+  seg.segment(d);
+  CHECK(seg.coverage().left_fraction == 0.0);
+  CHECK(seg.coverage().right_fraction == 0.0);
+  paint(d, {0, 0, 160, 480}, 2.0);    // a quarter of the image, all in the left half: far
+  paint(d, {320, 0, 32, 240}, 0.30);  // 1/20 of the right half, in the band
+  seg.segment(d);
+  CHECK(seg.coverage().left_fraction == Approx(0.5));
+  CHECK(seg.coverage().right_fraction == Approx(0.05));
+  SegmenterParams p;
+  p.split_column_px = 160.0;  // the split moves the halves
+  Segmenter shifted(level_rig(), p);
+  shifted.segment(d);
+  CHECK(shifted.coverage().left_fraction == Approx(1.0));
+  CHECK(shifted.coverage().right_fraction == Approx(32.0 * 240 / (480.0 * 480)));
+}
+
+TEST_CASE("segmenter: scattered noise matches do not make a half confident", "[segmenter]") {
+  Segmenter seg(level_rig());
+  cv::Mat d = empty_map();
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> px(0, 639 * 480);
+  for (int i = 0; i < 640 * 480 / 10; ++i) {  // 10 % of the pixels, random disparities
+    const int k = px(rng);
+    d.at<int16_t>(k / 640, k % 640) = static_cast<int16_t>(16 * (k % 170));
+  }
+  seg.segment(d);
+  CHECK(seg.coverage().left_fraction < 0.02);
+  CHECK(seg.coverage().right_fraction < 0.02);
+}
+
+TEST_CASE("segmenter: the support rule drops scattered in-band specks, keeps a thin leg",
+          "[segmenter]") {
+  SegmenterParams p = params_without_floor();
+  p.dilation_size_px = 9;
+  p.min_area_px = 800;
+  cv::Mat d = empty_map();
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> px(0, 639 * 480);
+  for (int i = 0; i < 640 * 480 / 20; ++i) {  // 5 % of the pixels in the band
+    const int k = px(rng);
+    d.at<int16_t>(k / 640, k % 640) = px16_at_depth(0.3);
+  }
+  Segmenter plain(level_rig(), p);
+  CHECK_FALSE(plain.segment(d).empty());  // without the rule the specks dilate into blobs
+  p.min_support = 0.35;
+  Segmenter supported(level_rig(), p);
+  CHECK(supported.segment(d).empty());
+  // A 1 cm leg at 0.40 m is about 14 px wide; matched with holes (every fourth pixel missing).
+  for (int y = 0; y < 480; ++y) {
+    for (int x = 400; x < 414; ++x) {
+      if ((x + y) % 4 != 0) d.at<int16_t>(y, x) = px16_at_depth(0.39);
+    }
+  }
+  const std::vector<Blob>& blobs = supported.segment(d);
+  REQUIRE(blobs.size() == 1);
+  CHECK(blobs[0].bbox_px.x <= 404);
+  CHECK(blobs[0].bbox_px.x + blobs[0].bbox_px.width >= 410);
+  CHECK(blobs[0].bbox_px.height >= 400);
 }

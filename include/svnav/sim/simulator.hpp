@@ -11,6 +11,7 @@
 
 #include "svnav/sim/camera_model.hpp"
 #include "svnav/sim/ground_truth.hpp"
+#include "svnav/sim/realism.hpp"
 #include "svnav/sim/renderer.hpp"
 #include "svnav/sim/rover.hpp"
 #include "svnav/sim/sensors.hpp"
@@ -19,7 +20,11 @@
 namespace svnav::sim {
 
 /// Everything about the simulated robot (the world file describes only the environment).
+/// A default-constructed SimParams is the `real` profile: the plain fields below plus the
+/// effects of `real` (see realism.hpp); set realism = Realism::kIdeal for exact truth.
 struct SimParams {
+  Realism realism = Realism::kReal;     ///< profile: kReal adds `real`'s effects, kIdeal not
+  RealismParams real;                   ///< magnitudes of the real profile (used under kReal)
   SimCameraParams camera;               ///< stereo rig
   RoverParams rover;                    ///< drive and footprint
   SonarParams sonar;                    ///< ultrasound sensors
@@ -32,6 +37,10 @@ struct SimParams {
   /// Throws Error naming the first field that breaks its rule (also of the nested structs).
   void validate() const;
 };
+
+/// The camera the simulation renders with: params.camera, and under the `real` profile (with
+/// RealismParams::camera) the robot's own camera imperfections drawn from params.seed on top.
+SimCameraParams effective_camera(const SimParams& params);
 
 /// One simulated run. Not thread-safe.
 class Simulator {
@@ -80,8 +89,16 @@ class Simulator {
   /// headings (deterministic for a seed): scenes for rendering-based tests and scoring. Fewer
   /// only when 1000 * count random tries found fewer; throws Error when none is found.
   std::vector<Pose2D> random_free_poses(int count, uint64_t seed) const;
-  /// Collisions so far: blocked steps while not already in contact (RoverState::in_contact).
+  /// Collisions so far: steps in which the rover's own motion was blocked while not already in
+  /// contact (RoverState::in_contact). The rover driving into a person counts; a person who does
+  /// not yield (Person::yield false) and walks into the rover does not (person_contacts), and
+  /// neither does the rover pushing against such a person while the person presses on it.
   int collisions() const;
+  /// Times a person who does not yield walked into the rover (its next step was blocked by the
+  /// rover's footprint after a free step): contacts that are not the rover's collisions.
+  int person_contacts() const;
+  /// The true encoder wheels (per-robot errors of the `real` profile drawn from the seed).
+  const EncoderTruth& encoder_truth() const;
   /// Falls over a ledge so far (0 or 1: a fallen rover stays down). See RoverState::fallen.
   int falls() const;
   /// Times a wheel went over a drop-off edge (more wheels over a ledge than the step before),
@@ -113,7 +130,7 @@ class Simulator {
   void render(StereoRender& out, const RenderRequest& request = {});
   /// The renderer (created on first use).
   StereoRenderer& renderer();
-  /// True calibration of the simulated rig (true_rig(params().camera)).
+  /// True calibration of the simulated rig (true_rig(effective_camera(params()))).
   const StereoRig& rig() const;
   /// Ground truth of the static world.
   const GroundTruth& ground_truth() const;
