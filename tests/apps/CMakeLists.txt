@@ -10,12 +10,13 @@ endforeach()
 
 # svnav-reconstruct and svnav-bench map on a short simulated run written by make_sim_run
 # (tests/reconstruction): outputs, report, scores against the ground truth, Open3D/PCL interop,
-# map_server keys, errors, truncated logs, Ctrl-C.
+# map_server keys, errors, truncated logs, Ctrl-C, and byte-identical maps and clouds against
+# the golden checksums of reconstruct_golden.json.
 if(TARGET svnav::reconstruction)
   set(_recon_tools --reconstruct $<TARGET_FILE:svnav-reconstruct> --bench $<TARGET_FILE:svnav-bench>
                    --make-run $<TARGET_FILE:make_sim_run> --work ${CMAKE_CURRENT_BINARY_DIR}/reconstruct)
   set(_recon_script ${CMAKE_CURRENT_SOURCE_DIR}/reconstruct_cli.py)
-  foreach(case make-run reconstruct score interop map-yaml errors truncated interrupt)
+  foreach(case make-run reconstruct score interop map-yaml errors truncated interrupt golden)
     set(name "apps/svnav-reconstruct ${case}")
     add_test(NAME "${name}" COMMAND /usr/bin/python3 ${_recon_script} ${case} ${_recon_tools})
     set_tests_properties("${name}" PROPERTIES LABELS "apps;sim" TIMEOUT 300)

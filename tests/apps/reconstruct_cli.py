@@ -3,9 +3,10 @@
 
 reconstruct_cli.py CASE --reconstruct EXE --bench EXE --make-run EXE --work DIR
 CASE is one of: make-run, reconstruct, score, interop, map-yaml, errors, truncated, interrupt,
-target-wander, target-drive (the last needs --drive EXE).
+golden, golden-update, target-wander, target-drive (the last needs --drive EXE).
 """
 import argparse
+import hashlib
 import json
 import os
 import shutil
@@ -284,6 +285,56 @@ def case_interrupt(t):
         check(p.returncode == 130 and "interrupted" in stderr, "Ctrl-C exits 130 with a message")
     leftovers = [f for f in os.listdir(out) if f.endswith(".tmp")] if os.path.isdir(out) else []
     check(not leftovers, "no temporary files after Ctrl-C")
+
+
+GOLDEN = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reconstruct_golden.json")
+
+
+def golden_outputs(t, update):
+    """Runs every case of reconstruct_golden.json on its fixture run; yields (case, file,
+    expected sha256, actual sha256 or None when the file is missing)."""
+    doc = json.load(open(GOLDEN))
+    runs = {}
+    for case in doc["cases"]:
+        name = case["run"]
+        if name not in runs:
+            if doc["runs"][name] == ["30", "2", "wander", "office"]:
+                runs[name] = os.path.join(t["work"], "run")  # the make-run fixture
+            else:
+                runs[name] = os.path.join(t["work"], "golden", "run-" + name)
+                shutil.rmtree(runs[name], ignore_errors=True)
+                p = run([t["make_run"], runs[name], *doc["runs"][name]])
+                check(p.returncode == 0, "make_sim_run %s" % " ".join(doc["runs"][name]))
+        out = os.path.join(t["work"], "golden", "out-" + case["name"])
+        shutil.rmtree(out, ignore_errors=True)
+        p = reconstruct(t, runs[name], out, *case["args"])
+        check(p.returncode == 0, "%s: svnav-reconstruct %s exits 0" % (case["name"],
+                                                                        " ".join(case["args"])))
+        for f, expected in case["sha256"].items():
+            path = os.path.join(out, f)
+            actual = hashlib.sha256(open(path, "rb").read()).hexdigest() \
+                if os.path.exists(path) else None
+            if update:
+                case["sha256"][f] = actual
+            yield case["name"], f, expected, actual
+    if update:
+        json.dump(doc, open(GOLDEN, "w"), indent=1)
+        open(GOLDEN, "a").write("\n")
+
+
+def case_golden(t):
+    """The maps and the cloud are byte-identical to those the app wrote before the
+    reconstruction moved into the library (reconstruct_golden.json says how they were made)."""
+    for name, f, expected, actual in golden_outputs(t, update=False):
+        check(actual == expected, "%s: %s byte-identical to the golden output (sha256 %s, got %s)"
+              % (name, f, expected[:12], actual[:12] if actual else "no file"))
+
+
+def case_golden_update(t):
+    """Rewrites reconstruct_golden.json from the current build: only after a deliberate change
+    of the outputs, named in the commit."""
+    for name, f, expected, actual in golden_outputs(t, update=True):
+        print("%s %s: %s -> %s" % (name, f, expected[:12], actual[:12] if actual else None))
 
 
 def score_against_target(t, run_dir, out_dir):
