@@ -1,7 +1,9 @@
 // Offline 3D reconstruction: per-frame coloured point clouds from disparity maps, filtered
 // (range cut, Euclidean clusters below a minimum size dropped, optional statistical outlier
 // removal), placed in the world by the robot pose and the camera mount, and merged into a voxel
-// map; PLY/PCD output and a rendered preview image.
+// map; PLY/PCD output and a rendered preview image. reconstruct_run does all of it for a run
+// directory (svnav-reconstruct is that call with options): cloud, 2D occupancy grid from the
+// sonar and the stereo layer, optional pose correction.
 //
 // Target svnav::reconstruction (libsvnav_reconstruction.a). PCL does the filtering and the file
 // I/O, but no PCL header is included here: robot code that links only svnav::svnav does not
@@ -16,13 +18,20 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "svnav/geometry.hpp"
+#include "svnav/map2d.hpp"
+#include "svnav/runlog.hpp"
 #include "svnav/stereo_rig.hpp"
 
 namespace svnav {
@@ -294,5 +303,189 @@ cv::Mat render_cloud_views(const ColouredCloud& cloud, const std::vector<Pose2D>
 /// render_cloud_views written as PNG (temporary name, then rename). Throws Error.
 void save_cloud_png(const ColouredCloud& cloud, const std::vector<Pose2D>& trajectory,
                     const std::string& path, const CloudRenderParams& params = {});
+
+// ---- the whole offline reconstruction of a run directory ----------------------------------------
+
+/// Where reconstruct_run takes the robot's pose of each frame from.
+enum class PoseSource {
+  kOdometry,  ///< the pose logged in the frame record (odometry)
+  kTruth,     ///< the simulator's "sim.truth" event after each frame (simulated runs only)
+};
+
+/// Where reconstruct_run takes the sonar readings of the 2D map from.
+enum class SonarSource {
+  /// STATUS records when the log has any and at least half of them lie within max_pose_gap_s
+  /// of a frame (else the frame records, with a warning); the frame records otherwise.
+  kAuto,
+  kFrames,  ///< the three readings stored in each frame record, at the frame's pose
+  kStatus,  ///< every STATUS record, at the pose interpolated between the frames around it
+};
+
+/// Parameters of reconstruct_run: the existing components' parameters plus the rules that
+/// join them. Defaults are svnav-reconstruct's (docs/reconstruction.md says why).
+struct RunReconstructionParams {
+  /// false: the 2D sonar map only (no images decoded; runs without calibration work).
+  bool build_cloud = true;
+  PoseSource pose_source = PoseSource::kOdometry;  ///< poses of the frames
+  ReconstructionParams cloud;  ///< 3D filters and merge voxel (CloudReconstructor)
+  /// The 2D grid: resolution, sonar model, stereo point layer (points.obstacle_min_height_m ..
+  /// obstacle_max_height_m is also the height band of the merged cloud's points drawn as the
+  /// overlay of map.png, points.min_points the overlay's points per cell). Its mounts are used
+  /// only when auto_sonar_mounts is false.
+  OccupancyGridParams grid;
+  /// true: the simulator's sonar mounts (sim::SonarParams) for simulated runs (manifest section
+  /// "sim"), map2d's default_sonar_mounts() for others; false: grid.mounts (three sensors:
+  /// left, centre, right).
+  bool auto_sonar_mounts = true;
+  SonarSource sonar_source = SonarSource::kAuto;  ///< readings of the 2D map
+  /// STATUS readings farther in time than this from every frame get no pose and are skipped,
+  /// seconds, >= 0 (also the largest gap between two frames a pose is interpolated across: 2x).
+  double max_pose_gap_s = 1.0;
+  /// A sensor's reading is integrated only after the robot moved this far since that sensor's
+  /// last integrated reading, or turned sonar_update_angle_rad, or the range changed by more
+  /// than one grid cell: readings repeated from the same pose are not independent evidence.
+  /// Metres, >= 0; 0 (with angle 0) integrates every reading.
+  double sonar_update_distance_m = 0.05;
+  double sonar_update_angle_rad = deg_to_rad(5.0);  ///< see sonar_update_distance_m, rad, >= 0
+  /// Correct each frame's odometry pose by registering its stereo obstacle points against the
+  /// map of the earlier frames (PoseCorrector); only with build_cloud and kOdometry (ignored
+  /// otherwise). The sonar layer then uses the corrected poses too.
+  bool correct_poses = false;
+  PoseCorrectionParams correction;  ///< the pose corrector's parameters
+
+  /// Throws Error naming the first field that breaks its rule (nested structs included).
+  void validate() const;
+};
+
+/// Which part of reconstruct_run a progress call reports.
+enum class ReconstructionStage {
+  kCloud,  ///< decoding frames: the 3D cloud, the stereo layer, the pose correction
+  kSonar,  ///< integrating the sonar readings into the grid
+};
+
+/// Called by reconstruct_run after each frame of kCloud and each reading set of kSonar with
+/// the units done and the total of the stage. Runs on the calling thread; keep it short.
+using ReconstructionProgress =
+    std::function<void(ReconstructionStage stage, int64_t done, int64_t total)>;
+
+/// Per-call times reconstruct_run measured (milliseconds, wall clock unless said), one entry
+/// per call, in run order.
+struct ReconstructionTimings {
+  std::vector<double> cloud_per_frame;      ///< CloudReconstructor filter + merge of a frame
+  std::vector<double> cloud_per_frame_cpu;  ///< the same, CPU time of the thread
+  std::vector<double> reproject, clusters, outliers, transform_merge;  ///< its stages
+  std::vector<double> map2d_per_sonar_reading;        ///< OccupancyGrid::integrate, one reading
+  std::vector<double> map2d_per_frame_of_3_readings;  ///< one set of three readings
+  std::vector<double> map2d_per_stereo_frame;         ///< OccupancyGrid::integrate_points
+  std::vector<double> pose_correction_per_frame;      ///< PoseCorrector::correct
+};
+
+/// Order statistics of a list of measurements (e.g. ReconstructionTimings' entries).
+struct TimingSummary {
+  int64_t count = 0;  ///< values
+  double median = 0;  ///< the value at rank round(0.5 * (count - 1)) in ascending order
+  double p95 = 0;     ///< the value at rank round(0.95 * (count - 1))
+  double mean = 0;    ///< arithmetic mean
+  double max = 0;     ///< largest value
+};
+/// The summary of `values` (all zero when empty), in the units of the values.
+TimingSummary summarize(const std::vector<double>& values);
+
+/// What the pose correction did over the run (RunReconstructionParams::correct_poses).
+struct PoseCorrectionSummary {
+  bool enabled = false;          ///< the correction ran (correct_poses, build_cloud, kOdometry)
+  int64_t frames = 0;            ///< frames with images passed to the corrector
+  int64_t accepted = 0;          ///< of those, registered (PoseCorrection::accepted)
+  int64_t moved = 0;             ///< of those, the pose differs from the prediction
+  std::vector<double> step_m;    ///< per accepted frame: |corrected - predicted| position, m
+  std::vector<double> step_deg;  ///< per accepted frame: |heading change|, degrees
+  std::vector<double> overlap;   ///< per frame: PoseCorrection::overlap, 0..1
+  int64_t map_cells = 0;         ///< PoseCorrector::map_cells() at the end
+};
+
+/// Everything reconstruct_run built, and how.
+struct ReconstructionResult {
+  /// *cancel was set: the passes stopped early and the rest is partial (save nothing from it).
+  bool cancelled = false;
+  std::filesystem::path run_dir;      ///< as passed
+  RunReconstructionParams params;     ///< as passed
+  bool simulated = false;             ///< the manifest has a "sim" section
+  RunLogReadStats log;                ///< what the reader saw: damaged tail, corrupt ranges
+  int64_t frames_read = 0;            ///< complete frame records
+  int64_t status_records_read = 0;    ///< STATUS records
+  int64_t frames_3d = 0;              ///< frames with images added to the cloud
+  int64_t frames_without_images = 0;  ///< frame records without disparity
+  /// The merged cloud, world frame, one point per voxel (empty without build_cloud).
+  ColouredCloud cloud;
+  /// Sums over the frames of the filter chain's counts (FrameCloudStats; new_voxels and
+  /// map_voxels unused: see cloud.size()).
+  FrameCloudStats points;
+  /// The 2D grid: sonar log-odds, the stereo point layer (save_map_server with
+  /// fuse_point_layer gives the fused map) and the overlay of the cloud's points in the
+  /// obstacle height band. empty() when the run has no sonar readings.
+  OccupancyGrid grid;
+  int64_t stereo_obstacle_points = 0;  ///< cloud points in the overlay (obstacle height band)
+  std::vector<Pose2D> poses;           ///< pose of each frame the maps were built with
+  std::vector<Pose2D> logged_poses;    ///< pose of each frame from pose_source, uncorrected
+  /// The simulator's true pose of each frame (nullopt without a sim.truth event).
+  std::vector<std::optional<Pose2D>> true_poses;
+  SonarSource sonar_source = SonarSource::kFrames;  ///< the source used (kFrames or kStatus)
+  int64_t sonar_updates = 0;                        ///< reading sets (of three) looked at
+  int64_t sonar_updates_without_pose = 0;  ///< STATUS records with no pose (max_pose_gap_s)
+  int64_t sonar_repeats_skipped = 0;       ///< readings skipped by the update rule
+  PoseCorrectionSummary pose_correction;
+  ReconstructionTimings timing_ms;
+  /// Notes about the input a user should see: damaged or truncated records, the STATUS
+  /// fallback of kAuto, a run without sonar readings. One sentence each, no prefix.
+  std::vector<std::string> warnings;
+};
+
+/// Rebuilds the maps of the run directory `run_dir` (RunLogReader's format, e.g. written by
+/// svnav-drive --log). Pass 1 reads poses and sonar without decoding images; pass 2 (with
+/// build_cloud) decodes each frame: filters and merges its points (CloudReconstructor), adds
+/// them to the grid's stereo layer, and corrects its pose first when asked; then the sonar
+/// readings are integrated at the (corrected) poses, the stereo layer blocking the cones, with
+/// the update rule of sonar_update_distance_m. Deterministic: the same run and params give
+/// bit-identical grids and clouds.
+///
+/// `progress` (may be empty) is called as described at ReconstructionProgress; `cancel` (may
+/// be null) is polled between frames and readings: once it is true the call returns soon with
+/// `cancelled` set. A damaged or truncated log is not an error: every complete record is used
+/// and `warnings` says what was skipped.
+///
+/// Throws Error for invalid params, a path that is not a run directory (missing, unreadable
+/// manifest), build_cloud on a run without stereo calibration (manifest rig), kTruth on a
+/// frame without a sim.truth event, and kStatus/kFrames problems the components report.
+ReconstructionResult reconstruct_run(const std::filesystem::path& run_dir,
+                                     const RunReconstructionParams& params,
+                                     const ReconstructionProgress& progress = {},
+                                     const std::atomic<bool>* cancel = nullptr);
+
+/// Files written by save_reconstruction: key -> path, keys cloud_ply, cloud_pcd, cloud_png,
+/// map_yaml, map_pgm, map_fused_yaml, map_fused_pgm, map_png, report (those that were written).
+struct ReconstructionFiles {
+  std::map<std::string, std::string> paths;
+  /// false when *cancel stopped the writing: the files listed are complete, the others (and
+  /// report.json) were not written.
+  bool complete = true;
+};
+
+/// Writes svnav-reconstruct's outputs of `result` into `out_dir` (created if missing; existing
+/// files replaced): cloud.ply, cloud.pcd, cloud.png (with a cloud), map.yaml + map.pgm (sonar
+/// layer), map_fused.yaml + .pgm (sonar + stereo layer, with a cloud), map.png (when the grid
+/// is not empty), and last report.json (statistics, parameters, timing summaries, the files;
+/// docs/reconstruction.md lists its keys). Each file goes to a temporary name and is renamed,
+/// so a file is complete or absent; `cancel` is polled between files. Throws Error for a
+/// cancelled `result`, an out_dir that is not a directory or cannot be created, and files
+/// that cannot be written.
+ReconstructionFiles save_reconstruction(const ReconstructionResult& result,
+                                        const std::filesystem::path& out_dir,
+                                        const std::atomic<bool>* cancel = nullptr);
+
+/// The report.json text of `result` (JSON, 2-space indented, newline-terminated) listing
+/// `files` as its "outputs" and `out_dir` as "output_dir"; save_reconstruction writes it.
+std::string reconstruction_report_json(const ReconstructionResult& result,
+                                       const std::filesystem::path& out_dir,
+                                       const ReconstructionFiles& files);
 
 }  // namespace svnav

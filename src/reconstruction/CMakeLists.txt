@@ -1,5 +1,6 @@
 # svnav::reconstruction: per-frame point clouds from disparity maps, PCL filtering (Euclidean
-# clusters, statistical outliers), voxel merge, PLY/PCD I/O and a rendered preview. PCL is a
+# clusters, statistical outliers), voxel merge, PLY/PCD I/O, a rendered preview, and
+# reconstruct_run (the whole offline reconstruction of a run directory). PCL is a
 # PRIVATE dependency: include/svnav/reconstruction.hpp has no PCL types, so consumers need PCL
 # only to link (svnavConfig.cmake finds it when this component was built).
 find_package(PCL 1.10 QUIET COMPONENTS common io filters segmentation search kdtree)
@@ -12,7 +13,10 @@ svnav_add_library(svnav_reconstruction STATIC EXPORT_NAME reconstruction SOURCES
   cloud_io.cpp
   cloud_reconstructor.cpp
   cloud_render.cpp
-  pose_corrector.cpp)
+  pose_corrector.cpp
+  reconstruct_run.cpp
+  reconstruction_report.cpp
+  run_summary.cpp)
 # PCL's include directories as SYSTEM: its headers are not warning-clean under -Wpedantic.
 target_include_directories(svnav_reconstruction SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(svnav_reconstruction PRIVATE ${PCL_DEFINITIONS})
@@ -24,6 +28,7 @@ if(SVNAV_SANITIZE)
   # target's sources include PCL headers.
   target_compile_definitions(svnav_reconstruction PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
+# svnav::sim for the simulator's sonar mounts, which reconstruct_run uses on simulated runs.
 target_link_libraries(svnav_reconstruction
   PUBLIC svnav::svnav
-  PRIVATE ${PCL_LIBRARIES})
+  PRIVATE svnav::sim nlohmann_json::nlohmann_json ${PCL_LIBRARIES})

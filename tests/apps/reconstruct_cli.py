@@ -215,8 +215,8 @@ def case_errors(t):
     fails([run_dir, out, "--voxel", "0"], "voxel_size_m", "bad parameter named")
     fails([run_dir, out, "--stereo-miss", "0.5"], "PointLayerParams.log_odds_miss",
           "bad stereo layer parameter named")
-    fails([run_dir, out, "--sonar-update-distance", "-1"], "--sonar-update-distance",
-          "negative sonar update distance")
+    fails([run_dir, out, "--sonar-update-distance", "-1"],
+          "RunReconstructionParams.sonar_update_distance_m", "negative sonar update distance")
     # The scorer needs a simulated run.
     real = os.path.join(work, "not-sim")
     copy_run(run_dir, real)
@@ -267,24 +267,46 @@ def case_truncated(t):
 
 
 def case_interrupt(t):
+    """Ctrl-C while the frames are being processed: sent only after the progress bar (shown on a
+    terminal, so the tool runs on a pseudo-terminal here) reported a frame done and before it
+    reported the last, so the signal handler was installed and the run not finished; the tool
+    must then stop at a later frame short of the last, exit 130 and write nothing."""
+    import pty
+    import re
     work = t["work"]
     out = os.path.join(work, "out-int")
     shutil.rmtree(out, ignore_errors=True)
+    master, slave = pty.openpty()
     p = subprocess.Popen([t["reconstruct"], os.path.join(work, "run"), "-o", out,
-                          "--outlier-removal"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
-    time.sleep(1.5)  # past the dynamic loading of PCL/VTK, into the reconstruction
-    p.send_signal(signal.SIGINT)
-    stdout, stderr = p.communicate(timeout=120)
-    print(stdout, stderr, "exit code", p.returncode)
-    if p.returncode == 0:
-        print("note: the run finished before the signal arrived")
-    elif p.returncode == -signal.SIGINT:
-        print("note: the signal arrived before main() installed its handler")
-    else:
-        check(p.returncode == 130 and "interrupted" in stderr, "Ctrl-C exits 130 with a message")
-    leftovers = [f for f in os.listdir(out) if f.endswith(".tmp")] if os.path.isdir(out) else []
-    check(not leftovers, "no temporary files after Ctrl-C")
+                          "--outlier-removal"], stdout=slave, stderr=subprocess.PIPE, text=True)
+    os.close(slave)
+    seen, text, deadline = None, "", time.time() + 120
+    while seen is None and time.time() < deadline:
+        try:
+            chunk = os.read(master, 4096).decode(errors="replace")
+        except OSError:  # the tool closed the terminal: it ended before a frame was reported
+            break
+        if not chunk:
+            break
+        text += chunk
+        done = [int(d) for d, total in re.findall(r"(\d+)/(\d+) frames", text)
+                if int(total) == 60]
+        if done and 1 <= done[-1] <= 50:
+            seen = done[-1]
+            p.send_signal(signal.SIGINT)
+    check(seen is not None, "the progress bar reported frames 1..50 of 60 before the signal "
+          "(%r)" % text[-200:])
+    stderr = p.communicate(timeout=120)[1]
+    os.close(master)
+    print(stderr, "exit code", p.returncode, "signal after frame", seen)
+    check(p.returncode == 130, "Ctrl-C during processing exits 130 (got %d)" % p.returncode)
+    m = re.search(r"interrupted at frame (\d+) of (\d+); no output written", stderr)
+    check(m is not None, "the tool says where it was interrupted")
+    stopped, total = int(m.group(1)), int(m.group(2))
+    check(total == 60 and seen <= stopped < 60,
+          "stopped at frame %d: after the frame reported before the signal (%d), before the "
+          "last" % (stopped, seen))
+    check(not os.path.exists(out) or not os.listdir(out), "nothing written after Ctrl-C")
 
 
 GOLDEN = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reconstruct_golden.json")

@@ -1,9 +1,10 @@
-// First pass over a run directory for svnav-reconstruct: poses, sonar readings and the
+// First pass of reconstruct_run over a run directory (private): poses, sonar readings and the
 // simulator's ground-truth poses of every frame, without decoding images.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
@@ -12,7 +13,7 @@
 #include "svnav/geometry.hpp"
 #include "svnav/runlog.hpp"
 
-namespace svnav::app {
+namespace svnav::detail {
 
 /// What one frame record holds, images aside.
 struct FrameSummary {
@@ -43,7 +44,7 @@ inline constexpr const char* kSimTruthEventName = "sim.truth";
 
 /// Reads every record of `run_dir` once (images skipped). Throws Error when it is not a run
 /// directory; a damaged tail ends the pass (see stats.tail).
-RunSummary read_run_summary(const std::string& run_dir);
+RunSummary read_run_summary(const std::filesystem::path& run_dir);
 
 /// Robot pose at `stamp_ns` interpolated between the frames around it (linear in x, y and in
 /// the shortest heading change), from `poses[i]` at `frames[i].stamp_ns`. Before the first or
@@ -52,4 +53,4 @@ std::optional<Pose2D> pose_at(const std::vector<FrameSummary>& frames,
                               const std::vector<Pose2D>& poses, int64_t stamp_ns,
                               int64_t max_gap_ns);
 
-}  // namespace svnav::app
+}  // namespace svnav::detail

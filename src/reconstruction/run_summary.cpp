@@ -1,11 +1,11 @@
-#include "run_input.hpp"
+#include "run_summary.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <variant>
 
-namespace svnav::app {
+namespace svnav::detail {
 namespace {
 
 // {"sequence": N, "T_world_robot": [x, y, theta], ...}; nullopt when malformed.
@@ -26,10 +26,10 @@ std::optional<std::pair<int64_t, Pose2D>> parse_truth(const std::string& text) {
 
 }  // namespace
 
-RunSummary read_run_summary(const std::string& run_dir) {
+RunSummary read_run_summary(const std::filesystem::path& run_dir) {
   RunLogReadOptions options;
   options.decode_images = false;
-  RunLogReader reader(run_dir, options);
+  RunLogReader reader(run_dir.string(), options);
   RunSummary out;
   out.manifest = reader.manifest();
   out.simulated = out.manifest.sections_json.count("sim") > 0;
@@ -84,4 +84,4 @@ std::optional<Pose2D> pose_at(const std::vector<FrameSummary>& frames,
                 wrap_angle(p.theta_rad + a * wrap_angle(q.theta_rad - p.theta_rad))};
 }
 
-}  // namespace svnav::app
+}  // namespace svnav::detail
