@@ -7,7 +7,9 @@
 # See README.md here for what each program does and its command line. The test suite does
 # exactly this (tests/package/consume.cmake) and runs the examples on real images and logs.
 cmake_minimum_required(VERSION 3.16...3.25)
-project(svnav_examples LANGUAGES CXX)
+# C as well as C++: svnav::reconstruction links PCL, whose Debian build pulls in VTK, and VTK's
+# MPI module needs find_package(MPI) for C (MPI::MPI_C), which works only with C enabled.
+project(svnav_examples LANGUAGES C CXX)
 
 find_package(svnav 0.1 REQUIRED)
 enable_testing()
@@ -18,3 +20,4 @@ add_subdirectory(obstacle_decision_from_a_pair)
 add_subdirectory(read_run_log)
 add_subdirectory(drive_a_robot_link)
 add_subdirectory(quickstart)
+add_subdirectory(reconstruct_a_run)

@@ -1,6 +1,6 @@
 # Runs the examples built by consume.cmake on real data and checks what they print.
-# Included from consume.cmake: uses WORK_DIR, prefix, DATA_DIR, MAKE_EXAMPLE_DATA and
-# FIRMWARE_LOOP (optional).
+# Included from consume.cmake: uses WORK_DIR, prefix, DATA_DIR, MAKE_EXAMPLE_DATA, and
+# MAKE_SIM_RUN and FIRMWARE_LOOP (optional).
 set(bin ${WORK_DIR}/build)
 set(data ${WORK_DIR}/data)
 file(MAKE_DIRECTORY ${data})
@@ -141,6 +141,46 @@ math(EXPR last_frame "${written_frames} - 1")
 expect_between(${kept} 1 ${last_frame} "frames kept from the cut log")
 run_example(read_run_log 1 ${data})  # not a run directory
 expect("${out}" "read_run_log: " "message for a directory without a run")
+
+# ---- reconstruct_a_run on a simulated run (svnav::reconstruction) ----------------------------
+if(MAKE_SIM_RUN)
+  if(NOT EXISTS ${bin}/reconstruct_a_run/reconstruct_a_run)
+    message(FATAL_ERROR "svnav::reconstruction is installed but reconstruct_a_run was not built")
+  endif()
+  # 6 s in the simulated office at 10 Hz: forward, then spinning on the spot (60 frames).
+  run(${MAKE_SIM_RUN} ${data}/simrun 6 10 spin office)
+  run_example(reconstruct_a_run 0 ${data}/simrun ${data}/recon)
+  expect("${out}" "60 frames, [0-9]+ cloud points, [1-9][0-9]* sonar readings" "reconstruct_a_run")
+  number_after(points "${out}" "60 frames, ")
+  expect_between(${points} 1000 10000000 "cloud points")
+  expect("${out}" "p\\(occupied\\) = [0-9.e-]+" "the map used in code")
+  foreach(f cloud.ply cloud.pcd cloud.png map.pgm map.yaml map_fused.pgm map_fused.yaml map.png
+            report.json)
+    if(NOT EXISTS ${data}/recon/${f})
+      message(FATAL_ERROR "reconstruct_a_run did not write ${f}")
+    endif()
+  endforeach()
+  # The example is svnav-reconstruct's call: the installed tool writes the same maps and cloud.
+  if(EXISTS ${prefix}/bin/svnav-reconstruct)
+    run(${prefix}/bin/svnav-reconstruct ${data}/simrun -o ${data}/recon-tool)
+    foreach(f map.pgm map_fused.pgm cloud.ply)
+      file(SHA256 ${data}/recon/${f} a)
+      file(SHA256 ${data}/recon-tool/${f} b)
+      if(NOT a STREQUAL b)
+        message(FATAL_ERROR "reconstruct_a_run and svnav-reconstruct wrote different ${f}")
+      endif()
+    endforeach()
+  endif()
+  run_example(reconstruct_a_run 0 ${data}/simrun ${data}/recon-2d --no-cloud)
+  expect("${out}" "60 frames, 0 cloud points" "reconstruct_a_run --no-cloud")
+  if(EXISTS ${data}/recon-2d/cloud.ply OR NOT EXISTS ${data}/recon-2d/map.pgm)
+    message(FATAL_ERROR "reconstruct_a_run --no-cloud: a map and no cloud expected")
+  endif()
+  run_example(reconstruct_a_run 1 ${data} ${data}/recon-x)  # not a run directory
+  expect("${out}" "reconstruct_a_run: .*manifest" "message for a directory without a run")
+  run_example(reconstruct_a_run 2 ${data}/simrun)
+  expect("${out}" "usage:" "usage text")
+endif()
 
 # ---- bad arguments ---------------------------------------------------------------------------
 run_example(disparity_from_two_images 2)
