@@ -25,6 +25,7 @@ svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
   surfaces.cpp
   texture.cpp
   world.cpp
+  world_generator.cpp
   ${_svnav_builtin_worlds})
 target_link_libraries(svnav_sim PUBLIC svnav::svnav)
 # The host-side board model (SimulatedBoards) runs the boards' own portable logic, compiled in
