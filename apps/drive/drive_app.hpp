@@ -1,8 +1,6 @@
 // svnav-drive internals shared by its source files (not part of the library API).
 #pragma once
 
-#include <opencv2/videoio.hpp>
-
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -10,6 +8,8 @@
 #include <vector>
 
 #include "svnav/drive.hpp"
+#include "svnav/drive_run.hpp"
+#include "svnav/sim/sim.hpp"
 
 namespace svnav::drive_app {
 
@@ -43,32 +43,25 @@ struct Options {
   std::vector<std::string> command_line;
 };
 
-/// Percentiles (nearest rank) of a sample, ms.
-struct Percentiles {
-  double p50 = 0, p90 = 0, p99 = 0, max = 0, mean = 0;
+/// Everything of one run, whatever the mode.
+struct Run {
+  std::string mode;  ///< sim, firmware-sim, camera or replay
+  std::unique_ptr<sim::Simulator> sim;
+  std::unique_ptr<sim::RobotBackend> robot;
+  std::unique_ptr<StereoSource> source;
+  std::unique_ptr<RobotLink> link;
+  std::unique_ptr<DriveClock> clock;
+  StereoRig rig;
+  std::string backend_description;
 };
-Percentiles percentiles(std::vector<double> values);
 
-/// Writes `text` to `path` atomically (temporary name, then rename). Throws svnav::Error.
-void write_file_atomic(const std::string& path, const std::string& text);
+/// Checks that `o` chooses exactly one mode, sets up its source, clock and link, and the mode's
+/// parts of `params` (initial pose, frame period, manifest "sim" section, log blocking, connect
+/// timeout). Returns 0, or app::kNotImplemented for a mode this build cannot run. Throws
+/// svnav::Error for bad option combinations.
+int open_mode(Options& o, Run& run, DriveRunParams& params);
 
-/// Per-frame annotation output (PNG files and/or a video).
-class Annotator {
- public:
-  Annotator(const std::string& dir, const std::string& video_path, int every, double fps);
-  void add(const DriveSession& session, Perception& perception, const FrameResult& r);
-  void close();
-  int64_t written() const { return written_; }
-
- private:
-  std::string dir_;
-  std::string video_path_;
-  int every_;
-  double fps_;
-  cv::VideoWriter video_;
-  cv::Mat image_;
-  int64_t count_ = 0;
-  int64_t written_ = 0;
-};
+/// "FORWARD=12 TURN_LEFT=3": the decisions per action that occurred.
+std::string decision_counts_line(const DriveStats& s);
 
 }  // namespace svnav::drive_app

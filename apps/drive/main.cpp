@@ -1,8 +1,9 @@
-// svnav-drive: closed-loop stereo navigation of the rover (real, simulated or replayed).
+// svnav-drive: closed-loop stereo navigation of the rover (real, simulated or replayed). Option
+// parsing, the choice of source, clock and link per mode, and svnav::run_drive (drive_run.hpp),
+// which runs the loop and the log; this file prints the status lines and writes summary.json.
 #include <nlohmann/json.hpp>
 
 #include <atomic>
-#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
@@ -12,19 +13,16 @@
 
 #include "app.hpp"
 #include "drive_app.hpp"
-#include "svnav/camera.hpp"
 #include "svnav/drive.hpp"
+#include "svnav/drive_run.hpp"
 #include "svnav/error.hpp"
 #include "svnav/sim/sim.hpp"
-#include "svnav/version.hpp"
-#ifdef SVNAV_HAVE_AVRSIM
-#include "firmware_in_loop.hpp"
-#endif
 
 namespace {
 
 using namespace svnav;
 using drive_app::Options;
+using drive_app::Run;
 using json = nlohmann::json;
 
 // Set by SIGINT/SIGTERM; the loop reads it between steps (lock-free atomic: signal-safe).
@@ -43,145 +41,28 @@ void install_signal_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-std::vector<std::string> split_pair(const std::string& s, const std::string& option) {
-  const auto comma = s.find(',');
-  if (comma == std::string::npos || comma == 0 || comma + 1 >= s.size() ||
-      s.find(',', comma + 1) != std::string::npos) {
-    throw Error(option + " expects two comma-separated values (LEFT,RIGHT), got '" + s + "'");
+void print_status(const Run& run, const DriveStatus& s) {
+  const FrameResult& r = *s.frame;
+  char line[512];
+  if (run.sim) {
+    std::snprintf(line, sizeof line,
+                  "svnav-drive: t=%.1fs frames=%lld fps=%.1f (%.1fx real time) latency=%.1fms "
+                  "decision=%s/%s link=%s dist=%.2fm collisions=%d falls=%d",
+                  s.t_s, static_cast<long long>(s.frames), s.fps, s.clock_rate, r.timings.total_ms,
+                  to_string(r.decision.action), to_string(r.decision.reason), s.link.c_str(),
+                  run.sim->distance_travelled_m(), run.sim->collisions(), run.sim->falls());
+  } else {
+    std::snprintf(line, sizeof line,
+                  "svnav-drive: t=%.1fs frames=%lld fps=%.1f latency=%.1fms decision=%s/%s "
+                  "link=%s odom_dist=%.2fm",
+                  s.t_s, static_cast<long long>(s.frames), s.fps, r.timings.total_ms,
+                  to_string(r.decision.action), to_string(r.decision.reason), s.link.c_str(),
+                  s.odometry_distance_m);
   }
-  return {s.substr(0, comma), s.substr(comma + 1)};
+  std::cerr << line << std::endl;
 }
-
-/// Replay without a robot: no time source other than the frames, so never wait.
-class ReplayClock final : public DriveClock {
- public:
-  int64_t now_ns() override { return steady_.now_ns(); }
-  void wait_until(int64_t) override {}
-  bool simulated() const override { return false; }
-
- private:
-  SteadyDriveClock steady_;
-};
-
-json matcher_json(const MatcherParams& m) {
-  return {{"backend", static_cast<int>(m.backend)},
-          {"prefilter", m.prefilter == Prefilter::kXSobel ? "xsobel" : "normalized_response"},
-          {"prefilter_size", m.prefilter_size},
-          {"prefilter_cap", m.prefilter_cap},
-          {"window", m.window},
-          {"min_disparity", m.min_disparity},
-          {"num_disparities", m.num_disparities},
-          {"texture_threshold", m.texture_threshold},
-          {"uniqueness_ratio", m.uniqueness_ratio},
-          {"lr_max_diff", m.lr_max_diff},
-          {"speckle_window", m.speckle_window},
-          {"speckle_range", m.speckle_range},
-          {"subpixel", m.subpixel},
-          {"threads", m.threads}};
-}
-
-json config_json(const Options& o, const std::string& mode) {
-  const PerceptionParams& p = o.session.perception;
-  const SegmenterParams& s = p.segmenter;
-  const NavigationParams& n = p.navigation;
-  const OdometryParams& od = o.session.odometry;
-  return {
-      {"mode", mode},
-      {"command_line", o.command_line},
-      {"duration_s", o.duration_s},
-      {"dry_run", o.dry_run},
-      {"frame_rate_hz", o.sim || o.firmware_sim ? o.sim_frame_rate_hz : o.replay_fps},
-      {"matcher", matcher_json(p.matcher)},
-      {"segmenter",
-       {{"min_depth_m", s.min_depth_m},
-        {"max_depth_m", s.max_depth_m},
-        {"dilation_size_px", s.dilation_size_px},
-        {"connectivity", s.connectivity},
-        {"min_area_px", s.min_area_px},
-        {"reject_floor", s.reject_floor},
-        {"floor_margin_m", s.floor_margin_m},
-        {"max_height_m", s.max_height_m},
-        {"side_rule", s.side_rule == SideRule::ImageHalf ? "image_half" : "robot_centreline"},
-        {"split_column_px", s.split_column_px}}},
-      {"navigation",
-       {{"stop_distance_mm", n.stop_distance_mm},
-        {"avoid_distance_mm", n.avoid_distance_mm},
-        {"sonar_max_range_mm", n.sonar_max_range_mm},
-        {"confirm_frames", n.confirm_frames},
-        {"clear_frames", n.clear_frames},
-        {"stop_hold_ms", n.stop_hold_ms},
-        {"turn_step_deg", n.turn_step_deg},
-        {"heading_tolerance_deg", n.heading_tolerance_deg},
-        {"turn_timeout_ms", n.turn_timeout_ms},
-        {"keep_turn_direction", n.keep_turn_direction},
-        {"side_margin_mm", n.side_margin_mm}}},
-      {"odometry",
-       {{"ticks_per_rev", od.ticks_per_rev},
-        {"wheel_diameter_m", od.wheel_diameter_m},
-        {"track_width_m", od.track_width_m},
-        {"use_compass", od.use_compass},
-        {"compass_sigma_rad", od.compass_sigma_rad},
-        {"compass_gate_sigmas", od.compass_gate_sigmas}}},
-      {"command",
-       {{"forward_pwm", o.session.command.forward_pwm},
-        {"turn_pwm", o.session.command.turn_pwm},
-        {"firmware_turn90", o.session.command.firmware_turn90}}},
-      {"log_images_every", o.session.log_images_every},
-  };
-}
-
-json sim_camera_json(const sim::SimCameraParams& c) {
-  return {{"width_px", c.width_px},
-          {"height_px", c.height_px},
-          {"focal_px", c.focal_px},
-          {"baseline_m", c.baseline_m},
-          {"height_m", c.height_m},
-          {"tilt_down_deg", c.tilt_down_deg},
-          {"forward_m", c.forward_m},
-          {"lateral_m", c.lateral_m},
-          {"noise_sigma", c.noise_sigma},
-          {"right_gain", c.right_gain},
-          {"distortion_left", c.distortion_left},
-          {"distortion_right", c.distortion_right},
-          {"right_rotation_deg",
-           {c.right_rotation_deg.x(), c.right_rotation_deg.y(), c.right_rotation_deg.z()}},
-          {"right_offset_m", {c.right_offset_m.x(), c.right_offset_m.y(), c.right_offset_m.z()}}};
-}
-
-std::string decision_counts_line(const DriveStats& s) {
-  std::string out;
-  for (int a = 0; a < 6; ++a) {
-    if (s.decisions[a] == 0) continue;
-    if (!out.empty()) out += ' ';
-    out += std::string(to_string(static_cast<Action>(a))) + "=" + std::to_string(s.decisions[a]);
-  }
-  return out;
-}
-
-/// Everything of one run, whatever the mode.
-struct Run {
-  std::string mode;
-  std::unique_ptr<sim::Simulator> sim;
-  std::unique_ptr<sim::RobotBackend> robot;
-  std::unique_ptr<StereoSource> source;
-  sim::SimStereoSource* sim_source = nullptr;
-  std::unique_ptr<RobotLink> link;
-  std::unique_ptr<DriveClock> clock;
-  StereoRig rig;
-  std::string world_name;
-  std::string backend_description;
-};
 
 int drive(Options& o) {
-  const int modes =
-      int(o.sim) + int(o.firmware_sim) + int(!o.camera.empty()) + int(!o.replay.empty());
-  if (modes == 0) {
-    throw Error(
-        "choose a mode: --sim [WORLD], --firmware-sim [WORLD], --camera L,R or --replay L,R");
-  }
-  if (modes > 1) {
-    throw Error("--sim, --firmware-sim, --camera and --replay exclude each other");
-  }
   require(o.duration_s > 0.0, "--duration must be > 0 s, got " + std::to_string(o.duration_s));
   require(o.status_period_s >= 0.0, "--status-period must be >= 0 s");
   require(o.sim_frame_rate_hz > 0.0 && o.sim_frame_rate_hz <= 120.0,
@@ -190,128 +71,29 @@ int drive(Options& o) {
   o.session.validate();
 
   Run run;
-  RobotLinkParams link_params;
-  link_params.send_drive = !o.dry_run;
-  DriveLoopParams loop_params;
-  loop_params.duration_ns = static_cast<int64_t>(o.duration_s * 1e9);
-  const bool simulated = o.sim || o.firmware_sim;
-
-  if (simulated) {
-    require(o.calib.empty(), "--calib is not used in simulated modes (the true rig is used)");
-    require(o.serial.empty(), "--serial is not used in simulated modes");
-    run.mode = o.sim ? "sim" : "firmware-sim";
-    sim::SimParams sp;
-    sp.seed = o.seed;
-    run.sim = std::make_unique<sim::Simulator>(sim::resolve_world(o.world), sp);
-    run.world_name = run.sim->world().name;
-    if (o.sim) {
-      run.robot = std::make_unique<sim::SimulatedBoards>(*run.sim);
-    } else {
-#ifdef SVNAV_HAVE_AVRSIM
-      run.robot = std::make_unique<avrsim::FirmwareInTheLoop>(*run.sim);
-#else
-      return app::not_implemented(
-          "svnav-drive",
-          "--firmware-sim in this build (it needs the svnav_avrsim target with "
-          "its FirmwareInTheLoop backend, built when simavr is installed: apt "
-          "install libsimavr-dev libelf-dev)");
-#endif
-    }
-    run.backend_description = run.robot->describe();
-    run.rig = run.sim->rig();
-    o.session.initial_pose = run.sim->true_pose();
-    sim::SimStereoSourceParams cam;
-    cam.frame_rate_hz = o.sim_frame_rate_hz;
-    cam.advance_time = false;
-    auto source = std::make_unique<sim::SimStereoSource>(*run.sim, cam);
-    run.sim_source = source.get();
-    run.source = std::move(source);
-    run.link = std::make_unique<RobotLink>(run.robot->ports(), link_params);
-    sim::RobotBackend* robot = run.robot.get();
-    run.clock = std::make_unique<SimulatedDriveClock>([robot] { return robot->time_ns(); },
-                                                      [robot](int64_t t) { robot->advance_to(t); });
-    loop_params.frame_period_ns = static_cast<int64_t>(1e9 / o.sim_frame_rate_hz + 0.5);
-  } else if (!o.camera.empty()) {
-    run.mode = "camera";
-    require(!o.calib.empty(), "--camera needs --calib RIG.yaml (from svnav-calibrate)");
-    require(!o.serial.empty() || o.dry_run,
-            "--camera needs --serial ENCODER,MOTION (or --dry-run to only watch)");
-    const auto dev = split_pair(o.camera, "--camera");
-    run.rig = load_stereo_rig(o.calib);
-    WebcamParams wp;
-    wp.size = run.rig.image_size;
-    run.source = open_webcam_pair(dev[0], dev[1], wp);
-    if (!o.serial.empty()) {
-      const auto ports = split_pair(o.serial, "--serial");
-      SerialParams serial;
-      serial.baud = o.baud;
-      serial.validate();
-      run.link =
-          std::make_unique<RobotLink>(std::vector<PortSpec>{serial_port_spec(ports[0], serial),
-                                                            serial_port_spec(ports[1], serial)},
-                                      link_params);
-    }
-    run.clock = std::make_unique<SteadyDriveClock>();
-  } else {
-    run.mode = "replay";
-    require(!o.calib.empty(), "--replay needs --calib RIG.yaml (the rig that recorded the images)");
-    require(o.serial.empty(), "--replay runs without a robot: drop --serial");
-    require(o.replay_fps > 0.0, "--replay-fps must be > 0 Hz");
-    const auto files = split_pair(o.replay, "--replay");
-    run.rig = load_stereo_rig(o.calib);
-    const auto is_video = [](const std::string& p) {
-      for (const char* ext : {".avi", ".mp4", ".mkv", ".mov", ".webm", ".mjpg"}) {
-        const std::string e(ext);
-        if (p.size() > e.size() && p.compare(p.size() - e.size(), e.size(), e) == 0) return true;
-      }
-      return false;
-    };
-    run.source = is_video(files[0]) ? open_video_pair(files[0], files[1])
-                                    : open_image_sequence_pair(files[0], files[1], o.replay_fps);
-    run.clock = std::make_unique<ReplayClock>();
-    loop_params.connect_timeout_ns = 0;
-  }
-
-  // Run log.
-  std::unique_ptr<RunLogWriter> log;
-  if (!o.log_dir.empty()) {
-    Manifest m;
-    m.rig = run.rig;
-    m.config_json = config_json(o, run.mode).dump();
-    if (simulated) {
-      const json sim_section = {{"mode", run.mode},
-                                {"world", o.world},
-                                {"world_name", run.world_name},
-                                {"world_yaml", sim::world_to_yaml(run.sim->world())},
-                                {"seed", o.seed},
-                                {"camera", sim_camera_json(run.sim->params().camera)},
-                                {"physics_step_ns", run.sim->params().physics_step_ns}};
-      m.sections_json["sim"] = sim_section.dump();
-    }
-    RunLogWriterParams lp;
-    // Simulated time does not wait for the disk: block rather than drop frames. Real robots
-    // never block the control loop (a full queue drops the frame and counts it).
-    lp.block_when_full = simulated;
-    log = std::make_unique<RunLogWriter>(o.log_dir, m, lp);
-  }
-
-  std::unique_ptr<drive_app::Annotator> annotator;
+  DriveRunParams params;
+  params.session = o.session;
+  params.loop.duration_ns = static_cast<int64_t>(o.duration_s * 1e9);
+  params.log_dir = o.log_dir;
+  params.status_period_s = o.quiet ? 0.0 : o.status_period_s;
+  if (const int rc = drive_app::open_mode(o, run, params)) return rc;
+  const bool simulated = run.sim != nullptr;
+  const double fps = simulated ? o.sim_frame_rate_hz : o.replay_fps;
+  params.config_json = drive_config_json(params.session, json{{"mode", run.mode},
+                                                              {"command_line", o.command_line},
+                                                              {"duration_s", o.duration_s},
+                                                              {"dry_run", o.dry_run},
+                                                              {"frame_rate_hz", fps}}
+                                                             .dump());
+  std::unique_ptr<DriveAnnotator> annotator;
   if (!o.annotate_dir.empty() || !o.annotate_video.empty()) {
     annotator =
-        std::make_unique<drive_app::Annotator>(o.annotate_dir, o.annotate_video, o.annotate_every,
-                                               simulated ? o.sim_frame_rate_hz : o.replay_fps);
+        std::make_unique<DriveAnnotator>(o.annotate_dir, o.annotate_video, o.annotate_every, fps);
   }
 
-  DriveSession session(run.rig, run.link.get(), log.get(), o.session);
-  DriveLoop loop(session, *run.source, *run.clock, run.link.get(), loop_params);
-
-  install_signal_handlers();
-  const auto wall0 = std::chrono::steady_clock::now();
-  auto last_status = wall0;
-  int64_t frames_at_status = 0;
-  int64_t sim_at_status = 0;
-  const auto on_frame = [&](const FrameResult& r, const StereoFrame&) {
-    if (simulated && log) {
+  DriveRunCallbacks callbacks;
+  callbacks.on_frame = [&](const FrameResult& r, DriveSession& session) {
+    if (simulated && !o.log_dir.empty()) {  // ground truth for the scorers
       const Pose2D& p = run.sim->true_pose();
       const json truth = {{"sequence", r.sequence},
                           {"T_world_robot", {p.x_m, p.y_m, p.theta_rad}},
@@ -319,130 +101,53 @@ int drive(Options& o) {
                           {"falls", run.sim->falls()}};
       session.log_event(r.stamp_ns, kEventCodeSimTruth, "sim.truth", truth.dump());
     }
-    if (annotator) annotator->add(session, session.perception(), r);
-    const auto now = std::chrono::steady_clock::now();
-    const double since = std::chrono::duration<double>(now - last_status).count();
-    if (!o.quiet && o.status_period_s > 0.0 && since >= o.status_period_s) {
-      const DriveStats& s = session.stats();
-      const double fps = (s.frames - frames_at_status) / since;
-      const int64_t clock_now = run.clock->now_ns();
-      char line[512];
-      if (simulated) {
-        const double sim_speed = (clock_now - sim_at_status) * 1e-9 / since;
-        std::snprintf(line, sizeof line,
-                      "svnav-drive: t=%.1fs frames=%lld fps=%.1f (%.1fx real time) latency=%.1fms "
-                      "decision=%s/%s link=%s dist=%.2fm collisions=%d falls=%d",
-                      (clock_now - loop.start_ns()) * 1e-9, static_cast<long long>(s.frames), fps,
-                      sim_speed, r.timings.total_ms, to_string(r.decision.action),
-                      to_string(r.decision.reason), link_state(run.link.get()).c_str(),
-                      run.sim->distance_travelled_m(), run.sim->collisions(), run.sim->falls());
-      } else {
-        std::snprintf(line, sizeof line,
-                      "svnav-drive: t=%.1fs frames=%lld fps=%.1f latency=%.1fms decision=%s/%s "
-                      "link=%s odom_dist=%.2fm",
-                      (clock_now - loop.start_ns()) * 1e-9, static_cast<long long>(s.frames), fps,
-                      r.timings.total_ms, to_string(r.decision.action),
-                      to_string(r.decision.reason), link_state(run.link.get()).c_str(),
-                      session.odometry().distance_m());
-      }
-      std::cerr << line << std::endl;
-      last_status = now;
-      frames_at_status = s.frames;
-      sim_at_status = clock_now;
-    }
+    if (annotator) annotator->add(session.perception(), r);
   };
-  if (!o.quiet) {
+  callbacks.on_status = [&](const DriveStatus& s) { print_status(run, s); };
+  callbacks.on_start = [&] {
+    install_signal_handlers();
+    if (o.quiet) return;
     std::cerr << "svnav-drive: mode " << run.mode
-              << (run.world_name.empty() ? "" : ", world " + run.world_name)
+              << (simulated ? ", world " + run.sim->world().name : "")
               << (run.backend_description.empty() ? "" : ", " + run.backend_description)
               << ", source " << run.source->description() << (o.dry_run ? ", dry run" : "")
               << std::endl;
-  }
-
-  LoopEnd end;
-  std::string error;
-  try {
-    end = loop.run(&g_stop, on_frame);
-  } catch (const std::exception& e) {
-    error = e.what();
-    end = LoopEnd::StopRequested;
-  }
-  const double wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  if (annotator) annotator->close();
-  RunLogWriterStats log_stats;
-  if (log) {
-    log->close();
-    log_stats = log->stats();
-  }
-
-  // Summary.
-  const DriveStats& s = session.stats();
-  json decisions = json::object();
-  for (int a = 0; a < 6; ++a) decisions[to_string(static_cast<Action>(a))] = s.decisions[a];
-  const drive_app::Percentiles lat = drive_app::percentiles(s.latency_ms);
-  const Pose2D& op = session.odometry().pose();
-  json summary = {
-      {"software_version", kVersion},
-      {"mode", run.mode},
-      {"dry_run", o.dry_run},
-      {"end", error.empty() ? to_string(end) : "error"},
-      {"error", error.empty() ? json(nullptr) : json(error)},
-      {"duration_s", o.duration_s},
-      {"elapsed_s", (run.clock->now_ns() - loop.start_ns()) * 1e-9},
-      {"wall_s", wall_s},
-      {"frames", s.frames},
-      {"decisions", decisions},
-      {"commands_sent", s.commands_sent},
-      {"odometry_distance_m", session.odometry().distance_m()},
-      {"final_pose_odometry", {op.x_m, op.y_m, op.theta_rad}},
-      {"estops", s.estop_events},
-      {"cliff_events", s.cliff_events},
-      {"watchdog_stops", s.watchdog_stops},
-      {"refused_commands", s.refused_commands},
-      {"link_errors", run.link ? json(link_errors(*run.link)) : json(0)},
-      {"link_down_events", s.link_down_events},
-      {"board_resets", s.board_resets},
-      {"odometry_jumps", s.odometry_jumps},
-      {"latency_ms",
-       {{"p50", lat.p50},
-        {"p90", lat.p90},
-        {"p99", lat.p99},
-        {"max", lat.max},
-        {"mean", lat.mean}}},
-      {"log_frames_dropped", log ? json(log_stats.frames_dropped) : json(nullptr)},
-      {"annotated_frames", annotator ? annotator->written() : 0},
   };
+  const DriveRunResult r = run_drive({&run.rig, run.source.get(), run.clock.get(), run.link.get()},
+                                     params, callbacks, &g_stop);
+  if (annotator) annotator->close();
+
+  json extra = {{"mode", run.mode},
+                {"dry_run", o.dry_run},
+                {"duration_s", o.duration_s},
+                {"annotated_frames", annotator ? annotator->written() : 0}};
   if (simulated) {
     const Pose2D& tp = run.sim->true_pose();
-    summary["world"] = run.world_name;
-    summary["seed"] = o.seed;
-    summary["distance_travelled_m"] = run.sim->distance_travelled_m();
-    summary["collisions"] = run.sim->collisions();
-    summary["falls"] = run.sim->falls();
-    summary["wheel_drops"] = run.sim->wheel_drops();
-    summary["final_pose_true"] = {tp.x_m, tp.y_m, tp.theta_rad};
-  } else {
-    summary["distance_travelled_m"] = session.odometry().distance_m();
-    summary["collisions"] = nullptr;
-    summary["falls"] = nullptr;
+    extra.update({{"world", run.sim->world().name},
+                  {"seed", o.seed},
+                  {"distance_travelled_m", run.sim->distance_travelled_m()},
+                  {"collisions", run.sim->collisions()},
+                  {"falls", run.sim->falls()},
+                  {"wheel_drops", run.sim->wheel_drops()},
+                  {"final_pose_true", {tp.x_m, tp.y_m, tp.theta_rad}}});
   }
-  const std::string text = summary.dump(2) + "\n";
-  if (!o.log_dir.empty()) drive_app::write_file_atomic(o.log_dir + "/summary.json", text);
-  if (!o.summary_path.empty()) drive_app::write_file_atomic(o.summary_path, text);
-  std::cout << summary.dump() << std::endl;
+  const std::string text = drive_summary_json(r, extra.dump());
+  if (!o.log_dir.empty()) write_text_file_atomic(o.log_dir + "/summary.json", text);
+  if (!o.summary_path.empty()) write_text_file_atomic(o.summary_path, text);
+  std::cout << drive_summary_json(r, extra.dump(), -1) << std::flush;
+  const std::string end = r.error.empty() ? to_string(r.end) : "error";
   if (!o.quiet) {
-    std::cerr << "svnav-drive: " << (error.empty() ? to_string(end) : "error") << " after "
-              << s.frames << " frames (" << decision_counts_line(s) << "), "
-              << summary["distance_travelled_m"].get<double>() << " m";
+    std::cerr << "svnav-drive: " << end << " after " << r.stats.frames << " frames ("
+              << drive_app::decision_counts_line(r.stats) << "), "
+              << (simulated ? run.sim->distance_travelled_m() : r.odometry_distance_m) << " m";
     if (simulated) {
       std::cerr << ", " << run.sim->collisions() << " collisions, " << run.sim->falls() << " falls";
     }
     std::cerr << std::endl;
   }
-  if (!error.empty()) throw Error(error);
-  if (end == LoopEnd::ConnectFailed) {
-    throw Error("the robot's boards did not answer (link " + link_state(run.link.get()) + ")");
+  if (!r.error.empty()) throw Error(r.error);
+  if (r.end == LoopEnd::ConnectFailed) {
+    throw Error("the robot's boards did not answer (link " + r.link_state + ")");
   }
   return 0;
 }

@@ -4,6 +4,7 @@
 #include "svnav/calibration.hpp"
 #include "svnav/camera.hpp"
 #include "svnav/drive.hpp"
+#include "svnav/drive_run.hpp"
 #include "svnav/error.hpp"
 #include "svnav/geometry.hpp"
 #include "svnav/link.hpp"

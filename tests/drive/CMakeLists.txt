@@ -22,3 +22,7 @@ target_link_libraries(tune_perception PRIVATE svnav::svnav ${_drive_libs})
 target_compile_definitions(tune_perception PRIVATE
   SVNAV_DRIVE_WORLDS="${CMAKE_CURRENT_SOURCE_DIR}/worlds")
 svnav_target_defaults(tune_perception)
+
+# run_drive (drive_run.hpp): a whole run with its log, callbacks, stop flag and summary.
+svnav_add_test(drive_run SOURCES test_drive_run.cpp LIBS svnav::sim nlohmann_json::nlohmann_json
+               LABELS sim)

@@ -1,0 +1,141 @@
+// svnav-drive's modes: the source, clock and link of --sim, --firmware-sim, --camera and
+// --replay (composition only; the run itself is svnav::run_drive).
+#include <nlohmann/json.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "app.hpp"
+#include "drive_app.hpp"
+#include "svnav/camera.hpp"
+#include "svnav/error.hpp"
+#ifdef SVNAV_HAVE_AVRSIM
+#include "firmware_in_loop.hpp"
+#endif
+
+namespace svnav::drive_app {
+namespace {
+
+using json = nlohmann::json;
+
+std::vector<std::string> split_pair(const std::string& s, const std::string& option) {
+  const auto comma = s.find(',');
+  if (comma == std::string::npos || comma == 0 || comma + 1 >= s.size() ||
+      s.find(',', comma + 1) != std::string::npos) {
+    throw Error(option + " expects two comma-separated values (LEFT,RIGHT), got '" + s + "'");
+  }
+  return {s.substr(0, comma), s.substr(comma + 1)};
+}
+
+// The manifest's "sim" section: the world (for the scorer), seed and camera.
+std::string sim_section(const Run& run, const Options& o) {
+  const sim::SimCameraParams& c = run.sim->params().camera;
+  const json camera = {
+      {"width_px", c.width_px},
+      {"height_px", c.height_px},
+      {"focal_px", c.focal_px},
+      {"baseline_m", c.baseline_m},
+      {"height_m", c.height_m},
+      {"tilt_down_deg", c.tilt_down_deg},
+      {"forward_m", c.forward_m},
+      {"lateral_m", c.lateral_m},
+      {"noise_sigma", c.noise_sigma},
+      {"right_gain", c.right_gain},
+      {"distortion_left", c.distortion_left},
+      {"distortion_right", c.distortion_right},
+      {"right_rotation_deg",
+       {c.right_rotation_deg.x(), c.right_rotation_deg.y(), c.right_rotation_deg.z()}},
+      {"right_offset_m", {c.right_offset_m.x(), c.right_offset_m.y(), c.right_offset_m.z()}}};
+  return json{{"mode", run.mode},
+              {"world", o.world},
+              {"world_name", run.sim->world().name},
+              {"world_yaml", sim::world_to_yaml(run.sim->world())},
+              {"seed", o.seed},
+              {"camera", camera},
+              {"physics_step_ns", run.sim->params().physics_step_ns}}
+      .dump();
+}
+
+}  // namespace
+
+int open_mode(Options& o, Run& run, DriveRunParams& params) {
+  const int modes =
+      int(o.sim) + int(o.firmware_sim) + int(!o.camera.empty()) + int(!o.replay.empty());
+  if (modes == 0) {
+    throw Error(
+        "choose a mode: --sim [WORLD], --firmware-sim [WORLD], --camera L,R or --replay L,R");
+  }
+  if (modes > 1) throw Error("--sim, --firmware-sim, --camera and --replay exclude each other");
+  RobotLinkParams link_params;
+  link_params.send_drive = !o.dry_run;
+  if (o.sim || o.firmware_sim) {
+    require(o.calib.empty(), "--calib is not used in simulated modes (the true rig is used)");
+    require(o.serial.empty(), "--serial is not used in simulated modes");
+    run.mode = o.sim ? "sim" : "firmware-sim";
+    sim::SimParams sp;
+    sp.seed = o.seed;
+    run.sim = std::make_unique<sim::Simulator>(sim::resolve_world(o.world), sp);
+    if (o.sim) {
+      run.robot = std::make_unique<sim::SimulatedBoards>(*run.sim);
+    } else {
+#ifdef SVNAV_HAVE_AVRSIM
+      run.robot = std::make_unique<avrsim::FirmwareInTheLoop>(*run.sim);
+#else
+      return app::not_implemented("svnav-drive",
+                                  "--firmware-sim in this build (it needs the svnav_avrsim target "
+                                  "with its FirmwareInTheLoop backend, built when simavr is "
+                                  "installed: apt install libsimavr-dev libelf-dev)");
+#endif
+    }
+    run.backend_description = run.robot->describe();
+    run.rig = run.sim->rig();
+    params.session.initial_pose = run.sim->true_pose();
+    sim::SimStereoSourceParams cam;
+    cam.frame_rate_hz = o.sim_frame_rate_hz;
+    cam.advance_time = false;
+    run.source = std::make_unique<sim::SimStereoSource>(*run.sim, cam);
+    run.link = std::make_unique<RobotLink>(run.robot->ports(), link_params);
+    sim::RobotBackend* robot = run.robot.get();
+    run.clock = std::make_unique<SimulatedDriveClock>([robot] { return robot->time_ns(); },
+                                                      [robot](int64_t t) { robot->advance_to(t); });
+    params.loop.frame_period_ns = static_cast<int64_t>(1e9 / o.sim_frame_rate_hz + 0.5);
+    // Simulated time does not wait for the disk: block rather than drop frames.
+    params.log_block_when_full = true;
+    params.manifest_sections["sim"] = sim_section(run, o);
+  } else if (!o.camera.empty()) {
+    run.mode = "camera";
+    require(!o.calib.empty(), "--camera needs --calib RIG.yaml (from svnav-calibrate)");
+    require(!o.serial.empty() || o.dry_run,
+            "--camera needs --serial ENCODER,MOTION (or --dry-run to only watch)");
+    const auto dev = split_pair(o.camera, "--camera");
+    run.rig = load_stereo_rig(o.calib);
+    WebcamParams wp;
+    wp.size = run.rig.image_size;
+    run.source = open_webcam_pair(dev[0], dev[1], wp);
+    if (!o.serial.empty()) {
+      const auto ports = split_pair(o.serial, "--serial");
+      SerialParams serial;
+      serial.baud = o.baud;
+      serial.validate();
+      run.link =
+          std::make_unique<RobotLink>(std::vector<PortSpec>{serial_port_spec(ports[0], serial),
+                                                            serial_port_spec(ports[1], serial)},
+                                      link_params);
+    }
+    run.clock = std::make_unique<SteadyDriveClock>();
+  } else {
+    run.mode = "replay";
+    require(!o.calib.empty(), "--replay needs --calib RIG.yaml (the rig that recorded the images)");
+    require(o.serial.empty(), "--replay runs without a robot: drop --serial");
+    require(o.replay_fps > 0.0, "--replay-fps must be > 0 Hz");
+    const auto files = split_pair(o.replay, "--replay");
+    run.rig = load_stereo_rig(o.calib);
+    run.source = open_recorded_pair(files[0], files[1], o.replay_fps);
+    run.clock = std::make_unique<ReplayDriveClock>();
+    params.loop.connect_timeout_ns = 0;
+  }
+  return 0;
+}
+
+}  // namespace svnav::drive_app
