@@ -455,7 +455,8 @@ struct ReconstructionResult {
 ///
 /// Throws Error for invalid params, a path that is not a run directory (missing, unreadable
 /// manifest), build_cloud on a run without stereo calibration (manifest rig), kTruth on a
-/// frame without a sim.truth event, and kStatus/kFrames problems the components report.
+/// frame without a sim.truth event, and what the components throw (a non-finite pose, a grid
+/// growing beyond OccupancyGridParams::max_extent_m).
 ReconstructionResult reconstruct_run(const std::filesystem::path& run_dir,
                                      const RunReconstructionParams& params,
                                      const ReconstructionProgress& progress = {},
