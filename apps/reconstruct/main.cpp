@@ -65,7 +65,6 @@ void draw_progress(svnav::ReconstructionStage stage, int64_t done, int64_t total
   std::printf("\r3D [%s%s] %lld/%lld frames", std::string(filled, '#').c_str(),
               std::string(width - filled, '.').c_str(), static_cast<long long>(done),
               static_cast<long long>(total));
-  if (done == total) std::printf("\n");
   std::fflush(stdout);
 }
 
@@ -76,10 +75,10 @@ int reconstruct(const Options& opt) {
   params.validate();
   svnav::require(!fs::exists(opt.out_dir) || fs::is_directory(opt.out_dir),
                  opt.out_dir + ": exists and is not a directory");
-  svnav::ReconstructionProgress progress;
-  if (!opt.no_progress && ::isatty(STDOUT_FILENO)) progress = draw_progress;
-  const svnav::ReconstructionResult r =
-      svnav::reconstruct_run(opt.run_dir, params, progress, &g_interrupted);
+  const bool bar = !opt.no_progress && ::isatty(STDOUT_FILENO);
+  const svnav::ReconstructionResult r = svnav::reconstruct_run(
+      opt.run_dir, params, bar ? draw_progress : svnav::ReconstructionProgress{}, &g_interrupted);
+  if (bar && params.build_cloud && r.frames_read > 0) std::printf("\n");
   for (const std::string& w : r.warnings) {
     std::cerr << "svnav-reconstruct: warning: " << w << '\n';
   }
