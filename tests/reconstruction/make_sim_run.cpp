@@ -1,4 +1,5 @@
-// make_sim_run RUN_DIR [DURATION_S=6] [FRAME_HZ=10] [PATH=spin|wander] [WORLD=office]: writes a
+// make_sim_run RUN_DIR [DURATION_S=6] [FRAME_HZ=10] [PATH=spin|wander] [WORLD=office]
+// [REALISM=real]: writes a
 // simulated run directory (sim_run.hpp) for the command-line tests and for measuring
 // svnav-reconstruct by hand. STATUS records (sonar) at 20 Hz.
 #include <cmath>
@@ -10,9 +11,9 @@
 #include "sim_run.hpp"
 
 int main(int argc, char** argv) {
-  if (argc < 2 || argc > 6) {
+  if (argc < 2 || argc > 7) {
     std::cerr << "usage: make_sim_run RUN_DIR [DURATION_S=6] [FRAME_HZ=10] [spin|wander] "
-                 "[WORLD=office]\n";
+                 "[WORLD=office] [real|ideal]\n";
     return 2;
   }
   svnav::test::SimRunOptions options;
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
         path == "wander" ? svnav::test::SimPath::kWander : svnav::test::SimPath::kForwardThenSpin;
   }
   if (argc > 5) options.world = argv[5];
+  if (argc > 6) options.realism = argv[6];
   try {
     const auto info = svnav::test::write_sim_run(argv[1], options);
     const auto& a = info.odometry.back();

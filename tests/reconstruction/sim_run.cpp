@@ -53,6 +53,7 @@ SimRunInfo write_sim_run(const std::string& run_dir, const SimRunOptions& option
           "SimRunOptions: duration and rates must be positive");
   sim::SimParams sim_params;
   sim_params.seed = options.seed;
+  sim_params.realism = sim::parse_realism(options.realism);
   sim::Simulator sim(sim::resolve_world(options.world), sim_params);
   sim::SimStereoSource camera(sim, {options.frame_rate_hz, true, false, -1});
   // As svnav-drive --sim: the calibration svnav computed for this robot's camera (cached).

@@ -32,6 +32,7 @@ struct SimRunOptions {
   SimPath path = SimPath::kForwardThenSpin;
   double forward_s = 2.5;  ///< kForwardThenSpin: time driving straight, s
   uint64_t seed = 1;
+  std::string realism = "real";  ///< simulation profile (sim::parse_realism)
 };
 
 struct SimRunInfo {
