@@ -37,6 +37,9 @@ struct Options {
   // simulation
   uint64_t seed = 1;
   double sim_frame_rate_hz = 10.0;
+  std::string realism = "real";  ///< --realism: sim::parse_realism
+  std::string latency;           ///< --latency: "" (profile default), none, measured or ms
+  std::string calib_cache;       ///< --calib-cache ("" = sim::default_cache_dir())
   // robot
   int baud = 115200;
   DriveSessionParams session;
@@ -53,13 +56,21 @@ struct Run {
   std::unique_ptr<DriveClock> clock;
   StereoRig rig;
   std::string backend_description;
+  sim::SimCalibration calibration;  ///< simulated modes: the rig driven with and its error
 };
 
-/// Checks that `o` chooses exactly one mode, sets up its source, clock and link, and the mode's
+/// The calibration's JSON (manifest "sim" section and summary.json).
+std::string calibration_json(const sim::SimCalibration& c);
+
+/// Checks that `o` chooses exactly one mode, sets up its source, clock and link (simulated
+/// modes: the realism profile, the decision latency and the simulated calibration), and the mode's
 /// parts of `params` (initial pose, frame period, manifest "sim" section, log blocking, connect
 /// timeout). Returns 0, or app::kNotImplemented for a mode this build cannot run. Throws
 /// svnav::Error for bad option combinations.
 int open_mode(Options& o, Run& run, DriveRunParams& params);
+
+/// Prints the one-line status of `s` to stderr (simulated runs add distance, collisions, falls).
+void print_status(const Run& run, const DriveStatus& s);
 
 /// "FORWARD=12 TURN_LEFT=3": the decisions per action that occurred.
 std::string decision_counts_line(const DriveStats& s);

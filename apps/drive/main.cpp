@@ -41,27 +41,6 @@ void install_signal_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-void print_status(const Run& run, const DriveStatus& s) {
-  const FrameResult& r = *s.frame;
-  char line[512];
-  if (run.sim) {
-    std::snprintf(line, sizeof line,
-                  "svnav-drive: t=%.1fs frames=%lld fps=%.1f (%.1fx real time) latency=%.1fms "
-                  "decision=%s/%s link=%s dist=%.2fm collisions=%d falls=%d",
-                  s.t_s, static_cast<long long>(s.frames), s.fps, s.clock_rate, r.timings.total_ms,
-                  to_string(r.decision.action), to_string(r.decision.reason), s.link.c_str(),
-                  run.sim->distance_travelled_m(), run.sim->collisions(), run.sim->falls());
-  } else {
-    std::snprintf(line, sizeof line,
-                  "svnav-drive: t=%.1fs frames=%lld fps=%.1f latency=%.1fms decision=%s/%s "
-                  "link=%s odom_dist=%.2fm",
-                  s.t_s, static_cast<long long>(s.frames), s.fps, r.timings.total_ms,
-                  to_string(r.decision.action), to_string(r.decision.reason), s.link.c_str(),
-                  s.odometry_distance_m);
-  }
-  std::cerr << line << std::endl;
-}
-
 int drive(Options& o) {
   require(o.duration_s > 0.0, "--duration must be > 0 s, got " + std::to_string(o.duration_s));
   require(o.status_period_s >= 0.0, "--status-period must be >= 0 s");
@@ -103,7 +82,7 @@ int drive(Options& o) {
     }
     if (annotator) annotator->add(session.perception(), r);
   };
-  callbacks.on_status = [&](const DriveStatus& s) { print_status(run, s); };
+  callbacks.on_status = [&](const DriveStatus& s) { drive_app::print_status(run, s); };
   callbacks.on_start = [&] {
     install_signal_handlers();
     if (o.quiet) return;
@@ -125,6 +104,11 @@ int drive(Options& o) {
     const Pose2D& tp = run.sim->true_pose();
     extra.update({{"world", run.sim->world().name},
                   {"seed", o.seed},
+                  {"realism", sim::to_string(run.sim->params().realism)},
+                  {"decision_latency", to_string(params.loop.latency)},
+                  {"decision_latency_last_ms", r.decision_latency_last_ms},
+                  {"calibration", json::parse(drive_app::calibration_json(run.calibration))},
+                  {"person_contacts", run.sim->person_contacts()},
                   {"distance_travelled_m", run.sim->distance_travelled_m()},
                   {"collisions", run.sim->collisions()},
                   {"falls", run.sim->falls()},
@@ -238,6 +222,19 @@ int main(int argc, char** argv) {
   cli.add_option("--seed", o.seed, "Simulation seed (noise, slip, camera)")->capture_default_str();
   cli.add_option("--frame-rate", o.sim_frame_rate_hz, "Simulated camera frame rate, Hz")
       ->capture_default_str();
+  cli.add_option("--realism", o.realism,
+                 "Simulation profile: real (camera, calibration from rendered chessboards, "
+                 "odometry, latency and sonar imperfections; docs/simulation.md) or ideal "
+                 "(exact truth)")
+      ->check(CLI::IsMember({"real", "ideal"}))
+      ->capture_default_str();
+  cli.add_option("--latency", o.latency,
+                 "Simulated decision latency: none, measured (the frame's processing time, at "
+                 "least one frame period) or a fixed latency in ms; default: one frame period "
+                 "under --realism real, none under ideal");
+  cli.add_option("--calib-cache", o.calib_cache,
+                 "Cache directory of the simulated calibrations (default $SVNAV_CACHE_DIR, "
+                 "$XDG_CACHE_HOME/svnav or ~/.cache/svnav)");
   cli.add_option("--forward-pwm", o.session.command.forward_pwm,
                  "Forward cruise PWM, 0..255 (255 = 0.20 m/s on the paper's rover)")
       ->capture_default_str();

@@ -2,6 +2,8 @@
 // --replay (composition only; the run itself is svnav::run_drive).
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
+#include <iostream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,8 +30,29 @@ std::vector<std::string> split_pair(const std::string& s, const std::string& opt
   return {s.substr(0, comma), s.substr(comma + 1)};
 }
 
-// The manifest's "sim" section: the world (for the scorer), seed and camera.
-std::string sim_section(const Run& run, const Options& o) {
+/// --latency: "" = the profile's default (one frame period under real, none under ideal),
+/// "none", "measured" or a fixed latency in ms.
+void set_latency(const std::string& spec, sim::Realism realism, DriveLoopParams& loop) {
+  if (spec.empty()) {
+    if (realism == sim::Realism::kIdeal) loop.latency = DecisionLatency::kNone;
+  } else if (spec == "none" || spec == "measured") {
+    loop.latency = parse_decision_latency(spec);
+  } else {
+    std::size_t used = 0;
+    double ms = -1.0;
+    try {
+      ms = std::stod(spec, &used);
+    } catch (const std::exception&) {
+    }
+    require(used == spec.size() && ms >= 0.0 && ms <= 10000.0,
+            "--latency expects none, measured or a latency in ms (0..10000), got '" + spec + "'");
+    loop.latency = DecisionLatency::kFixed;
+    loop.fixed_latency_ns = static_cast<int64_t>(ms * 1e6 + 0.5);
+  }
+}
+
+// The manifest's "sim" section: the world (for the scorer), seed, profile, calibration, camera.
+std::string sim_section(const Run& run, const Options& o, const DriveLoopParams& loop) {
   const sim::SimCameraParams& c = run.sim->params().camera;
   const json camera = {
       {"width_px", c.width_px},
@@ -52,12 +75,29 @@ std::string sim_section(const Run& run, const Options& o) {
               {"world_name", run.sim->world().name},
               {"world_yaml", sim::world_to_yaml(run.sim->world())},
               {"seed", o.seed},
+              {"realism", sim::to_string(run.sim->params().realism)},
+              {"decision_latency", to_string(loop.latency)},
+              {"calibration", json::parse(calibration_json(run.calibration))},
               {"camera", camera},
               {"physics_step_ns", run.sim->params().physics_step_ns}}
       .dump();
 }
 
 }  // namespace
+
+std::string calibration_json(const sim::SimCalibration& c) {
+  return json{{"calibrated", c.calibrated},
+              {"from_cache", c.from_cache},
+              {"cache_file", c.file.string()},
+              {"rms_px", c.rms_px},
+              {"pairs_used", c.pairs_used},
+              {"focal_rel_error", c.error.focal_rel},
+              {"baseline_rel_error", c.error.baseline_rel},
+              {"epipolar_rms_px", c.error.epipolar_rms_px},
+              {"depth_rms_rel_error_0_3m", c.error.depth_rms_rel_0_3m},
+              {"depth_rms_rel_error_1m", c.error.depth_rms_rel_1m}}
+      .dump();
+}
 
 int open_mode(Options& o, Run& run, DriveRunParams& params) {
   const int modes =
@@ -70,11 +110,14 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
   RobotLinkParams link_params;
   link_params.send_drive = !o.dry_run;
   if (o.sim || o.firmware_sim) {
-    require(o.calib.empty(), "--calib is not used in simulated modes (the true rig is used)");
+    require(o.calib.empty(),
+            "--calib is not used in simulated modes (the simulated calibration is used)");
     require(o.serial.empty(), "--serial is not used in simulated modes");
     run.mode = o.sim ? "sim" : "firmware-sim";
     sim::SimParams sp;
     sp.seed = o.seed;
+    sp.realism = sim::parse_realism(o.realism);
+    set_latency(o.latency, sp.realism, params.loop);
     run.sim = std::make_unique<sim::Simulator>(sim::resolve_world(o.world), sp);
     if (o.sim) {
       run.robot = std::make_unique<sim::SimulatedBoards>(*run.sim);
@@ -89,7 +132,20 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
 #endif
     }
     run.backend_description = run.robot->describe();
-    run.rig = run.sim->rig();
+    // Under `real` the robot drives with what svnav's calibration made of rendered chessboard
+    // pairs of its camera (cached per rig), under `ideal` with the true rig.
+    run.calibration =
+        sim::calibrate_sim_rig(sp, o.calib_cache.empty() ? sim::default_cache_dir()
+                                                         : std::filesystem::path(o.calib_cache));
+    run.rig = run.calibration.rig;
+    if (!o.quiet && run.calibration.calibrated) {
+      const sim::RigCalibrationError& e = run.calibration.error;
+      std::cerr << "svnav-drive: calibration " << (run.calibration.from_cache ? "from " : "in ")
+                << (run.calibration.file.empty() ? "memory" : run.calibration.file.string())
+                << ": against the true rig epipolar " << e.epipolar_rms_px
+                << " px rms, depth error " << 100.0 * e.depth_rms_rel_0_3m << " % at 0.3 m, "
+                << 100.0 * e.depth_rms_rel_1m << " % at 1 m (rms)" << std::endl;
+    }
     params.session.initial_pose = run.sim->true_pose();
     sim::SimStereoSourceParams cam;
     cam.frame_rate_hz = o.sim_frame_rate_hz;
@@ -102,7 +158,7 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
     params.loop.frame_period_ns = static_cast<int64_t>(1e9 / o.sim_frame_rate_hz + 0.5);
     // Simulated time does not wait for the disk: block rather than drop frames.
     params.log_block_when_full = true;
-    params.manifest_sections["sim"] = sim_section(run, o);
+    params.manifest_sections["sim"] = sim_section(run, o, params.loop);
   } else if (!o.camera.empty()) {
     run.mode = "camera";
     require(!o.calib.empty(), "--camera needs --calib RIG.yaml (from svnav-calibrate)");

@@ -85,7 +85,9 @@ struct DriveRunResult {
   LoopEnd end = LoopEnd::Duration;  ///< why the loop returned (StopRequested after an error)
   /// Empty, or what the component that failed during the loop threw (STOP was still sent).
   std::string error;
-  double elapsed_s = 0.0;               ///< clock time from the loop's start to the end, s
+  double elapsed_s = 0.0;  ///< clock time from the loop's start to the end, s
+  /// DriveLoop::last_latency_ns at the end (simulated decision latency of the last frame), ms.
+  double decision_latency_last_ms = 0.0;
   double wall_s = 0.0;                  ///< wall-clock time of the loop, s
   DriveStats stats;                     ///< the session's counters
   Percentiles latency_ms;               ///< decision latency over the frames, ms

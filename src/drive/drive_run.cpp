@@ -131,6 +131,7 @@ DriveRunResult run_drive(const DriveRig& robot, const DriveRunParams& params,
   }
   out.wall_s = std::chrono::duration<double>(WallClock::now() - wall0).count();
   out.elapsed_s = (robot.clock->now_ns() - loop.start_ns()) * 1e-9;
+  out.decision_latency_last_ms = loop.last_latency_ns() * 1e-6;
   if (log) {
     log->close();
     out.log = log->stats();
