@@ -53,7 +53,8 @@ void set_latency(const std::string& spec, sim::Realism realism, DriveLoopParams&
 
 // The manifest's "sim" section: the world (for the scorer), seed, profile, calibration, camera.
 std::string sim_section(const Run& run, const Options& o, const DriveLoopParams& loop) {
-  const sim::SimCameraParams& c = run.sim->params().camera;
+  // The camera the simulator renders with (the profile's effective camera).
+  const sim::SimCameraParams c = sim::effective_camera(run.sim->params());
   const json camera = {
       {"width_px", c.width_px},
       {"height_px", c.height_px},
@@ -69,7 +70,9 @@ std::string sim_section(const Run& run, const Options& o, const DriveLoopParams&
       {"distortion_right", c.distortion_right},
       {"right_rotation_deg",
        {c.right_rotation_deg.x(), c.right_rotation_deg.y(), c.right_rotation_deg.z()}},
-      {"right_offset_m", {c.right_offset_m.x(), c.right_offset_m.y(), c.right_offset_m.z()}}};
+      {"right_offset_m", {c.right_offset_m.x(), c.right_offset_m.y(), c.right_offset_m.z()}},
+      {"jpeg_quality", c.jpeg_quality},
+      {"real_materials", c.real_materials}};
   return json{{"mode", run.mode},
               {"world", o.world},
               {"world_name", run.sim->world().name},
