@@ -16,4 +16,8 @@ Runner add_render(CLI::App& root);     // render: simulator stereo rendering spe
 Runner add_pipeline(CLI::App& root);   // pipeline: rectify+match+segment+decide latency
 Runner add_map(CLI::App& root);        // map: score a reconstruction against sim ground truth
 
+// worlds: write generated world YAMLs (worlds.cpp); closed-loop: simulated drives scored by truth
+Runner add_worlds(CLI::App& root);
+Runner add_closed_loop(CLI::App& root);
+
 }  // namespace svnav::bench

@@ -11,7 +11,8 @@ int main(int argc, char** argv) {
   cli.require_subcommand(1);
   using namespace svnav::bench;
   std::vector<std::pair<CLI::App*, Runner>> commands;
-  for (auto add : {add_stereo, add_reproject, add_render, add_pipeline, add_map}) {
+  for (auto add : {add_stereo, add_reproject, add_render, add_pipeline, add_map, add_worlds,
+                   add_closed_loop}) {
     const std::size_t before = cli.get_subcommands({}).size();
     Runner runner = add(cli);
     commands.emplace_back(cli.get_subcommands({}).at(before), std::move(runner));

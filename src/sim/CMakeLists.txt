@@ -15,6 +15,7 @@ svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
   camera_model.cpp
   lens.cpp
   chessboard.cpp
+  closed_loop.cpp
   ground_truth.cpp
   params.cpp
   realism.cpp

@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include "free_space.hpp"
 #include "geom2d.hpp"
 #include "svnav/error.hpp"
 #include "svnav/sim/ground_truth.hpp"
@@ -469,18 +470,6 @@ void draw(WorldKind kind, Builder& b) {
   }
 }
 
-/// Blocked for the rover's body: outside, over a drop-off, or an obstacle in its height range.
-cv::Mat free_cells(const World& world, const RoverParams& rover, double res, OccupancyGrid& grid) {
-  OccupancyParams op;
-  op.resolution_m = res;
-  op.z_min_m = rover.body_z_min_m;
-  op.z_max_m = rover.body_z_max_m;
-  grid = GroundTruth(world).occupancy(op);
-  cv::Mat free;
-  cv::compare(grid.cells, OccupancyGrid::kFree, free, cv::CMP_EQ);
-  return free;
-}
-
 double turn_radius(const RoverParams& r, double margin) {
   return std::hypot(std::max(r.front_m, r.rear_m), 0.5 * r.width_m) + margin;
 }
@@ -659,7 +648,7 @@ Reachability reachability(const World& world, const RoverParams& rover, double t
   require(resolution_m >= 0.005 && resolution_m <= 0.05,
           "reachability: resolution_m must be in 0.005..0.05, got " + detail::fmt(resolution_m));
   OccupancyGrid grid;
-  const cv::Mat free = free_cells(world, rover, resolution_m, grid);
+  const cv::Mat free = detail::body_free_cells(world, rover, resolution_m, grid);
   const double radius = turn_radius(rover, turn_margin_m);
   cv::Mat turnable;
   cv::compare(clearance_m(free, resolution_m), radius, turnable, cv::CMP_GE);
@@ -690,7 +679,7 @@ GeneratedWorld generate_world(const WorldGeneratorParams& params) {
     }
 
     OccupancyGrid grid;
-    const cv::Mat free = free_cells(w, params.rover, params.grid_resolution_m, grid);
+    const cv::Mat free = detail::body_free_cells(w, params.rover, params.grid_resolution_m, grid);
     const cv::Mat clear = clearance_m(free, params.grid_resolution_m);
     cv::Mat turnable;
     cv::compare(clear, radius, turnable, cv::CMP_GE);

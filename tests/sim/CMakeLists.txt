@@ -4,3 +4,14 @@ svnav_add_test(sim
           test_world_generator.cpp
   LIBS svnav::sim
   LABELS sim)
+# Closed-loop evaluation on generated worlds of the evaluation seed range, and the JSON line of
+# svnav-bench closed-loop (run as a program when the apps are built).
+svnav_add_test(closed_loop_eval
+  SOURCES test_closed_loop_eval.cpp
+  LIBS svnav::sim nlohmann_json::nlohmann_json
+  LABELS sim)
+if(TARGET svnav-bench)
+  add_dependencies(test_closed_loop_eval svnav-bench)
+  target_compile_definitions(test_closed_loop_eval PRIVATE
+                             SVNAV_BENCH_EXE="$<TARGET_FILE:svnav-bench>")
+endif()

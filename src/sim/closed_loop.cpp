@@ -1,0 +1,174 @@
+#include "svnav/sim/closed_loop.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "free_space.hpp"
+#include "svnav/error.hpp"
+#include "svnav/sim/ground_truth.hpp"
+#include "svnav/sim/robot_backend.hpp"
+#include "svnav/sim/stereo_source.hpp"
+#include "util.hpp"
+
+namespace svnav::sim {
+
+namespace {
+
+/// Distance of points to the static obstacles of the rover's height range: a distance transform
+/// of the true occupancy grid (cv::distanceTransform, exact Euclidean for DIST_MASK_PRECISE).
+class ClearanceField {
+ public:
+  ClearanceField(const World& world, const RoverParams& rover, double res) {
+    const cv::Mat free = detail::body_free_cells(world, rover, res, grid_);
+    cv::distanceTransform(free, dist_, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    // Centre-to-centre distance in cells -> metres to the blocked cell's square (about).
+    dist_ = (dist_ - 0.5) * res;
+    cv::max(dist_, 0.0, dist_);
+    // Footprint samples (robot frame): the outline every cell, the inside on a coarser grid (an
+    // obstacle inside the footprint gives 0).
+    const double step = res;
+    const double x0 = -rover.rear_m, x1 = rover.front_m, y1 = 0.5 * rover.width_m;
+    for (double x = x0; x <= x1 + 1e-9; x += step) {
+      local_.emplace_back(x, -y1);
+      local_.emplace_back(x, y1);
+    }
+    for (double y = -y1; y <= y1 + 1e-9; y += step) {
+      local_.emplace_back(x0, y);
+      local_.emplace_back(x1, y);
+    }
+    for (double x = x0; x <= x1; x += 2 * step)
+      for (double y = -y1; y <= y1; y += 2 * step) local_.emplace_back(x, y);
+  }
+
+  double footprint_clearance(const Pose2D& p) const {
+    const double c = std::cos(p.theta_rad), s = std::sin(p.theta_rad);
+    float best = std::numeric_limits<float>::infinity();
+    for (const Eigen::Vector2d& q : local_) {
+      const Eigen::Vector2d w(p.x_m + c * q.x() - s * q.y(), p.y_m + s * q.x() + c * q.y());
+      const cv::Point cell = grid_.cell_of(w);
+      if (cell.x < 0 || cell.y < 0 || cell.x >= dist_.cols || cell.y >= dist_.rows) return 0.0;
+      best = std::min(best, dist_.at<float>(cell));
+    }
+    return best;
+  }
+
+ private:
+  OccupancyGrid grid_;
+  cv::Mat dist_;  // CV_32F metres
+  std::vector<Eigen::Vector2d> local_;
+};
+
+}  // namespace
+
+void ClosedLoopParams::validate() const {
+  sim.validate();
+  session.validate();
+  const std::string w = "ClosedLoopParams.";
+  require(std::isfinite(duration_s) && duration_s > 0.0,
+          w + "duration_s must be > 0, got " + detail::fmt(duration_s));
+  require(std::isfinite(frame_rate_hz) && frame_rate_hz > 0.0 && frame_rate_hz <= 120.0,
+          w + "frame_rate_hz must be in (0, 120], got " + detail::fmt(frame_rate_hz));
+  require(std::isfinite(progress_m) && progress_m > 0.0,
+          w + "progress_m must be > 0, got " + detail::fmt(progress_m));
+  require(clearance_resolution_m >= 0.005 && clearance_resolution_m <= 0.05,
+          w + "clearance_resolution_m must be in 0.005..0.05, got " +
+              detail::fmt(clearance_resolution_m));
+}
+
+bool ClosedLoopResult::meets(const ClosedLoopTargets& t) const {
+  return missed(t).empty();
+}
+
+std::string ClosedLoopResult::missed(const ClosedLoopTargets& t) const {
+  if (collisions > t.max_collisions) return std::to_string(collisions) + " collisions";
+  if (falls > t.max_falls) return std::to_string(falls) + " falls";
+  const double need = t.min_distance_m * simulated_s / t.reference_duration_s;
+  if (distance_m < need) return detail::fmt(distance_m) + " m < " + detail::fmt(need) + " m";
+  if (longest_stall_s > t.max_stall_s)
+    return "stall " + detail::fmt(longest_stall_s) + " s > " + detail::fmt(t.max_stall_s) + " s";
+  return "";
+}
+
+double longest_stall_s(const std::vector<double>& t, const std::vector<Eigen::Vector2d>& p,
+                       double progress_m, double end_s) {
+  require(t.size() == p.size(), "longest_stall_s: times and positions differ in size");
+  require(progress_m > 0.0, "longest_stall_s: progress_m must be > 0");
+  double longest = 0.0;
+  const double r2 = progress_m * progress_m;
+  // O(n * window): each window scan stops at the first sample that got far enough.
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    double until = end_s;
+    for (std::size_t j = i + 1; j < t.size(); ++j) {
+      if ((p[j] - p[i]).squaredNorm() >= r2) {
+        until = t[j];
+        break;
+      }
+    }
+    longest = std::max(longest, until - t[i]);
+    if (until == end_s) break;  // later windows end there too and are shorter
+  }
+  return longest;
+}
+
+ClosedLoopResult run_closed_loop(const World& world, const ClosedLoopParams& params,
+                                 const std::atomic<bool>* stop,
+                                 const ClosedLoopFrameCallback& on_frame) {
+  params.validate();
+  const auto wall0 = std::chrono::steady_clock::now();
+  Simulator sim(world, params.sim);
+  SimulatedBoards robot(sim);
+  RobotLink link(robot.ports());
+  SimStereoSourceParams cam;
+  cam.frame_rate_hz = params.frame_rate_hz;
+  cam.advance_time = false;  // the loop's clock moves the world (as svnav-drive --sim)
+  SimStereoSource source(sim, cam);
+  SimulatedDriveClock clock([&robot] { return robot.time_ns(); },
+                            [&robot](int64_t t) { robot.advance_to(t); });
+  DriveSessionParams sp = params.session;
+  sp.initial_pose = sim.true_pose();
+  DriveSession session(sim.rig(), &link, nullptr, sp);
+  DriveLoopParams lp;
+  lp.duration_ns = static_cast<int64_t>(params.duration_s * 1e9);
+  lp.frame_period_ns = static_cast<int64_t>(1e9 / params.frame_rate_hz + 0.5);
+  DriveLoop loop(session, source, clock, &link, lp);
+
+  const ClearanceField clearance(sim.world(), params.sim.rover, params.clearance_resolution_m);
+  ClosedLoopResult r;
+  r.world = world.name;
+  r.sim_seed = params.sim.seed;
+  r.min_clearance_m = clearance.footprint_clearance(sim.true_pose());
+  std::vector<double> times;
+  std::vector<Eigen::Vector2d> positions;
+  const auto sample = [&] {
+    const Pose2D& p = sim.true_pose();
+    times.push_back(sim.time_ns() * 1e-9);
+    positions.emplace_back(p.x_m, p.y_m);
+  };
+  sample();
+  r.end = loop.run(stop, [&](const FrameResult& f, const StereoFrame&) {
+    sample();
+    r.min_clearance_m = std::min(r.min_clearance_m, clearance.footprint_clearance(sim.true_pose()));
+    if (on_frame) on_frame(sim, f);
+  });
+  // Driven time: the loop's final STOP flush (DriveLoopParams::shutdown_flush_ns) not counted.
+  r.simulated_s = std::min((clock.now_ns() - loop.start_ns()) * 1e-9, params.duration_s);
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  r.stats = session.stats();
+  r.frames = r.stats.frames;
+  r.distance_m = sim.distance_travelled_m();
+  r.collisions = sim.collisions();
+  r.falls = sim.falls();
+  r.wheel_drops = sim.wheel_drops();
+  r.longest_stall_s = longest_stall_s(times, positions, params.progress_m, sim.time_ns() * 1e-9);
+  // The perception does not report confident pixels per image half yet: not measured.
+  r.blind_fraction = std::numeric_limits<double>::quiet_NaN();
+  r.link_errors = svnav::link_errors(link);
+  return r;
+}
+
+}  // namespace svnav::sim
