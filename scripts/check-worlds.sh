@@ -1,43 +1,24 @@
 #!/bin/sh
-# Closed-loop check of every shipped world: svnav-drive --sim WORLD --duration 240 (the paper's
-# four-minute run) must end with 0 collisions, 0 falls and at least 15 m travelled.
+# Closed-loop check of every shipped world (data/worlds, the generated gen_* ones included): one
+# simulated four-minute drive each under the `real` profile (svnav-bench closed-loop --shipped,
+# the same drive as svnav-drive --sim), which must end with 0 collisions, 0 falls, at least
+# MIN_DISTANCE_M per 240 s and no stall (0.5 m of progress) longer than 60 s.
 #
 #   scripts/check-worlds.sh [BUILD_DIR] [DURATION_S] [MIN_DISTANCE_M]
 #
-# Defaults: build, 240, 15. Prints one line per world and a table; exit code 1 when any world
-# misses a target. Extra svnav-drive options can be given in SVNAV_DRIVE_ARGS.
+# Defaults: build, 240, 15. Prints the table (one row per world) and the JSON totals; exit code 1
+# when any world misses a target. Extra svnav-bench closed-loop options (e.g. --jobs 2,
+# --seeds 3, --realism ideal) can be given in SVNAV_BENCH_ARGS.
 set -eu
 
 build=${1:-build}
 duration=${2:-240}
 min_distance=${3:-15}
-exe="$build/apps/drive/svnav-drive"
+exe="$build/apps/bench/svnav-bench"
 if [ ! -x "$exe" ]; then
-  echo "check-worlds: $exe not found; build it: cmake --build $build --target svnav-drive" >&2
+  echo "check-worlds: $exe not found; build it: cmake --build $build --target svnav-bench" >&2
   exit 2
 fi
-worlds=$(ls "$(dirname "$0")/../data/worlds" | sed -n 's/\.yaml$//p')
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
-failed=0
-printf '%-12s %10s %10s %6s %8s %7s %8s %9s %7s\n' world distance_m collisions falls frames estops p50_ms wall_s result
-for w in $worlds; do
-  # shellcheck disable=SC2086
-  if ! "$exe" --sim "$w" --duration "$duration" --quiet --summary "$out/$w.json" \
-      ${SVNAV_DRIVE_ARGS:-} > /dev/null 2> "$out/$w.err"; then
-    echo "check-worlds: svnav-drive failed in $w:" >&2
-    cat "$out/$w.err" >&2
-    failed=1
-    continue
-  fi
-  /usr/bin/python3 - "$out/$w.json" "$w" "$min_distance" <<'PY' || failed=1
-import json, sys
-s = json.load(open(sys.argv[1]))
-ok = s["collisions"] == 0 and s["falls"] == 0 and s["distance_travelled_m"] >= float(sys.argv[3])
-print("%-12s %10.2f %10d %6d %8d %7d %8.2f %9.1f %7s" % (
-    sys.argv[2], s["distance_travelled_m"], s["collisions"], s["falls"], s["frames"],
-    s["estops"], s["latency_ms"]["p50"], s["wall_s"], "ok" if ok else "FAIL"))
-sys.exit(0 if ok else 1)
-PY
-done
-exit $failed
+# shellcheck disable=SC2086
+exec "$exe" closed-loop --worlds 0 --shipped --seeds 1 --sim-seed-base 1 --duration "$duration" \
+  --min-distance "$min_distance" --realism real --check ${SVNAV_BENCH_ARGS:-}

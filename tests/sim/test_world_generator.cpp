@@ -171,3 +171,27 @@ TEST_CASE("world generator: a world with no way through is refused") {
   p.max_attempts = 2;
   CHECK_THROWS_WITH(generate_world(p), Contains("no plain world") && Contains("2 draws"));
 }
+
+TEST_CASE("world generator: the shipped generated worlds are what their command makes") {
+  int shipped = 0;
+  for (const std::string& name : builtin_world_names()) {
+    if (name.rfind("gen_", 0) != 0) continue;
+    INFO(name);
+    ++shipped;
+    const std::string yaml = builtin_world_yaml(name);
+    // "# Made by: svnav-bench worlds --kind KIND --seed N --out DIR" heads the file.
+    const std::string first = yaml.substr(0, yaml.find('\n'));
+    const auto kind_at = first.find("--kind "), seed_at = first.find("--seed ");
+    REQUIRE(first.rfind("# Made by: svnav-bench worlds", 0) == 0);
+    REQUIRE(kind_at != std::string::npos);
+    REQUIRE(seed_at != std::string::npos);
+    WorldGeneratorParams p;
+    p.kind =
+        parse_world_kind(first.substr(kind_at + 7, first.find(' ', kind_at + 7) - kind_at - 7));
+    p.seed = std::stoull(first.substr(seed_at + 7));
+    const GeneratedWorld g = generate_world(p);
+    CHECK(yaml.substr(first.size() + 1) == g.yaml);
+    CHECK(g.world.name == name);
+  }
+  CHECK(shipped >= 5);
+}
