@@ -42,6 +42,10 @@ struct Surface {
   cv::Vec3b color2_rgb{210, 210, 210};        ///< colour at texture value 255 (RGB, 0..255)
   double scale = 1.0;  ///< texture feature size factor: 1 = 2 mm texels; must be in 0.25..8
   double gloss = 0.0;  ///< view-dependent specular highlight strength, 0 (matte) .. 1
+  /// Built-in surface this one derives from ("plaster", "wood", ...; kept through `base:`),
+  /// empty for a surface defined from a texture family alone. Chooses its look under
+  /// SimCameraParams::real_materials.
+  std::string material;
 
   /// Throws Error naming `where` and the field when a value is out of range.
   void validate(const std::string& where) const;
@@ -94,7 +98,10 @@ struct Ledge {
 };
 
 /// A person walking along a path (moving obstacle). Rendered as two swinging legs, a torso and a
-/// head; waits while the rover is within `yield_distance_m` of its next position.
+/// head. A person who yields waits while the rover is within `yield_distance_m` of its next
+/// position; one who does not (`yield: false`) walks on until it touches the rover and waits
+/// only while its next step would overlap the rover (it walks into the rover; see
+/// Simulator::person_contacts for how such contacts are counted).
 struct Person {
   std::string name;                         ///< optional label
   std::vector<Eigen::Vector2d> path_m;      ///< waypoints, >= 1 (one waypoint: standing still)
@@ -104,6 +111,7 @@ struct Person {
   double pause_s = 1.0;                     ///< wait at each waypoint, >= 0
   bool loop = true;                         ///< true: last waypoint -> first; false: walk back
   double yield_distance_m = 0.3;            ///< clearance kept to the rover footprint, >= 0
+  bool yield = true;                        ///< false: does not give way (ignores the rover)
   Surface shirt = surface_preset("shirt");  ///< torso
   Surface trousers = surface_preset("trousers");  ///< legs
 };
