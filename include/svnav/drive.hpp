@@ -39,19 +39,20 @@ namespace svnav {
 /// Matcher parameters svnav-drive uses by default: the full disparity range 0..175 px (depth
 /// down to 0.198 m with f = 550 px, B = 63 mm), so the 20-40 cm band (86.6..173.3 px) is
 /// covered and every farther surface finds its true match instead of a false one inside the
-/// band; the log then holds full-range disparity maps for reconstruction (a range of 80..175 px
-/// would cost 10 % less but makes far surfaces match falsely inside the band: 8.7 false blobs
-/// per frame against 1.2). 1 thread, no speckle filter: at 20-30 cm it cuts the matched
-/// surfaces of near walls into pieces the segmenter then sees as separate blobs on both sides
-/// (docs/drive.md, decision quality). A 7x7 window (the paper: 9x9) copes better with surfaces
-/// seen at a glancing angle, whose disparity changes fast across the window: obstacle recall
-/// 99.75 % against 98.25 % on the decision-quality frames. Other fields as MatcherParams.
+/// band; the log then holds full-range disparity maps for reconstruction. 1 thread, no speckle
+/// filter (under the real camera it cuts near surfaces into fragments: recall 0.45 against
+/// 0.80 with the segmenter's support rule). A 9x9 window and texture_threshold 30: chosen on
+/// real-camera frames (docs/navigation.md, "Perception that copes"; the 7x7 window of the ideal
+/// renderer gives fewer confident pixels under real sensor noise). Other fields as
+/// MatcherParams.
 MatcherParams drive_matcher_params();
 
 /// Segmenter parameters svnav-drive uses by default: the paper's band 0.20-0.40 m, a 9x9
 /// dilation (joins the fragments block matching leaves on a near surface into one blob, so a
-/// wall does not show up in both image halves) and min_area_px 800 (a 2.8 cm square at 0.40 m;
-/// matching noise stays below it). Other fields as SegmenterParams.
+/// wall does not show up in both image halves), min_area_px 800 (a 2.8 cm square at 0.40 m)
+/// and the support rule min_support 0.25 over 9x9 (noise matches on untextured surfaces are
+/// scattered and no longer dilate into blobs; a 1 cm leg at 0.4 m is 14 px wide and dense).
+/// Other fields as SegmenterParams.
 SegmenterParams drive_segmenter_params();
 
 /// Parameters of Perception.
@@ -133,6 +134,9 @@ class Perception {
 struct DriveCommandParams {
   int forward_pwm = 255;  ///< FORWARD cruise PWM (255: 0.20 m/s on the paper's rover)
   int turn_pwm = 170;     ///< PWM of turns in place; the firmware slows down near the target
+  /// FORWARD PWM while vision cannot see a half of the view (Decision::reduced_speed): the
+  /// sonars alone watch the path, so the rover creeps (150: about 0.11 m/s).
+  int reduced_forward_pwm = 150;
   /// true: TURN_90 decisions become the protocol's TURN_90_* (the firmware turns 90 degrees by
   /// its compass); false: TURN_LEFT/RIGHT to the policy's target heading.
   bool firmware_turn90 = false;
@@ -184,18 +188,21 @@ struct DriveStats {
   int64_t frames = 0;  ///< frames processed
   /// Decisions per Action (index static_cast<int>(Action)), one per frame.
   std::array<int64_t, 6> decisions{};
-  int64_t commands_sent = 0;       ///< distinct DRIVE commands set on the link (new command ids)
-  int64_t estop_events = 0;        ///< firmware e-stop EVENTs (sonar or cliff)
-  int64_t cliff_events = 0;        ///< firmware cliff-on EVENTs
-  int64_t watchdog_stops = 0;      ///< firmware watchdog-stop EVENTs
-  int64_t refused_commands = 0;    ///< firmware command-refused EVENTs
-  int64_t status_messages = 0;     ///< STATUS messages received
-  int64_t odometry_messages = 0;   ///< ODOMETRY messages received
-  int64_t board_resets = 0;        ///< HELLOs of the encoder board after its first
-  int64_t odometry_jumps = 0;      ///< tick samples rejected as counter jumps
-  int64_t port_events = 0;         ///< link state changes
-  int64_t link_down_events = 0;    ///< ports that went down or were closed after being up
-  int64_t log_frames_dropped = 0;  ///< frames the run log could not take (queue full)
+  int64_t commands_sent = 0;         ///< distinct DRIVE commands set on the link (new command ids)
+  int64_t estop_events = 0;          ///< firmware e-stop EVENTs (sonar or cliff)
+  int64_t cliff_events = 0;          ///< firmware cliff-on EVENTs
+  int64_t watchdog_stops = 0;        ///< firmware watchdog-stop EVENTs
+  int64_t refused_commands = 0;      ///< firmware command-refused EVENTs
+  int64_t status_messages = 0;       ///< STATUS messages received
+  int64_t odometry_messages = 0;     ///< ODOMETRY messages received
+  int64_t board_resets = 0;          ///< HELLOs of the encoder board after its first
+  int64_t odometry_jumps = 0;        ///< tick samples rejected as counter jumps
+  int64_t port_events = 0;           ///< link state changes
+  int64_t link_down_events = 0;      ///< ports that went down or were closed after being up
+  int64_t log_frames_dropped = 0;    ///< frames the run log could not take (queue full)
+  int64_t unknown_view_frames = 0;   ///< frames with an image half below min_confident_fraction
+  int64_t reduced_speed_frames = 0;  ///< FORWARD decisions at reduced speed (VisionUnknown)
+  int64_t escapes = 0;               ///< escape turns started after a stall
   /// Decision latency (Perception total) of every frame, ms, in order.
   std::vector<double> latency_ms;
 };
@@ -215,6 +222,7 @@ struct FrameResult {
   DriveCommand command;    ///< the command now set on the link
   SensorSnapshot sensors;  ///< the snapshot the decision used
   StageTimings timings;    ///< decision latency by stage
+  ViewCoverage view;       ///< confident share of each image half (also in decision.view)
   Pose2D T_world_robot;    ///< odometry pose at the frame
 };
 
