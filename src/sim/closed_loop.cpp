@@ -68,6 +68,7 @@ class ClearanceField {
 void ClosedLoopParams::validate() const {
   sim.validate();
   session.validate();
+  loop.validate();
   const std::string w = "ClosedLoopParams.";
   require(std::isfinite(duration_s) && duration_s > 0.0,
           w + "duration_s must be > 0, got " + detail::fmt(duration_s));
@@ -131,14 +132,19 @@ ClosedLoopResult run_closed_loop(const World& world, const ClosedLoopParams& par
                             [&robot](int64_t t) { robot.advance_to(t); });
   DriveSessionParams sp = params.session;
   sp.initial_pose = sim.true_pose();
-  DriveSession session(sim.rig(), &link, nullptr, sp);
-  DriveLoopParams lp;
+  ClosedLoopResult r;
+  // As svnav-drive --sim: under `real` the calibration svnav computed from rendered chessboards.
+  r.calibration = calibrate_sim_rig(params.sim, params.calibration_cache_dir);
+  DriveSession session(r.calibration.rig, &link, nullptr, sp);
+  DriveLoopParams lp = params.loop;
+  if (params.sim.realism == Realism::kIdeal && params.ideal_without_latency) {
+    lp.latency = DecisionLatency::kNone;
+  }
   lp.duration_ns = static_cast<int64_t>(params.duration_s * 1e9);
   lp.frame_period_ns = static_cast<int64_t>(1e9 / params.frame_rate_hz + 0.5);
   DriveLoop loop(session, source, clock, &link, lp);
 
   const ClearanceField clearance(sim.world(), params.sim.rover, params.clearance_resolution_m);
-  ClosedLoopResult r;
   r.world = world.name;
   r.sim_seed = params.sim.seed;
   r.min_clearance_m = clearance.footprint_clearance(sim.true_pose());
@@ -150,8 +156,11 @@ ClosedLoopResult run_closed_loop(const World& world, const ClosedLoopParams& par
     positions.emplace_back(p.x_m, p.y_m);
   };
   sample();
+  int64_t halves = 0, blind_halves = 0;
   r.end = loop.run(stop, [&](const FrameResult& f, const StereoFrame&) {
     sample();
+    halves += 2;
+    blind_halves += int(f.decision.left_unknown) + int(f.decision.right_unknown);
     r.min_clearance_m = std::min(r.min_clearance_m, clearance.footprint_clearance(sim.true_pose()));
     if (on_frame) on_frame(sim, f);
   });
@@ -165,8 +174,8 @@ ClosedLoopResult run_closed_loop(const World& world, const ClosedLoopParams& par
   r.falls = sim.falls();
   r.wheel_drops = sim.wheel_drops();
   r.longest_stall_s = longest_stall_s(times, positions, params.progress_m, sim.time_ns() * 1e-9);
-  // The perception does not report confident pixels per image half yet: not measured.
-  r.blind_fraction = std::numeric_limits<double>::quiet_NaN();
+  r.person_contacts = sim.person_contacts();
+  r.blind_fraction = halves > 0 ? static_cast<double>(blind_halves) / halves : 0.0;
   r.link_errors = svnav::link_errors(link);
   return r;
 }

@@ -576,7 +576,7 @@ bool is_preset(const Surface& s) {
   if (std::find(names.begin(), names.end(), s.name) == names.end()) return false;
   const Surface p = surface_preset(s.name);
   return p.texture == s.texture && p.color_rgb == s.color_rgb && p.color2_rgb == s.color2_rgb &&
-         p.scale == s.scale && p.gloss == s.gloss;
+         p.scale == s.scale && p.gloss == s.gloss && p.material == s.material;
 }
 std::string surface(const Surface& s) {
   if (is_preset(s)) return s.name;
@@ -724,6 +724,7 @@ GeneratedWorld generate_world(const WorldGeneratorParams& params) {
         if (clear_walk) {
           q.speed_mps = mm(rng.uniform(0.4, 0.8));
           q.loop = false;
+          q.yield = rng.chance(0.5);  // half of them walk on into the rover
           w.people.push_back(q);
         }
       }
@@ -796,7 +797,8 @@ std::string world_to_yaml_named(const World& w, const std::string& header) {
       << ", speed_mps: " << num(q.speed_mps) << ", radius_m: " << num(q.radius_m)
       << ", height_m: " << num(q.height_m) << ", pause_s: " << num(q.pause_s)
       << ", loop: " << (q.loop ? "true" : "false")
-      << ", yield_distance_m: " << num(q.yield_distance_m) << ", shirt: " << surface(q.shirt)
+      << ", yield_distance_m: " << num(q.yield_distance_m)
+      << ", yield: " << (q.yield ? "true" : "false") << ", shirt: " << surface(q.shirt)
       << ", trousers: " << surface(q.trousers) << "}\n";
   o << "lighting: " << num(w.lighting) << "\n";
   o << "ambient: " << num(w.ambient) << "\n";

@@ -10,11 +10,13 @@
 
 #include <atomic>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "svnav/drive.hpp"
+#include "svnav/sim/calibrated_rig.hpp"
 #include "svnav/sim/simulator.hpp"
 #include "svnav/sim/world.hpp"
 
@@ -54,6 +56,15 @@ struct ClosedLoopParams {
   double progress_m = 0.5;      ///< a stall is a window in which the rover gets no farther than
                                 ///< this from where the window began, m, > 0
   double clearance_resolution_m = 0.01;  ///< grid of the clearance measurement, 0.005..0.05
+  /// Decision latency and link timing (duration_ns and frame_period_ns are set from the fields
+  /// above). Default: one frame period, as svnav-drive --sim.
+  DriveLoopParams loop;
+  /// Under Realism::kIdeal drive without decision latency (svnav-drive --realism ideal does).
+  bool ideal_without_latency = true;
+  /// Cache of the simulated calibrations (calibrate_sim_rig): under kReal the drive uses what
+  /// svnav's calibration made of rendered chessboards of this robot's cameras; empty = no cache
+  /// (calibrates every run). Default: default_cache_dir(), as svnav-drive.
+  std::filesystem::path calibration_cache_dir = default_cache_dir();
 
   /// Throws Error naming the first field that breaks its rule (also of nested params).
   void validate() const;
@@ -71,15 +82,17 @@ struct ClosedLoopResult {
   int collisions = 0;               ///< Simulator::collisions()
   int falls = 0;                    ///< Simulator::falls()
   int wheel_drops = 0;              ///< Simulator::wheel_drops() (near misses at an edge)
+  int person_contacts = 0;          ///< times a person who does not give way walked into the rover
   /// Smallest distance between the rover's footprint and a static obstacle (walls, boxes,
   /// cylinders in the body's height range, drop-off edges) over the frames, m; people excluded.
   double min_clearance_m = 0.0;
   double longest_stall_s = 0.0;  ///< longest window without progress_m of progress, s
   /// Share of image halves (two per frame) the drive treated as unknown (too few confident
-  /// pixels), 0..1; NaN when the perception does not report it.
+  /// pixels: Decision::left_unknown / right_unknown), 0..1.
   double blind_fraction = 0.0;
-  DriveStats stats;          ///< the session's counters
-  uint64_t link_errors = 0;  ///< link error counters summed over the ports
+  SimCalibration calibration;  ///< the rig the drive used and its error against the truth
+  DriveStats stats;            ///< the session's counters
+  uint64_t link_errors = 0;    ///< link error counters summed over the ports
 
   /// Whether the run meets `targets` (distance scaled to the run length).
   bool meets(const ClosedLoopTargets& targets) const;
