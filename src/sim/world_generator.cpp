@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include "free_space.hpp"
 #include "geom2d.hpp"
 #include "svnav/error.hpp"
 #include "svnav/sim/ground_truth.hpp"
@@ -469,18 +470,6 @@ void draw(WorldKind kind, Builder& b) {
   }
 }
 
-/// Blocked for the rover's body: outside, over a drop-off, or an obstacle in its height range.
-cv::Mat free_cells(const World& world, const RoverParams& rover, double res, OccupancyGrid& grid) {
-  OccupancyParams op;
-  op.resolution_m = res;
-  op.z_min_m = rover.body_z_min_m;
-  op.z_max_m = rover.body_z_max_m;
-  grid = GroundTruth(world).occupancy(op);
-  cv::Mat free;
-  cv::compare(grid.cells, OccupancyGrid::kFree, free, cv::CMP_EQ);
-  return free;
-}
-
 double turn_radius(const RoverParams& r, double margin) {
   return std::hypot(std::max(r.front_m, r.rear_m), 0.5 * r.width_m) + margin;
 }
@@ -587,7 +576,7 @@ bool is_preset(const Surface& s) {
   if (std::find(names.begin(), names.end(), s.name) == names.end()) return false;
   const Surface p = surface_preset(s.name);
   return p.texture == s.texture && p.color_rgb == s.color_rgb && p.color2_rgb == s.color2_rgb &&
-         p.scale == s.scale && p.gloss == s.gloss;
+         p.scale == s.scale && p.gloss == s.gloss && p.material == s.material;
 }
 std::string surface(const Surface& s) {
   if (is_preset(s)) return s.name;
@@ -659,7 +648,7 @@ Reachability reachability(const World& world, const RoverParams& rover, double t
   require(resolution_m >= 0.005 && resolution_m <= 0.05,
           "reachability: resolution_m must be in 0.005..0.05, got " + detail::fmt(resolution_m));
   OccupancyGrid grid;
-  const cv::Mat free = free_cells(world, rover, resolution_m, grid);
+  const cv::Mat free = detail::body_free_cells(world, rover, resolution_m, grid);
   const double radius = turn_radius(rover, turn_margin_m);
   cv::Mat turnable;
   cv::compare(clearance_m(free, resolution_m), radius, turnable, cv::CMP_GE);
@@ -690,7 +679,7 @@ GeneratedWorld generate_world(const WorldGeneratorParams& params) {
     }
 
     OccupancyGrid grid;
-    const cv::Mat free = free_cells(w, params.rover, params.grid_resolution_m, grid);
+    const cv::Mat free = detail::body_free_cells(w, params.rover, params.grid_resolution_m, grid);
     const cv::Mat clear = clearance_m(free, params.grid_resolution_m);
     cv::Mat turnable;
     cv::compare(clear, radius, turnable, cv::CMP_GE);
@@ -735,6 +724,7 @@ GeneratedWorld generate_world(const WorldGeneratorParams& params) {
         if (clear_walk) {
           q.speed_mps = mm(rng.uniform(0.4, 0.8));
           q.loop = false;
+          q.yield = rng.chance(0.5);  // half of them walk on into the rover
           w.people.push_back(q);
         }
       }
@@ -807,7 +797,8 @@ std::string world_to_yaml_named(const World& w, const std::string& header) {
       << ", speed_mps: " << num(q.speed_mps) << ", radius_m: " << num(q.radius_m)
       << ", height_m: " << num(q.height_m) << ", pause_s: " << num(q.pause_s)
       << ", loop: " << (q.loop ? "true" : "false")
-      << ", yield_distance_m: " << num(q.yield_distance_m) << ", shirt: " << surface(q.shirt)
+      << ", yield_distance_m: " << num(q.yield_distance_m)
+      << ", yield: " << (q.yield ? "true" : "false") << ", shirt: " << surface(q.shirt)
       << ", trousers: " << surface(q.trousers) << "}\n";
   o << "lighting: " << num(w.lighting) << "\n";
   o << "ambient: " << num(w.ambient) << "\n";
