@@ -17,6 +17,7 @@ svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
   lens.cpp
   map_score.cpp
   chessboard.cpp
+  closed_loop.cpp
   ground_truth.cpp
   params.cpp
   realism.cpp
@@ -28,6 +29,7 @@ svnav_add_library(svnav_sim STATIC EXPORT_NAME sim SOURCES
   surfaces.cpp
   texture.cpp
   world.cpp
+  world_generator.cpp
   ${_svnav_builtin_worlds})
 target_link_libraries(svnav_sim PUBLIC svnav::svnav)
 # The host-side board model (SimulatedBoards) runs the boards' own portable logic, compiled in
