@@ -7,7 +7,9 @@
 #include <filesystem>
 
 #include "sim_test_util.hpp"
+#include "svnav/drive.hpp"
 #include "svnav/error.hpp"
+#include "svnav/link.hpp"
 
 using namespace svnav;
 using namespace svnav::sim;
@@ -265,4 +267,58 @@ TEST_CASE("calibrated rig: the ideal profile keeps the truth, the real one calib
   p.seed = 2;
   CHECK(calibrate_sim_rig(p, dir, session).key != c.key);
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+/// Distance the rover has travelled at the frame after its first FORWARD decision, driving the
+/// office world for 2 s with `latency` (svnav-drive's composition: boards, link, camera,
+/// session, loop in simulated time).
+double moved_one_frame_after_forward(DecisionLatency latency, int64_t* applied_latency_ns) {
+  SimParams p;
+  p.realism = Realism::kIdeal;  // a plain camera: the first decisions are FORWARD at once
+  Simulator sim(resolve_world("office"), p);
+  SimulatedBoards robot(sim);
+  RobotLink link(robot.ports());
+  SimStereoSourceParams cp;
+  cp.advance_time = false;
+  SimStereoSource camera(sim, cp);
+  SimulatedDriveClock clock([&] { return robot.time_ns(); },
+                            [&](int64_t t) { robot.advance_to(t); });
+  DriveSessionParams sp;
+  sp.initial_pose = sim.true_pose();
+  DriveSession session(sim.rig(), &link, nullptr, sp);
+  DriveLoopParams lp;
+  lp.duration_ns = 2'000'000'000;
+  lp.latency = latency;
+  DriveLoop loop(session, camera, clock, &link, lp);
+  int64_t forward_sequence = -1;
+  double moved = -1.0;
+  loop.run(nullptr, [&](const FrameResult& r, const StereoFrame&) {
+    if (forward_sequence < 0 && r.decision.action == Action::Forward) forward_sequence = r.sequence;
+    if (forward_sequence >= 0 && r.sequence == forward_sequence + 1)
+      moved = sim.distance_travelled_m();
+  });
+  *applied_latency_ns = loop.last_latency_ns();
+  return moved;
+}
+
+}  // namespace
+
+TEST_CASE("drive loop: the decision on a frame reaches the rover a frame period later",
+          "[realism][latency]") {
+  CHECK(parse_decision_latency("measured") == DecisionLatency::kMeasured);
+  CHECK_THROWS_WITH(parse_decision_latency("soon"), Catch::Contains("none, fixed or measured"));
+  CHECK(DriveLoopParams{}.latency == DecisionLatency::kFixed);
+  int64_t none_ns = -1, fixed_ns = -1;
+  const double moved_none = moved_one_frame_after_forward(DecisionLatency::kNone, &none_ns);
+  const double moved_fixed = moved_one_frame_after_forward(DecisionLatency::kFixed, &fixed_ns);
+  INFO("moved " << moved_none << " m without latency, " << moved_fixed << " m with");
+  CHECK(none_ns == 0);
+  CHECK(fixed_ns == 100'000'000);  // one frame period at 10 Hz
+  // Without latency the FORWARD went out at once and the rover rolled for a frame period; with
+  // it the command reaches the boards only as the next frame is taken.
+  CHECK(moved_none > 0.005);
+  CHECK(moved_fixed >= 0.0);
+  CHECK(moved_fixed < 0.001);
 }
