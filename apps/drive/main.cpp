@@ -145,7 +145,9 @@ json sim_camera_json(const sim::SimCameraParams& c) {
           {"distortion_right", c.distortion_right},
           {"right_rotation_deg",
            {c.right_rotation_deg.x(), c.right_rotation_deg.y(), c.right_rotation_deg.z()}},
-          {"right_offset_m", {c.right_offset_m.x(), c.right_offset_m.y(), c.right_offset_m.z()}}};
+          {"right_offset_m", {c.right_offset_m.x(), c.right_offset_m.y(), c.right_offset_m.z()}},
+          {"jpeg_quality", c.jpeg_quality},
+          {"real_materials", c.real_materials}};
 }
 
 std::string decision_counts_line(const DriveStats& s) {
@@ -330,16 +332,17 @@ int drive(Options& o) {
     m.rig = run.rig;
     m.config_json = config_json(o, run.mode).dump();
     if (simulated) {
-      const json sim_section = {{"mode", run.mode},
-                                {"world", o.world},
-                                {"world_name", run.world_name},
-                                {"world_yaml", sim::world_to_yaml(run.sim->world())},
-                                {"seed", o.seed},
-                                {"realism", sim::to_string(run.sim->params().realism)},
-                                {"decision_latency", to_string(loop_params.latency)},
-                                {"calibration", calibration_json(run.calibration)},
-                                {"camera", sim_camera_json(run.sim->params().camera)},
-                                {"physics_step_ns", run.sim->params().physics_step_ns}};
+      const json sim_section = {
+          {"mode", run.mode},
+          {"world", o.world},
+          {"world_name", run.world_name},
+          {"world_yaml", sim::world_to_yaml(run.sim->world())},
+          {"seed", o.seed},
+          {"realism", sim::to_string(run.sim->params().realism)},
+          {"decision_latency", to_string(loop_params.latency)},
+          {"calibration", calibration_json(run.calibration)},
+          {"camera", sim_camera_json(sim::effective_camera(run.sim->params()))},
+          {"physics_step_ns", run.sim->params().physics_step_ns}};
       m.sections_json["sim"] = sim_section.dump();
     }
     RunLogWriterParams lp;
