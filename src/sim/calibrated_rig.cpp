@@ -23,7 +23,7 @@ namespace {
 
 /// Bumped whenever the session (board, detector, solver options) changes, so old cache files
 /// are not reused.
-constexpr int kSessionVersion = 1;
+constexpr int kSessionVersion = 2;
 
 /// 64-bit FNV-1a of a string (the cache key; collisions between rigs are not a concern).
 uint64_t fnv1a(const std::string& s) {
@@ -79,6 +79,9 @@ std::vector<StereoView> render_views(const SimCameraParams& cam, const SimCalibr
   cv::Mat left, right;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     renderer.render(poses[i], detail::stream_seed(s.seed, 100 + i), left, right);
+    // The webcams' own sensors (defocus, gain, vignetting, noise, MJPG) as in the drive images.
+    apply_sensor(cam.sensor_left, cam.jpeg_quality, detail::stream_seed(s.seed, 300 + i), left);
+    apply_sensor(cam.sensor_right, cam.jpeg_quality, detail::stream_seed(s.seed, 500 + i), right);
     StereoView v;
     v.name = "pair " + std::to_string(i + 1);
     detect_stereo_view(detector, left, right, v);
