@@ -70,9 +70,9 @@ TEST_CASE("world generator: same kind and seed give the same world, other seeds 
   CHECK(world_to_yaml(parse_world(a.yaml)) == world_to_yaml(a.world));
 }
 
-TEST_CASE("world generator: many seeds of every kind leave the rover a way through", "[slow]") {
+TEST_CASE("world generator: 20 seeds of every kind leave the rover a way through", "[slow]") {
   for (WorldKind k : all_world_kinds()) {
-    for (uint64_t seed = 1; seed <= 12; ++seed) {
+    for (uint64_t seed = 1; seed <= 20; ++seed) {
       WorldGeneratorParams p;
       p.kind = k;
       p.seed = seed;
