@@ -86,6 +86,7 @@ bool ClosedLoopResult::meets(const ClosedLoopTargets& t) const {
 }
 
 std::string ClosedLoopResult::missed(const ClosedLoopTargets& t) const {
+  require(t.reference_duration_s > 0.0, "ClosedLoopTargets.reference_duration_s must be > 0");
   if (collisions > t.max_collisions) return std::to_string(collisions) + " collisions";
   if (falls > t.max_falls) return std::to_string(falls) + " falls";
   const double need = t.min_distance_m * simulated_s / t.reference_duration_s;
