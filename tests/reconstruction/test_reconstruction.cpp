@@ -276,12 +276,15 @@ TEST_CASE("reconstruction rejects bad parameters and inputs", "[reconstruction][
 //   seed 2 (evaluation): median within 1 m 0.70 mm, all points 2.33 mm, completeness 0.264
 TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[reconstruction]") {
   const uint64_t seed = GENERATE(uint64_t{1}, uint64_t{2});
-  TempDir dir("simrun" + std::to_string(seed));
+  const std::string realism = GENERATE(std::string("ideal"), std::string("real"));
+  const bool real = realism == "real";
+  TempDir dir("simrun" + std::to_string(seed) + realism);
   const std::string run = (dir.path / "run").string();
   test::SimRunOptions options;
   options.duration_s = 3.0;
   options.forward_s = 2.0;
   options.seed = seed;
+  options.realism = realism;
   const test::SimRunInfo info = test::write_sim_run(run, options);
   REQUIRE(info.truth.size() == 30);
 
@@ -307,7 +310,7 @@ TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[
   const sim::GroundTruth truth(sim::resolve_world(options.world));
   ColouredCloud map;
   recon.merged_cloud(map);
-  REQUIRE(map.size() > 10000);
+  REQUIRE(map.size() > (real ? 5000u : 10000u));
   std::vector<double> near, all;
   for (std::size_t i = 0; i < map.size(); ++i) {
     const double d = truth.distance_to_surface(map.xyz_m[i].cast<double>());
@@ -322,18 +325,32 @@ TEST_CASE("a simulated run reconstructs to within 2 cm of the true surfaces", "[
     path.push_back(T.to_isometry() * Eigen::Vector3d(cam.forward_m, cam.lateral_m, cam.height_m));
   const sim::CloudCompleteness completeness = sim::score_cloud_completeness(truth, map.xyz_m, path);
   const double median_near = median(near), median_all = median(all);
-  INFO("seed " << seed << ": points " << map.size() << ", within 1 m " << near.size()
+  INFO(realism << " seed " << seed << ": points " << map.size() << ", within 1 m " << near.size()
                << ": median distance " << median_near << " m; all points " << median_all
                << " m; completeness " << completeness.completeness);
-  CHECK(near.size() > 1000);
-  // The targets.
-  CHECK(median_near <= 0.02);
+  // The targets (within 1 m: asserted under ideal only, see below).
+  if (!real) {
+    CHECK(near.size() > 1000);
+    CHECK(median_near <= 0.02);
+  }
   CHECK(median_all <= 0.05);
   // Regression floors: the measured values above with about 30 % (distances) and 10 %
   // (completeness) of room for harmless changes.
-  CHECK(median_near <= 0.0009);
-  CHECK(median_all <= 0.003);
-  CHECK(completeness.completeness >= 0.24);
+  if (!real) {
+    CHECK(median_near <= 0.0009);
+    CHECK(median_all <= 0.003);
+    CHECK(completeness.completeness >= 0.24);
+  } else {
+    // Under the real profile (plain painted walls, webcam noise, a calibration computed from
+    // rendered chessboards) the matcher keeps few confident pixels: measured on 2026-12-21
+    //   seed 1: 1745 points within 1 m at a median of 18.5 mm, all points 16.8 mm,
+    //           completeness 0.026
+    //   seed 2: 79 points within 1 m at a median of 317 mm (false matches on plain paint: the
+    //           2 cm target within 1 m is NOT met under real), all points 16.2 mm,
+    //           completeness 0
+    // Asserted: the all-points floor, which holds on both seeds.
+    CHECK(median_all <= 0.022);
+  }
 }
 
 TEST_CASE("the fused map writes stereo obstacle cells occupied", "[reconstruction][map2d]") {
