@@ -13,17 +13,10 @@
 namespace svnav::sim {
 
 using detail::fmt;
+using detail::in_range;
+using detail::positive;
 
 namespace {
-
-void in_range(double v, double lo, double hi, const std::string& field) {
-  require(std::isfinite(v) && v >= lo && v <= hi,
-          field + " must be in " + fmt(lo) + ".." + fmt(hi) + ", got " + fmt(v));
-}
-
-void positive(double v, const std::string& field) {
-  require(std::isfinite(v) && v > 0.0, field + " must be > 0, got " + fmt(v));
-}
 
 void mount_in_body(double x, double y, double z, const std::string& field) {
   require(std::isfinite(x) && std::isfinite(y) && std::isfinite(z) && std::abs(x) <= 1.0 &&

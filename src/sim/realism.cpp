@@ -31,9 +31,7 @@ Realism parse_realism(const std::string& name) {
 namespace {
 
 void in_range(double v, double lo, double hi, const char* field) {
-  require(std::isfinite(v) && v >= lo && v <= hi, std::string("RealismParams.") + field +
-                                                      " must be in " + fmt(lo) + ".." + fmt(hi) +
-                                                      ", got " + fmt(v));
+  detail::in_range(v, lo, hi, std::string("RealismParams.") + field);
 }
 
 }  // namespace

@@ -1,11 +1,15 @@
-// Small private helpers of the simulator: number formatting for messages, seed mixing.
+// Small private helpers of the simulator: number formatting for messages, range checks for
+// validate(), seed mixing.
 #pragma once
 
 #include <Eigen/Core>
 
+#include <cmath>
 #include <cstdint>
 #include <sstream>
 #include <string>
+
+#include "svnav/error.hpp"
 
 namespace svnav::sim::detail {
 
@@ -22,6 +26,17 @@ std::string fmt(const Eigen::Matrix<double, N, 1>& v) {
   std::string out = "[";
   for (int i = 0; i < N; ++i) out += (i ? ", " : "") + fmt(v[i]);
   return out + "]";
+}
+
+/// Throws Error "FIELD must be in LO..HI, got V" unless v is finite and within [lo, hi].
+inline void in_range(double v, double lo, double hi, const std::string& field) {
+  require(std::isfinite(v) && v >= lo && v <= hi,
+          field + " must be in " + fmt(lo) + ".." + fmt(hi) + ", got " + fmt(v));
+}
+
+/// Throws Error "FIELD must be > 0, got V" unless v is finite and positive.
+inline void positive(double v, const std::string& field) {
+  require(std::isfinite(v) && v > 0.0, field + " must be > 0, got " + fmt(v));
 }
 
 /// SplitMix64 finaliser: mixes a 64-bit value into a well-distributed one (seeds derived
