@@ -401,7 +401,8 @@ HWY_INLINE int UniquenessThreshold(int cost, int ratio) {
 // Pass 2: texture, uniqueness, left-right check, sub-pixel refinement and output of row y. The
 // lookups that depend on each pixel's best lane are scalar loads (faster than vector gathers);
 // the decisions are vectorised over the pixels of the row in 32-bit lanes.
-void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
+// neighbours_done: the caller has filled j.neighbours (FindBest), row_costs is not read.
+void FinishRow(const MatchJob& j, const MatchGeometry& g, int y, bool neighbours_done = false) {
   const hn::ScalableTag<int32_t> d32;
   const hn::RebindToUnsigned<decltype(d32)> du32;
   const hn::ScalableTag<float> df;
@@ -436,7 +437,7 @@ void FinishRow(const MatchJob& j, const MatchGeometry& g, int y) {
   // Costs at disparity + 1 (low half) and - 1 (high half) next to the best; kMaxCost where that
   // lane is no candidate (scalar loads: faster than vector gathers).
   uint32_t* neighbours = j.neighbours;
-  for (int x = 0; x < w; ++x) {
+  for (int x = 0; x < (neighbours_done ? 0 : w); ++x) {
     const int b = j.left_lane[x];
     const uint16_t* pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
     const uint32_t c_plus = b > 0 ? pc[b - 1] : kMaxCost;
@@ -573,6 +574,119 @@ HWY_INLINE void FinishPixel(const MatchJob& j, int nv, int dp, int x, int cost) 
   j.row_thresh[x] = static_cast<uint16_t>(thresh);
 }
 
+// The per-pixel decision after the sweep, once per row (all targets but AVX-512): each pixel's
+// smallest stored cost, the first lane holding it (the largest disparity among ties) and the
+// number of lanes within the uniqueness threshold, all in vector registers. Done inside the
+// sweep (FinishPixel, one pixel behind) it cost more than the SAD search itself on AVX2 at 176
+// disparities: callgrind counted 639 instructions per interior pixel (58 per 16 disparities),
+// of which the lane-bit gathering (vpmovmskb, pext, shifts, ors, popcnt: about 100) and the
+// scalar pointers and counters it kept live (about 90 stack loads and stores, as the 33 state
+// vectors already fill AVX2's registers) were half. Here the lane of the minimum is the
+// smallest of (lane index where the cost equals the minimum, else 0x7FFF), a signed 16-bit
+// minimum (one instruction on every x86 target); the count is a per-lane sum of the
+// comparison masks, added across lanes once per pixel. The costs are read back from row_costs
+// (dp u16 per pixel, written by the sweep just before: a VGA row at 176 disparities is 225 KB,
+// from L2).
+HWY_INLINE int ReduceMinKey(hn::Vec<hn::RebindToSigned<DU16>> key) {
+#if HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3 || \
+    HWY_TARGET == HWY_AVX3_DL
+  return ReduceMin(DU16(), hn::BitCast(DU16(), key));  // keys <= 0x7FFF: same order unsigned
+#else
+  return hn::GetLane(hn::MinOfLanes(hn::RebindToSigned<DU16>(), key));
+#endif
+}
+
+// Sum of the u16 lanes of v (each at most 65535 / lanes).
+HWY_INLINE int SumLanes(VU16 v) {
+#if HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_SSSE3 || HWY_TARGET == HWY_AVX2
+#if HWY_TARGET == HWY_AVX2
+  const __m128i q =
+      _mm_add_epi16(_mm256_castsi256_si128(v.raw), _mm256_extracti128_si256(v.raw, 1));
+#else
+  const __m128i q = v.raw;
+#endif
+  __m128i s = _mm_madd_epi16(q, _mm_set1_epi16(1));
+  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0x4E));
+  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0xB1));
+  return _mm_cvtsi128_si32(s);
+#else
+  const DU16 du;
+  const hn::Repartition<uint32_t, DU16> du32;
+  const auto lo = hn::And(hn::BitCast(du32, v), hn::Set(du32, 0xFFFFu));
+  const auto hi = hn::ShiftRight<16>(hn::BitCast(du32, v));
+  (void)du;
+  return static_cast<int>(hn::GetLane(hn::SumOfLanes(du32, hn::Add(lo, hi))));
+#endif
+}
+
+// Pixels per strip of the cost ring: the sweep stores each pixel's costs in a ring of kStrip
+// pixels (row_costs, 11 KB at 176 disparities: in L1) and decides a strip as soon as it is
+// complete. With a whole row of costs (225 KB at VGA and 176 disparities) plus the column sums
+// (232 KB) the sweep ran out of this machine's 512 KB L2: AVX2 executed 3.3x fewer
+// instructions than StereoBM (callgrind) but took only 1.6x less time.
+constexpr int kStrip = 32;
+
+// Pixels [x0, x1) of the row, their costs at row_costs + (x % kStrip) * dp (see above); also
+// the costs next to each best for FinishRow (j.neighbours, as there).
+// NV > 0: nv = NV (the loops unroll); 0: any count.
+template <int NV>
+void FindBest(const MatchJob& j, const MatchGeometry& g, int x0, int x1) {
+  const DU16 du;
+  const hn::RebindToSigned<DU16> di;
+  const int n = g.n, dp = g.dp, nv = NV > 0 ? NV : g.nv;
+  const int ratio = j.uniqueness_ratio;
+  const auto none = hn::Set(di, int16_t{0x7FFF});
+  const auto step = hn::Set(di, static_cast<int16_t>(n));
+  for (int x = x0; x < x1; ++x) {
+    const uint16_t* HWY_RESTRICT pc =
+        j.row_costs + static_cast<std::ptrdiff_t>(x & (kStrip - 1)) * dp;
+    auto vmin = Decide::Enter(hn::Load(du, pc));
+    SVNAV_UNROLL
+    for (int v = 1; v < nv; ++v) vmin = Decide::Min(vmin, Decide::Enter(hn::Load(du, pc + v * n)));
+    const int cost = Decide::Reduce(vmin);
+    const int thresh = UniquenessThreshold(cost, ratio);
+    const auto vcost = hn::Set(du, static_cast<uint16_t>(cost));
+    const auto vt = Decide::Set(thresh);
+    auto key = none;
+    auto within = hn::Zero(du);  // per lane: how many of its costs are <= thresh
+    auto lanes = hn::Iota(di, 0);
+    SVNAV_UNROLL
+    for (int v = 0; v < nv; ++v) {
+      const auto m = hn::Load(du, pc + v * n);
+      key = hn::Min(key, hn::IfThenElse(hn::RebindMask(di, hn::Eq(m, vcost)), lanes, none));
+      if (ratio > 0) {
+        within = hn::Sub(within, hn::VecFromMask(du, Decide::LessEqual(Decide::Enter(m), vt)));
+      }
+      lanes = hn::Add(lanes, step);
+    }
+    const int b = ReduceMinKey(key);
+    j.left_lane[x] = static_cast<int16_t>(b);
+    j.row_cost[x] = static_cast<uint16_t>(cost);
+    j.row_count[x] = static_cast<uint16_t>(ratio > 0 ? SumLanes(within) : 0);
+    j.row_thresh[x] = static_cast<uint16_t>(thresh);
+    const uint32_t c_plus = b > 0 ? pc[b - 1] : kMaxCost;
+    const uint32_t c_minus = b < dp - 1 ? pc[b + 1] : kMaxCost;
+    j.neighbours[x] = c_plus | c_minus << 16;
+  }
+}
+
+// Whether MatchShifted<NV> decides per strip (FindBest) rather than in the sweep (FinishPixel).
+// Only beyond 8 vectors, where the sweep's 3 NV state vectors do not fit in the registers
+// anyway: at 64 disparities (CPU time against StereoBM's in the same runs) the strips made AVX2
+// (4 vectors) 2.41x -> 2.25x and SSSE3 (8) 1.15x -> 1.04x, while at 176 disparities AVX2 (11)
+// went 1.57x -> 1.74x and SSSE3 (22) 0.76x -> 0.80x. AVX-512 keeps the decision in the sweep
+// at every count: its 32 registers hold the whole state, and it could not be measured on the
+// machine this was tuned on. (Reduction trees instead of the linear chains in FindBest: no
+// gain on AVX2, and SSSE3 spilled them, 0.80x -> 0.65x.)
+template <int NV>
+constexpr bool RowDecision() {
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  return false;
+#else
+  return NV == 0 || NV > 8;
+#endif
+}
+
 // Fast path: the window sums of a pixel and the right image's best-so-far window (for the
 // left-right check) as 3 * nv vectors. NV > 0: nv = NV and the vectors are a local array that
 // the compiler keeps in registers as far as they go (the loops unroll completely); NV == 0:
@@ -584,6 +698,7 @@ HWY_INLINE void FinishPixel(const MatchJob& j, int nv, int dp, int x, int cost) 
 // best (one broadcast per pixel) instead of the lane (a constant vector per sum vector).
 template <int NV>
 void MatchShifted(const MatchJob& j) {
+  constexpr bool kRowDecision = RowDecision<NV>();
   const DU16 du;
   const MatchGeometry g(j);
   const int n = g.n, dp = g.dp, r = g.r, w = g.w;
@@ -633,7 +748,8 @@ void MatchShifted(const MatchJob& j) {
     auto pixel = [&](int x, auto border) SVNAV_LAMBDA_INLINE {
       constexpr bool kBorder = decltype(border)::value;
       slide_to(x + r, border);
-      uint16_t* pc = row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+      uint16_t* pc =
+          row_costs + static_cast<std::ptrdiff_t>(kRowDecision ? x & (kStrip - 1) : x) * dp;
       // The column leaving the right window is final.
       if (use_lr && x > 0) {
         right_lane[x - 1] = static_cast<uint16_t>(x - 1 - hn::GetLane(right_best[0]));
@@ -661,7 +777,7 @@ void MatchShifted(const MatchJob& j) {
         }
         hn::Store(m, du, pc + v * n);
         m = Decide::Enter(m);
-        vmin = Decide::Min(vmin, m);
+        if (!kRowDecision) vmin = Decide::Min(vmin, m);
         if (use_lr) {
           // Align the right window with column x (lane i <-> right column x + x_offset + i);
           // vector v + 1 is still the previous pixel's. Ties go to the larger left column, i.e.
@@ -674,17 +790,25 @@ void MatchShifted(const MatchJob& j) {
           right_best[v] = hn::IfThenElse(Decide::LessEqual(m, cost_in), vx, best_in);
         }
       }
-      const int cost = Decide::Reduce(vmin);
-      // The index and uniqueness of the previous pixel, from its stored costs: two shorter
-      // dependency chains interleave better than one long one.
-      if (x > 0) finish(x - 1, pending_cost);
-      pending_cost = cost;
+      if (kRowDecision) {
+        if (((x + 1) & (kStrip - 1)) == 0) FindBest<NV>(j, g, x + 1 - kStrip, x + 1);
+      } else {
+        const int cost = Decide::Reduce(vmin);
+        // The index and uniqueness of the previous pixel, from its stored costs: two shorter
+        // dependency chains interleave better than one long one.
+        if (x > 0) finish(x - 1, pending_cost);
+        pending_cost = cost;
+      }
     };
     for (int xp = -r; xp < r; ++xp) slide_to(xp, std::true_type());
     for (int x = 0; x < x_in0; ++x) pixel(x, std::true_type());
     for (int x = x_in0; x < x_in1; ++x) pixel(x, std::false_type());
     for (int x = x_in1; x < w; ++x) pixel(x, std::true_type());
-    finish(w - 1, pending_cost);
+    if (kRowDecision) {
+      if (w & (kStrip - 1)) FindBest<NV>(j, g, w & ~(kStrip - 1), w);
+    } else {
+      finish(w - 1, pending_cost);
+    }
     if (use_lr) {
       // right_lane[c] = the lane of right column c + x_offset's best = c - its left column.
       SVNAV_UNROLL
@@ -693,7 +817,7 @@ void MatchShifted(const MatchJob& j) {
                    right_lane + (w - 1) + v * n);
       }
     }
-    FinishRow(j, g, y);
+    FinishRow(j, g, y, kRowDecision);
   }
 }
 
