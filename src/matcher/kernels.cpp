@@ -479,9 +479,12 @@ void FinishRow(const MatchJob& j, const MatchGeometry& g, int y, bool neighbours
   const auto vmax = hn::Set(d32, kMaxCost);
   const auto vzero = hn::Zero(d32);
   const auto vone = hn::Set(d32, 1);
+  // Iota with a run-time start is lanes stored one by one and loaded as a vector on x86 (a failed
+  // store-to-load forwarding: perf put a fifth of FinishRow's time on its first use).
+  const auto lane_index = hn::Iota(d32, 0);
   int x = 0;
   for (; x + m <= w; x += m) {
-    const auto xs = hn::Iota(d32, x);
+    const auto xs = hn::Add(lane_index, hn::Set(d32, x));
     const auto b = hn::PromoteTo(d32, hn::LoadU(d16, j.left_lane + x));
     const auto c0 = hn::PromoteTo(d32, hn::LoadU(du16, j.row_cost + x));
     const auto pairs = hn::LoadU(du32, neighbours + x);
