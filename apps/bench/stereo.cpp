@@ -21,6 +21,7 @@
 
 #include "app.hpp"
 #include "bench.hpp"
+#include "svnav/drive.hpp"
 #include "svnav/error.hpp"
 #include "svnav/matcher.hpp"
 #include "svnav/stereo_rig.hpp"
@@ -331,20 +332,25 @@ cv::Mat with_bm_border(const cv::Mat& disparity_px16, const MatcherParams& p) {
 
 /// --all-simd: svnav on every SIMD target compiled in and supported here (the portable fallback
 /// excepted) and cv::StereoBM, all in the same interleaved rounds, at 64 disparities with a 9x9
-/// window and at 176 with 7x7 (svnav-drive's); prints a Markdown table.
+/// window, at 176 with 7x7 (the other matcher options as given) and at svnav-drive's own setting
+/// (drive_matcher_params(): 176 disparities, 9x9, texture threshold 30); prints a Markdown table.
 int run_all_simd(const StereoArgs& a, const Pair& pair) {
   std::vector<std::string> targets;
   for (const std::string& t : available_simd_targets()) {
     if (t != "SCALAR" && t != "EMU128") targets.push_back(t);
   }
   std::cout << "| disparities | window | simd | svnav_ms | opencv_bm_ms | speed_ratio | "
-               "svnav_cpu_ms | opencv_bm_cpu_ms | cpu_speed_ratio |\n"
-               "|---|---|---|---|---|---|---|---|---|\n";
-  const int settings[2][2] = {{64, 9}, {176, 7}};
+               "svnav_cpu_ms | opencv_bm_cpu_ms | cpu_speed_ratio | texture_threshold |\n"
+               "|---|---|---|---|---|---|---|---|---|---|\n";
+  const MatcherParams drive = drive_matcher_params();
+  // disparities, window, texture threshold (-1: as given)
+  const int settings[3][3] = {
+      {64, 9, -1}, {176, 7, -1}, {drive.num_disparities, drive.window, drive.texture_threshold}};
   for (const auto& setting : settings) {
     MatchOptions m = a.match;
     m.params.num_disparities = setting[0];
     m.params.window = setting[1];
+    if (setting[2] >= 0) m.params.texture_threshold = setting[2];
     std::vector<std::unique_ptr<BlockMatcher>> matchers;
     std::vector<cv::Mat> maps(targets.size() + 1);
     std::vector<std::function<void()>> fns;
@@ -360,10 +366,11 @@ int run_all_simd(const StereoArgs& a, const Pair& pair) {
     const Elapsed& cv_ms = ms.back();
     char line[256];
     for (std::size_t i = 0; i < targets.size(); ++i) {
-      std::snprintf(line, sizeof line, "| %d | %d | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |",
-                    setting[0], setting[1], targets[i].c_str(), ms[i].wall_ms, cv_ms.wall_ms,
+      std::snprintf(line, sizeof line,
+                    "| %d | %d | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %d |", setting[0],
+                    setting[1], targets[i].c_str(), ms[i].wall_ms, cv_ms.wall_ms,
                     cv_ms.wall_ms / ms[i].wall_ms, ms[i].cpu_ms, cv_ms.cpu_ms,
-                    cv_ms.cpu_ms / ms[i].cpu_ms);
+                    cv_ms.cpu_ms / ms[i].cpu_ms, m.params.texture_threshold);
       std::cout << line << "\n";
     }
   }
@@ -537,7 +544,8 @@ Runner add_stereo(CLI::App& root) {
   sub->add_flag("--all-simd", args->all_simd,
                 "Instead of the JSON line, print a Markdown table: svnav on every SIMD target this "
                 "CPU supports and StereoBM, timed in the same rounds, at 64 disparities with a 9x9 "
-                "window and at 176 with 7x7 (svnav-drive's); the other matcher options apply");
+                "window and at 176 with 7x7 (the other matcher options apply), and at "
+                "svnav-drive's setting (176 disparities, 9x9, texture threshold 30)");
   return [args] { return run_stereo(*args); };
 }
 
