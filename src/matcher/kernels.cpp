@@ -587,9 +587,10 @@ HWY_INLINE void FinishPixel(const MatchJob& j, int nv, int dp, int x, int cost) 
 // vectors already fill AVX2's registers) were half. Here the lane of the minimum is the
 // smallest of (lane index where the cost equals the minimum, else 0x7FFF), a signed 16-bit
 // minimum (one instruction on every x86 target); the count is a per-lane sum of the
-// comparison masks, added across lanes once per pixel. The costs are read back from row_costs
-// (dp u16 per pixel, written by the sweep just before: a VGA row at 176 disparities is 225 KB,
-// from L2).
+// comparison masks, added across lanes once per pixel. The costs are read back from the sweep's
+// ring of the last kStrip pixels (row_costs, in L1; see kStrip). With these, AVX2 at 176
+// disparities went from 1.57x to 1.85x StereoBM's speed (CPU time, same runs) and SSSE3 from
+// 0.73x to 0.84x; the sweep is now about 60 % of the time and this pass 35 % (perf).
 HWY_INLINE int ReduceMinKey(hn::Vec<hn::RebindToSigned<DU16>> key) {
 #if HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3 || \
     HWY_TARGET == HWY_AVX3_DL
