@@ -46,6 +46,11 @@ enum class Prefilter {
 struct MatcherParams {
   MatcherBackend backend = MatcherBackend::kSvnav;  ///< implementation
   Prefilter prefilter = Prefilter::kXSobel;         ///< prefilter kind (SGBM always uses x-Sobel)
+  /// Gaussian smoothing of both grey images before the prefilter (every backend), sigma in px;
+  /// 0 (default) disables, else 0.3..5. With the x-Sobel prefilter this is a derivative of a
+  /// Gaussian: it passes the coarse texture of real surfaces and damps the pixel noise of cheap
+  /// webcams, which the bare 3x3 Sobel amplifies (docs/navigation.md, "Perception that copes").
+  double presmooth_sigma_px = 0.0;
   int prefilter_size = 9;    ///< normalized-response window side, px; odd, 5..255
   int prefilter_cap = 31;    ///< clamp of the prefiltered response; 1..63
   int window = 9;            ///< SAD window side, px; odd, 5..21

@@ -52,6 +52,9 @@ void MatcherParams::validate() const {
           p + "prefilter_size must be odd and in 5..255" + got(prefilter_size));
   require(prefilter_cap >= 1 && prefilter_cap <= 63,
           p + "prefilter_cap must be in 1..63" + got(prefilter_cap));
+  require(presmooth_sigma_px == 0.0 || (presmooth_sigma_px >= 0.3 && presmooth_sigma_px <= 5.0),
+          p + "presmooth_sigma_px must be 0 (off) or in 0.3..5, got " +
+              std::to_string(presmooth_sigma_px));
   require(window % 2 == 1 && window >= 5 && window <= 21,
           p + "window must be odd and in 5..21" + got(window));
   require(num_disparities >= 1, p + "num_disparities must be >= 1" + got(num_disparities));
@@ -134,6 +137,7 @@ struct BlockMatcher::Impl {
 
   // Scratch, kept between frames.
   cv::Mat grey[2];    // colour inputs converted to grey
+  cv::Mat smooth[2];  // grey inputs after presmooth_sigma_px
   cv::Mat padded[2];  // prefiltered images with replicated borders
   cv::Mat prefilter_scratch;
   cv::Mat band_scratch;  // per band: MatchJob arrays
@@ -173,8 +177,17 @@ struct BlockMatcher::Impl {
 
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& out) {
     check_inputs(left, right);
-    const cv::Mat& l = to_grey(left, 0);
-    const cv::Mat& r = to_grey(right, 1);
+    const cv::Mat* l_in = &to_grey(left, 0);
+    const cv::Mat* r_in = &to_grey(right, 1);
+    if (params.presmooth_sigma_px > 0.0) {
+      const double s = params.presmooth_sigma_px;
+      cv::GaussianBlur(*l_in, smooth[0], {0, 0}, s, s, cv::BORDER_REPLICATE);
+      cv::GaussianBlur(*r_in, smooth[1], {0, 0}, s, s, cv::BORDER_REPLICATE);
+      l_in = &smooth[0];
+      r_in = &smooth[1];
+    }
+    const cv::Mat& l = *l_in;
+    const cv::Mat& r = *r_in;
     out.create(l.size(), CV_16S);
     switch (params.backend) {
       case MatcherBackend::kSvnav:
