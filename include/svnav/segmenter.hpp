@@ -5,8 +5,9 @@
 // whose 3D point lies on the floor (or above a height limit) -> square dilation of the mask to
 // fill matching holes -> connected components -> blobs with at least `min_area_px` in-band
 // pixels, each with its bounding box, centre, area, median depth, position on the robot and the
-// half of the left image its centre is in. Each frame also measures the share of pixels with a
-// valid disparity in each image half (ViewCoverage). See docs/navigation.md.
+// half of the left image its centre is in. Each frame also measures the share of confident cells
+// (enough pixels with a valid disparity) in each image half, optionally in the least confident of
+// a few vertical strips of the half (ViewCoverage). See docs/navigation.md.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -66,6 +67,11 @@ struct SegmenterParams {
   /// matches on an untextured surface (about 10 % of its pixels) do not make it confident.
   int coverage_cell_px = 8;
   double coverage_min_valid = 0.3;  ///< share of valid pixels of a confident cell, in (0, 1]
+  /// Per-region coverage: each image half is cut into this many vertical strips of cells and
+  /// the half's fraction (ViewCoverage) is that of its least confident strip, so an unseen plain
+  /// surface in one part of a half is not hidden by the textured floor and walls beside it.
+  /// 1 = the whole half. 1..16.
+  int coverage_strips = 1;
   SideRule side_rule = SideRule::ImageHalf;  ///< how blobs are assigned to a side
   /// Column (px) that splits the left image into halves for SideRule::ImageHalf; a blob centre
   /// with x < split is Left. Negative: image_width / 2.
@@ -81,7 +87,9 @@ struct SegmenterParams {
 /// cells is one whose obstacles vision cannot see (untextured paint, darkness): neither free
 /// nor blocked.
 struct ViewCoverage {
-  double left_fraction = 1.0;   ///< confident cells / cells whose centre is left of the split
+  /// Confident cells / cells whose centre is left of the split (with coverage_strips > 1: in
+  /// the least confident strip of the left half).
+  double left_fraction = 1.0;
   double right_fraction = 1.0;  ///< the same for the cells at or right of the split
 };
 
@@ -165,6 +173,7 @@ class Segmenter {
   cv::Mat dilation_kernel_;
   cv::Mat support_;              ///< CV_8U: mean of the band mask over the support window
   std::vector<int> cell_valid_;  ///< valid pixels per coverage cell of the current cell row
+  std::vector<int> cell_strip_;  ///< per coverage cell column: side * coverage_strips + strip
   cv::Mat band_mask_;            ///< CV_8U
   cv::Mat dilated_mask_;         ///< CV_8U
   cv::Mat labels_;               ///< CV_32S

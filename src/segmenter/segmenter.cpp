@@ -76,6 +76,9 @@ void SegmenterParams::validate() const {
   require(
       std::isfinite(coverage_min_valid) && coverage_min_valid > 0.0 && coverage_min_valid <= 1.0,
       "SegmenterParams.coverage_min_valid must be in (0, 1], got " + num(coverage_min_valid));
+  require(
+      coverage_strips >= 1 && coverage_strips <= 16,
+      "SegmenterParams.coverage_strips must be in 1..16, got " + std::to_string(coverage_strips));
   require(std::isfinite(split_column_px),
           "SegmenterParams.split_column_px must be finite (negative = image middle)");
 }
@@ -147,6 +150,22 @@ Segmenter::Segmenter(const StereoRig& rig, const SegmenterParams& params) : para
         }
         row[u] = clamp_px16(lower);
       }
+    }
+  }
+  // Coverage cells: each cell column's half (by its centre) and strip within the half.
+  {
+    const int width = image_size_.width, cell = params_.coverage_cell_px;
+    const int cols = (width + cell - 1) / cell, k = params_.coverage_strips;
+    cell_strip_.resize(static_cast<std::size_t>(cols));
+    for (int c = 0; c < cols; ++c) {
+      const int u0 = c * cell, w = std::min(cell, width - u0);
+      const double centre = u0 + 0.5 * w;
+      const int side = centre < split_column_px_ ? 0 : 1;
+      const double start = side == 0 ? 0.0 : split_column_px_;
+      const double span = side == 0 ? split_column_px_ : width - split_column_px_;
+      const int strip =
+          span > 0.0 ? std::clamp(static_cast<int>((centre - start) / span * k), 0, k - 1) : 0;
+      cell_strip_[c] = side * k + strip;
     }
   }
   if (params_.dilation_size_px > 1) {
@@ -230,13 +249,15 @@ const std::vector<Blob>& Segmenter::segment(const cv::Mat& disparity_px16) {
 
 void Segmenter::measure_coverage(const cv::Mat& disparity_px16) {
   // One pass: valid pixels are summed per cell of the current cell row, then each cell is
-  // judged and counted for the half its centre lies in (partial cells at the right and bottom
-  // edges are judged on their own pixels).
+  // judged and counted for the strip of the half its centre lies in (partial cells at the right
+  // and bottom edges are judged on their own pixels).
   const int width = image_size_.width, height = image_size_.height;
   const int cell = params_.coverage_cell_px;
   const int cols = (width + cell - 1) / cell;
+  const int k = params_.coverage_strips;
   cell_valid_.assign(static_cast<std::size_t>(cols), 0);
-  int64_t confident[2] = {0, 0}, cells[2] = {0, 0};
+  constexpr int kMaxStrips = 16;  // SegmenterParams::validate
+  int64_t confident[2 * kMaxStrips] = {}, cells[2 * kMaxStrips] = {};
   for (int v0 = 0; v0 < height; v0 += cell) {
     const int v1 = std::min(height, v0 + cell);
     std::fill(cell_valid_.begin(), cell_valid_.end(), 0);
@@ -248,14 +269,26 @@ void Segmenter::measure_coverage(const cv::Mat& disparity_px16) {
       }
     }
     for (int c = 0; c < cols; ++c) {
-      const int u0 = c * cell, w = std::min(cell, width - u0);
-      const int side = u0 + 0.5 * w < split_column_px_ ? 0 : 1;
-      ++cells[side];
-      confident[side] += cell_valid_[c] >= params_.coverage_min_valid * w * (v1 - v0) ? 1 : 0;
+      const int w = std::min(cell, width - c * cell);
+      const int slot = cell_strip_[c];
+      ++cells[slot];
+      confident[slot] += cell_valid_[c] >= params_.coverage_min_valid * w * (v1 - v0) ? 1 : 0;
     }
   }
-  coverage_.left_fraction = cells[0] ? static_cast<double>(confident[0]) / cells[0] : 0.0;
-  coverage_.right_fraction = cells[1] ? static_cast<double>(confident[1]) / cells[1] : 0.0;
+  // A half's fraction is that of its least confident strip (strips without cells are skipped;
+  // a half without any cell has fraction 0).
+  double fraction[2] = {0.0, 0.0};
+  for (int side = 0; side < 2; ++side) {
+    bool any = false;
+    for (int j = side * k; j < side * k + k; ++j) {
+      if (cells[j] == 0) continue;
+      const double f = static_cast<double>(confident[j]) / cells[j];
+      fraction[side] = any ? std::min(fraction[side], f) : f;
+      any = true;
+    }
+  }
+  coverage_.left_fraction = fraction[0];
+  coverage_.right_fraction = fraction[1];
 }
 
 void Segmenter::gather_runs(const cv::Mat& components_of, int n) {

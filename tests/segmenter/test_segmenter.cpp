@@ -391,6 +391,9 @@ TEST_CASE("segmenter rejects bad parameters", "[segmenter][badarg]") {
              "SegmenterParams.coverage_cell_px");
   fails_with([](SegmenterParams& p) { p.coverage_min_valid = 0.0; },
              "SegmenterParams.coverage_min_valid");
+  fails_with([](SegmenterParams& p) { p.coverage_strips = 0; },
+             "SegmenterParams.coverage_strips must be in 1..16, got 0");
+  fails_with([](SegmenterParams& p) { p.coverage_strips = 17; }, "SegmenterParams.coverage_strips");
   CHECK_NOTHROW(SegmenterParams{}.validate());
 }
 
@@ -438,6 +441,29 @@ TEST_CASE("segmenter: coverage is the share of valid-disparity pixels in each im
   shifted.segment(d);
   CHECK(shifted.coverage().left_fraction == Approx(1.0));
   CHECK(shifted.coverage().right_fraction == Approx(32.0 * 240 / (480.0 * 480)));
+}
+
+TEST_CASE("segmenter: with strips, a half's coverage is that of its least confident strip",
+          "[segmenter]") {
+  // Left half: its outer two thirds seen (textured floor and walls), its inner third unseen
+  // (a plain box). Right half: all seen.
+  cv::Mat d = empty_map();
+  paint(d, {0, 0, 208, 480}, 2.0);
+  paint(d, {320, 0, 320, 480}, 2.0);
+  Segmenter whole(level_rig());
+  whole.segment(d);
+  CHECK(whole.coverage().left_fraction == Approx(208.0 / 320.0).epsilon(0.03));
+  CHECK(whole.coverage().right_fraction == Approx(1.0));
+  SegmenterParams p;
+  p.coverage_strips = 3;
+  Segmenter strips(level_rig(), p);
+  strips.segment(d);
+  CHECK(strips.coverage().left_fraction < 0.1);  // the unseen inner strip
+  CHECK(strips.coverage().right_fraction == Approx(1.0));
+  // Half of the inner strip seen: the left half's fraction is that strip's.
+  paint(d, {216, 0, 104, 240}, 2.0);
+  strips.segment(d);
+  CHECK(strips.coverage().left_fraction == Approx(0.5).margin(0.05));
 }
 
 TEST_CASE("segmenter: scattered noise matches do not make a half confident", "[segmenter]") {
