@@ -41,9 +41,10 @@ namespace svnav {
 /// covered and every farther surface finds its true match instead of a false one inside the
 /// band; the log then holds full-range disparity maps for reconstruction. 1 thread, no speckle
 /// filter (under the real camera it cuts near surfaces into fragments: recall 0.45 against
-/// 0.80 with the segmenter's support rule). A 9x9 window and texture_threshold 30: chosen on
-/// real-camera frames (docs/navigation.md, "Perception that copes"; the 7x7 window of the ideal
-/// renderer gives fewer confident pixels under real sensor noise). Other fields as
+/// 0.80 with the segmenter's support rule). A 9x9 window, texture_threshold 30 and presmoothing
+/// with sigma 2 px (presmooth_sigma_px: real textures are coarse, webcam noise is fine): chosen
+/// on real-profile frames (docs/navigation.md, "Perception that copes"; the 7x7 window of the
+/// ideal renderer gives fewer confident pixels under real sensor noise). Other fields as
 /// MatcherParams.
 MatcherParams drive_matcher_params();
 
@@ -51,7 +52,8 @@ MatcherParams drive_matcher_params();
 /// dilation (joins the fragments block matching leaves on a near surface into one blob, so a
 /// wall does not show up in both image halves), min_area_px 800 (a 2.8 cm square at 0.40 m)
 /// and the support rule min_support 0.25 over 9x9 (noise matches on untextured surfaces are
-/// scattered and no longer dilate into blobs; a 1 cm leg at 0.4 m is 14 px wide and dense).
+/// scattered and no longer dilate into blobs; a 1 cm leg at 0.4 m is 14 px wide and dense),
+/// and view coverage per half from its least confident of 3 strips (coverage_strips).
 /// Other fields as SegmenterParams.
 SegmenterParams drive_segmenter_params();
 

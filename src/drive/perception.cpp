@@ -36,6 +36,7 @@ MatcherParams drive_matcher_params() {
   p.min_disparity = 0;
   p.num_disparities = 176;
   p.window = 9;
+  p.presmooth_sigma_px = 2.0;
   p.texture_threshold = 30;
   p.speckle_window = 0;
   p.threads = 1;
@@ -47,6 +48,7 @@ SegmenterParams drive_segmenter_params() {
   p.dilation_size_px = 9;
   p.min_area_px = 800;
   p.min_support = 0.25;
+  p.coverage_strips = 3;
   return p;
 }
 

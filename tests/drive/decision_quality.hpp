@@ -4,22 +4,28 @@
 // The ground-truth decision is navigation's vision_rule() applied to the blobs the same Segmenter
 // (same parameters) finds in the TRUE disparity map, restricted to pixels both cameras see (the
 // block matcher can find the true match: visible in the right image, its window inside both
-// images at the true disparity). Per frame:
-// - positive: a true blob exists. Plain positives: no true blob has min_area_px pixels within a
-//   matcher window of a textured surface (plain paint only: block matching cannot see them);
-//   they are "covered" when detected or when their half is unknown (handed to the sonars), and
-//   are kept out of the recall, which is over the textured positives. A hit needs an estimated blob
-//   whose in-band pixels overlap the true blobs' region (their dilated components) by at least
-//   kMinOverlapPx: a blob elsewhere in the frame is no hit. Thin positives: the true blobs include
-//   a cylinder of radius <= 3 cm.
-// - negative: not one true in-band pixel. False: the vision rule says anything but FORWARD.
-// - agreement: the vision rule on the estimated blobs equals the rule on the true blobs, over
-//   all scored frames but the plain positives (scored by their coverage instead).
-// - unknown: the policy would call an image half unknown (min_confident_fraction): the frame's
-//   decision then falls to the sonars at reduced speed. Counted and reported apart; a positive
-//   whose only true blobs lie in unknown halves is "handed to the sonars" (not a hit).
-// Frames with a true surface nearer than the band (beyond the matcher's range; the sonars handle
-// those) are counted apart and not scored.
+// images at the true disparity). Frames are drawn at random free poses; a frame with a true
+// surface nearer than the band (beyond the matcher's range; the sonars handle those) is counted
+// apart (too_near) and not scored. Per scored frame:
+// - positive: a true blob exists. A hit (detected) needs an estimated blob whose in-band pixels
+//   overlap the true blobs' region (their dilated components) by at least kMinOverlapPx: a blob
+//   elsewhere in the frame is no hit.
+// - recall (STRICT, the one the 99 % target is judged on): hits / all positives. Nothing is left
+//   out: plain-painted obstacles and obstacles in halves vision calls unknown count as misses.
+// - safe (not declared free): hits plus the missed positives all of whose true blobs lie in an
+//   image half the policy calls unknown (below min_confident_fraction): the policy then does not
+//   drive on vision's word but on the sonars at reduced speed. safe / positives is the safety
+//   figure; a positive that is neither is an obstacle vision declared free.
+// - textured recall (for diagnosis): hits / textured positives, a textured positive being one
+//   with a true blob that has min_area_px pixels within a matcher window of a textured surface
+//   (the others are plain paint, which block matching cannot see). Thin positives: the true blobs
+//   include a cylinder of radius <= kThinRadiusM (a leg).
+// - negative: not one true in-band pixel. False STOP/turn: the vision rule says anything but
+//   FORWARD; false rate = false / negatives.
+// - agreement (STRICT): the vision rule on the estimated blobs equals the rule on the true blobs,
+//   over all scored frames (positives, negatives and frames with in-band pixels but no true
+//   blob). Also reported without the plain positives (the figure before plain paint counted).
+// - unknown: frames with an image half below min_confident_fraction (reported apart).
 #pragma once
 
 #include <cstdint>
@@ -28,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "svnav/drive.hpp"
@@ -47,9 +54,11 @@ struct DqScore {
   int plain_covered = 0;       // ... detected, or handed to the sonars (their half unknown)
   int negatives = 0;           // frames without a single true in-band pixel
   int false_actions = 0;       // ... in which the vision rule said anything but FORWARD
-  int scored = 0;              // frames scored for agreement (all but the plain positives)
+  int agree_all = 0;           // frames in which the vision rule on estimated blobs == on true
+  int scored = 0;              // frames scored for agreement without the plain positives
   int agree = 0;               // ... in which the vision rule on estimated blobs == on true
   int unknown = 0;             // frames with an image half below min_confident_fraction
+  int negatives_unknown = 0;   // negatives among them (slowed down without need)
   int too_near = 0;            // frames skipped: a true surface nearer than the band
   double confident_sum = 0.0;  // sum over frames of the mean confident fraction of both halves
 
@@ -66,13 +75,19 @@ struct DqScore {
     negatives += o.negatives;
     false_actions += o.false_actions;
     agree += o.agree;
+    agree_all += o.agree_all;
     scored += o.scored;
     unknown += o.unknown;
+    negatives_unknown += o.negatives_unknown;
     too_near += o.too_near;
     confident_sum += o.confident_sum;
   }
-  /// Recall over the positives vision can see (a textured true blob): plain ones excluded.
-  double recall() const {
+  /// STRICT recall: detected / all positives (plain ones and unknown halves included).
+  double recall() const { return positives ? double(detected) / positives : 0.0; }
+  /// Not declared free: (detected + handed to the sonars) / all positives.
+  double safe_rate() const { return positives ? double(detected + to_sonar) / positives : 0.0; }
+  /// Recall over the textured positives only (diagnostic; not the target's figure).
+  double textured_recall() const {
     const int n = positives - plain_positives;
     return n > 0 ? double(detected - plain_detected) / n : 0.0;
   }
@@ -80,7 +95,10 @@ struct DqScore {
     return plain_positives ? double(plain_covered) / plain_positives : 1.0;
   }
   double false_rate() const { return negatives ? double(false_actions) / negatives : 1.0; }
-  double agreement() const { return scored ? double(agree) / scored : 0.0; }
+  /// STRICT agreement: over all scored frames.
+  double agreement() const { return frames ? double(agree_all) / frames : 0.0; }
+  /// Agreement without the plain positives (diagnostic).
+  double agreement_seen() const { return scored ? double(agree) / scored : 0.0; }
   double thin_recall() const {
     return thin_positives ? double(thin_detected) / thin_positives : 0.0;
   }
@@ -118,7 +136,30 @@ struct DqSetup {
   /// webcams drawn from `seed`; real materials); false: `ideal`.
   bool real_camera = true;
   bool verbose = std::getenv("SVNAV_DQ_VERBOSE") != nullptr;
+  /// Non-empty: with verbose, the frames printed are also written there as PNGs (left image,
+  /// estimated and true disparity in false colour).
+  std::string dump_dir;
 };
+
+/// Writes one scored frame's images to `dir` (see DqSetup::dump_dir).
+inline void dump_frame(const std::string& dir, const std::string& world, int index,
+                       const cv::Mat& left_bgr, const cv::Mat& est_px16, const cv::Mat& truth_px16,
+                       const cv::Mat& band, int num_disparities) {
+  cv::Mat e, t;
+  const double scale = 255.0 / (num_disparities * kDisparityScale);
+  est_px16.convertTo(e, CV_8U, scale);
+  truth_px16.convertTo(t, CV_8U, scale);
+  cv::applyColorMap(e, e, cv::COLORMAP_JET);
+  cv::applyColorMap(t, t, cv::COLORMAP_JET);
+  e.setTo(cv::Scalar::all(0), est_px16 == kInvalidDisparity16);
+  t.setTo(cv::Scalar::all(0), truth_px16 == kInvalidDisparity16);
+  cv::Mat b, row;
+  cv::cvtColor(band, b, cv::COLOR_GRAY2BGR);
+  cv::hconcat(std::vector<cv::Mat>{left_bgr, e, t, b}, row);
+  std::string name = world.substr(world.find_last_of('/') + 1);
+  name = name.substr(0, name.find('.'));
+  cv::imwrite(dir + "/" + name + "_" + std::to_string(index) + ".png", row);
+}
 
 /// Renders up to `want` positives and `want` negatives (and want / 4 frames with in-band pixels
 /// but no true blob) at random free poses of the world and scores Perception on them.
@@ -229,7 +270,12 @@ inline DqScore score_world(const DqSetup& setup) {
                     b.bbox_px.x + b.bbox_px.width, b.bbox_px.y, b.bbox_px.y + b.bbox_px.height,
                     b.median_depth_m, b.side == ImageSide::Left ? 'L' : 'R');
       }
-      std::printf("\n");
+      std::printf(" [#%d]\n", s.frames);
+      if (!setup.dump_dir.empty()) {
+        dump_frame(setup.dump_dir, setup.world, s.frames, perception.rectified_left(),
+                   perception.disparity_px16(), truth_disparity, perception.segmenter().band_mask(),
+                   pp.matcher.num_disparities);
+      }
     }
     ++s.frames;
     s.confident_sum += 0.5 * (view.left_fraction + view.right_fraction);
@@ -251,7 +297,9 @@ inline DqScore score_world(const DqSetup& setup) {
     if (negative) {
       ++s.negatives;
       s.false_actions += est.action != VisionAction::Forward ? 1 : 0;
+      s.negatives_unknown += left_unknown || right_unknown ? 1 : 0;
     }
+    s.agree_all += est.action == truth_verdict.action ? 1 : 0;
     if (!positive || any_textured) {
       ++s.scored;
       s.agree += est.action == truth_verdict.action ? 1 : 0;
@@ -261,14 +309,18 @@ inline DqScore score_world(const DqSetup& setup) {
 }
 
 inline void print_score(const char* what, const DqScore& s) {
+  const int textured = s.positives - s.plain_positives;
   std::printf(
-      "decision quality %-10s too near %3d frames %4d recall %4d/%4d = %.4f (thin %3d/%3d) "
-      "plain %3d/%3d = %.3f covered (to sonar %2d) false %3d/%4d = %.4f agree %4d/%4d = %.4f "
-      "unknown %3d confident %.3f\n",
-      what, s.too_near, s.frames, s.detected - s.plain_detected, s.positives - s.plain_positives,
-      s.recall(), s.thin_detected, s.thin_positives, s.plain_covered, s.plain_positives,
-      s.plain_coverage(), s.to_sonar, s.false_actions, s.negatives, s.false_rate(), s.agree,
-      s.scored, s.agreement(), s.unknown, s.frames ? s.confident_sum / s.frames : 0.0);
+      "decision quality %-10s frames %4d (too near %3d) | recall %4d/%4d = %.4f | safe %4d/%4d = "
+      "%.4f | false %3d/%4d = %.4f | agree %4d/%4d = %.4f | textured recall %4d/%4d = %.4f, thin "
+      "%3d/%3d, plain %3d/%3d covered, to sonar %3d, agree w/o plain %4d/%4d = %.4f, unknown %3d "
+      "(negatives %3d), confident %.3f\n",
+      what, s.frames, s.too_near, s.detected, s.positives, s.recall(), s.detected + s.to_sonar,
+      s.positives, s.safe_rate(), s.false_actions, s.negatives, s.false_rate(), s.agree_all,
+      s.frames, s.agreement(), s.detected - s.plain_detected, textured, s.textured_recall(),
+      s.thin_detected, s.thin_positives, s.plain_covered, s.plain_positives, s.to_sonar, s.agree,
+      s.scored, s.agreement_seen(), s.unknown, s.negatives_unknown,
+      s.frames ? s.confident_sum / s.frames : 0.0);
 }
 
 }  // namespace svnav::test

@@ -2,10 +2,11 @@
 // worlds for one set of parameters, so defaults can be chosen on tuning seeds before the test
 // asserts them on other seeds. Usage:
 //   tune_perception [key=value ...]
-//   keys: worlds=office,corridor,...  seed=11  want=60  texture=N  uniqueness=N  lr=N
-//         window=N  speckle=N  min_area=N  dilation=N  support=F  support_window=N  cell_valid=F
-//         min_fraction=F  real_camera=0|1 verbose=0|1  latency=1 (Perception against cv::StereoBM
-//         instead of quality)
+//   keys: worlds=office,corridor,...  seed=11  want=60  presmooth=F  prefilter=sobel|norm
+//         prefilter_size=N  prefilter_cap=N  texture=N  uniqueness=N  lr=N  window=N  speckle=N
+//         min_area=N  dilation=N  support=F  support_window=N  cell_valid=F  strips=N
+//         min_fraction=F real_camera=0|1  verbose=0|1  dump=DIR (with verbose: PNGs of the printed
+//         frames) latency=1 (Perception against cv::StereoBM instead of quality)
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
@@ -112,6 +113,14 @@ int main(int argc, char** argv) {
       setup.want = std::stoi(v);
     } else if (k == "texture") {
       m.texture_threshold = std::stoi(v);
+    } else if (k == "prefilter") {
+      m.prefilter = v == "norm" ? Prefilter::kNormalizedResponse : Prefilter::kXSobel;
+    } else if (k == "presmooth") {
+      m.presmooth_sigma_px = std::stod(v);
+    } else if (k == "prefilter_size") {
+      m.prefilter_size = std::stoi(v);
+    } else if (k == "prefilter_cap") {
+      m.prefilter_cap = std::stoi(v);
     } else if (k == "uniqueness") {
       m.uniqueness_ratio = std::stoi(v);
     } else if (k == "lr") {
@@ -130,12 +139,16 @@ int main(int argc, char** argv) {
       sg.support_window_px = std::stoi(v);
     } else if (k == "cell_valid") {
       sg.coverage_min_valid = std::stod(v);
+    } else if (k == "strips") {
+      sg.coverage_strips = std::stoi(v);
     } else if (k == "min_fraction") {
       setup.perception.navigation.min_confident_fraction = std::stod(v);
     } else if (k == "real_camera") {
       setup.real_camera = v == "1";
     } else if (k == "latency") {
       measure_latency = v == "1";
+    } else if (k == "dump") {
+      setup.dump_dir = v;
     } else if (k == "verbose") {
       setup.verbose = v == "1";
     } else {
