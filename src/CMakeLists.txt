@@ -3,6 +3,7 @@
 #   sim/            svnav::sim             simulated world, stereo renderer, sensors, rover
 #   reconstruction/ svnav::reconstruction  PCL-based cloud filtering and merging
 #   avrsim/         (not exported)         simavr harness running the firmware ELFs
+#   live/           (not exported)         live view: HTTP server and page (svnav-drive --serve)
 
 svnav_add_library(svnav EXPORT_NAME svnav)
 target_link_libraries(svnav
@@ -22,7 +23,7 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/firmware/common/host.cmake)
   include(${PROJECT_SOURCE_DIR}/firmware/common/host.cmake)
 endif()
 
-foreach(component sim reconstruction avrsim)
+foreach(component sim reconstruction avrsim live)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

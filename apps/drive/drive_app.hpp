@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "serve.hpp"
 #include "svnav/drive.hpp"
 #include "svnav/drive_run.hpp"
 #include "svnav/sim/sim.hpp"
@@ -34,6 +35,7 @@ struct Options {
   std::string summary_path;
   double status_period_s = 1.0;
   bool quiet = false;
+  ServeOptions serve;  ///< --serve, --serve-token, --serve-max-clients (live view)
   // simulation
   uint64_t seed = 1;
   double sim_frame_rate_hz = 10.0;

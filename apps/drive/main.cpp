@@ -70,6 +70,11 @@ int drive(Options& o) {
         std::make_unique<DriveAnnotator>(o.annotate_dir, o.annotate_video, o.annotate_every, fps);
   }
 
+  std::unique_ptr<drive_app::LiveGlue> live;
+  if (!o.serve.address.empty()) {
+    live = std::make_unique<drive_app::LiveGlue>(o.serve, g_stop, run.sim.get());
+  }
+
   DriveRunCallbacks callbacks;
   callbacks.on_frame = [&](const FrameResult& r, DriveSession& session) {
     if (simulated && !o.log_dir.empty()) {  // ground truth for the scorers
@@ -81,6 +86,7 @@ int drive(Options& o) {
       session.log_event(r.stamp_ns, kEventCodeSimTruth, "sim.truth", truth.dump());
     }
     if (annotator) annotator->add(session.perception(), r);
+    if (live) live->on_frame(r, session);
   };
   callbacks.on_status = [&](const DriveStatus& s) { drive_app::print_status(run, s); };
   callbacks.on_start = [&] {
@@ -95,6 +101,7 @@ int drive(Options& o) {
   const DriveRunResult r = run_drive({&run.rig, run.source.get(), run.clock.get(), run.link.get()},
                                      params, callbacks, &g_stop);
   if (annotator) annotator->close();
+  if (live) live->finish();
 
   json extra = {{"mode", run.mode},
                 {"dry_run", o.dry_run},
@@ -115,6 +122,7 @@ int drive(Options& o) {
                   {"wheel_drops", run.sim->wheel_drops()},
                   {"final_pose_true", {tp.x_m, tp.y_m, tp.theta_rad}}});
   }
+  if (live) extra.update(live->summary());
   const std::string text = drive_summary_json(r, extra.dump());
   if (!o.log_dir.empty()) write_text_file_atomic(o.log_dir + "/summary.json", text);
   if (!o.summary_path.empty()) write_text_file_atomic(o.summary_path, text);
@@ -219,6 +227,15 @@ int main(int argc, char** argv) {
                  "Wall-clock period of the one-line status on stderr, s (0 = none)")
       ->capture_default_str();
   cli.add_flag("--quiet", o.quiet, "No status lines on stderr (off by default)");
+  cli.add_option("--serve", o.serve.address,
+                 "Live view in a browser at [ADDR:]PORT (docs/live_view.md): decision view, map, "
+                 "status, Stop; binds 127.0.0.1 unless ADDR is given, PORT 0 = a free port; the "
+                 "URL and the control token are printed on stderr; off by default");
+  cli.add_option("--serve-token", o.serve.token,
+                 "Control token of the live view (>= 8 characters); default: a random one");
+  cli.add_option("--serve-max-clients", o.serve.max_clients,
+                 "Live view pages open at once (1..64); more are refused")
+      ->capture_default_str();
   cli.add_option("--seed", o.seed, "Simulation seed (noise, slip, camera)")->capture_default_str();
   cli.add_option("--frame-rate", o.sim_frame_rate_hz, "Simulated camera frame rate, Hz")
       ->capture_default_str();

@@ -1,0 +1,246 @@
+// Live view: an embedded HTTP server (cpp-httplib) that shows a drive in a browser: the
+// annotated decision view, the map with the robot's trajectory, the status (decision, sonars,
+// cliffs, odometry, latency percentiles, link, blind halves, recoveries) pushed by Server-Sent
+// Events, and Stop / Resume / goal controls behind a token. The page (HTML, CSS, JavaScript) is
+// compiled into the library; nothing is fetched from outside.
+//
+// The loop never waits for the server: it hands each frame to a SnapshotStore (a copy of the
+// disparity map, band mask, blobs and a small status struct into preallocated buffers, then a
+// pointer swap under a mutex), and the server's encoder thread annotates, JPEG-encodes and
+// serialises the newest snapshot at most max_fps times a second. Request threads only send what
+// the encoder produced. See docs/live_view.md.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <array>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "svnav/drive.hpp"
+
+namespace svnav::live {
+
+// ---- addresses and parameters -------------------------------------------------------------------
+
+/// Where the server listens.
+struct ServeAddress {
+  std::string host = "127.0.0.1";  ///< IPv4 address to bind (loopback unless given)
+  int port = 0;                    ///< TCP port; 0 = any free port
+};
+
+/// Parses "[ADDR:]PORT" (e.g. "8080", "127.0.0.1:0", "0.0.0.0:8080"). Without an address the
+/// server binds 127.0.0.1: another address must be written out. Throws svnav::Error for a port
+/// outside 0..65535, an empty or malformed address, or trailing garbage.
+ServeAddress parse_serve_address(const std::string& spec);
+
+/// Parameters of LiveServer.
+struct LiveServerParams {
+  ServeAddress address;  ///< host and port (see parse_serve_address)
+  /// Token the control endpoints (stop, resume, goal) require in the X-Svnav-Token header;
+  /// empty = a random 128-bit token (LiveServer::token()). If given: >= 8 characters, no
+  /// whitespace.
+  std::string token;
+  int max_clients = 4;           ///< event streams (open pages) at once; more get 503; 1..64
+  double max_fps = 10.0;         ///< frames encoded and pushed per second at most, Hz; (0, 60]
+  int jpeg_quality = 80;         ///< JPEG quality of the decision view, 10..100
+  int max_body_bytes = 4096;     ///< larger request bodies are refused with 413, bytes; >= 64
+  double io_timeout_s = 2.0;     ///< a socket read or write that waits longer drops it, s; (0, 60]
+  int max_map_points = 20000;    ///< trajectory points kept for the map (then every 2nd); >= 100
+  double map_min_step_m = 0.01;  ///< a pose closer than this to the last map point is skipped, m
+
+  /// Throws svnav::Error naming the first field that breaks its rule.
+  void validate() const;
+};
+
+/// A random 128-bit token as 32 hex digits (std::random_device).
+std::string random_token();
+
+/// True when `given` equals `expected` (time independent of where they differ).
+bool token_matches(const std::string& given, const std::string& expected);
+
+/// A goal sent to POST /api/goal: {"x_m": X, "y_m": Y} (world frame, m) or {"clear": true}.
+struct GoalRequest {
+  bool clear = false;  ///< true: no goal
+  double x_m = 0.0;    ///< goal x, world frame, m (when !clear)
+  double y_m = 0.0;    ///< goal y, world frame, m (when !clear)
+};
+
+/// Parses a goal request body. Throws svnav::Error with the reason for text that is not a JSON
+/// object, missing or non-finite coordinates, or coordinates beyond +-1000 m.
+GoalRequest parse_goal_request(const std::string& body);
+
+// ---- snapshots ----------------------------------------------------------------------------------
+
+/// What the application adds to a frame (sim truth, operator state); plain values.
+struct LiveExtras {
+  bool held = false;                  ///< operator stop in force (Stop pressed, not resumed)
+  bool run_ended = false;             ///< the loop has stopped (the page says so)
+  double sim_distance_m = -1.0;       ///< simulated distance travelled, m; < 0 = not simulated
+  int collisions = -1;                ///< simulated collisions; < 0 = not simulated
+  int falls = -1;                     ///< simulated falls; < 0 = not simulated
+  std::optional<Pose2D> true_pose;    ///< simulated true pose, world frame
+  std::optional<cv::Point2d> goal_m;  ///< current goal, world frame, m
+};
+
+/// Frames the latency percentiles of the live status cover.
+inline constexpr int kLatencyWindow = 512;
+
+/// The session counters the page shows (DriveStats without its latency vector).
+struct LiveCounters {
+  int64_t frames = 0;                ///< frames processed
+  int64_t commands_sent = 0;         ///< distinct DRIVE commands
+  int64_t estop_events = 0;          ///< firmware e-stops
+  int64_t cliff_events = 0;          ///< cliff-on events
+  int64_t watchdog_stops = 0;        ///< firmware watchdog stops
+  int64_t link_down_events = 0;      ///< ports that went down
+  int64_t unknown_view_frames = 0;   ///< frames with a blind image half
+  int64_t reduced_speed_frames = 0;  ///< FORWARD at reduced speed
+  int64_t escapes = 0;               ///< stall escapes (recoveries)
+  int64_t log_frames_dropped = 0;    ///< frames the run log could not take
+};
+
+/// One frame as the live view shows it. Buffers are reused between frames.
+struct LiveSnapshot {
+  int64_t version = 0;    ///< 1, 2, ... per publish (0 = nothing yet)
+  FrameResult frame;      ///< decision, command, sensors, timings, pose
+  LiveCounters counters;  ///< the session's counters
+  /// Decision latencies of the last kLatencyWindow frames (in no particular order), ms;
+  /// the first latency_count are valid.
+  std::array<float, kLatencyWindow> latency_ms{};
+  int latency_count = 0;  ///< valid entries of latency_ms
+  double t_s = 0.0;       ///< time since the first published frame (clock of the frame), s
+  double odometry_distance_m = 0.0;  ///< path length of the odometry, m
+  std::array<char, 16> link{};       ///< link_state(): up, partial, down or none
+  cv::Mat disparity_px16;            ///< the frame's disparity map (CV_16S, 1/16 px)
+  cv::Mat band_mask;                 ///< in-band pixels (CV_8U), may be empty
+  std::vector<Blob> blobs;           ///< the frame's blobs
+  double split_column_px = 0.0;      ///< image split of the segmenter
+  int num_disparities = 0;           ///< matcher range end (for the false colours)
+  LiveExtras extras;                 ///< application state
+};
+
+/// Hands frames from the loop to the server without ever waiting for it: a triple buffer. The
+/// loop fills its own slot (copyTo into buffers of the same size: no allocation after the first
+/// frame) and swaps it with the "latest" slot under a mutex held for a pointer swap; the
+/// consumer swaps the latest slot into its own. Frames the consumer did not take are replaced,
+/// never queued. Thread-safe for one producer and one consumer.
+class SnapshotStore {
+ public:
+  SnapshotStore();
+
+  /// Loop side: copies the frame `r` that `perception` just processed, the session's counters
+  /// and `extras`, then publishes it (wakes a waiting consumer). Never blocks on the consumer.
+  void publish(const FrameResult& r, DriveSession& session, const LiveExtras& extras);
+  /// Loop side: publishes `snapshot` as it is (recorded runs, tests); its buffers are swapped
+  /// with the store's slot (the caller gets an unspecified snapshot back).
+  void publish(LiveSnapshot& snapshot);
+  /// Loop side: marks the run as ended (the page shows it); wakes the consumer.
+  void mark_ended();
+
+  /// Consumer side: waits up to `timeout_ms` for a snapshot newer than `after_version` and
+  /// swaps it into `out`. Returns false on timeout (out unchanged) or after close().
+  bool take(LiveSnapshot& out, int64_t after_version, int timeout_ms);
+  /// Wakes the consumer for good (take returns false).
+  void close();
+
+  bool ended() const;         ///< mark_ended() was called
+  int64_t published() const;  ///< versions published so far
+
+ private:
+  mutable std::mutex mutex_;
+  std::condition_variable changed_;
+  std::unique_ptr<LiveSnapshot> writing_, latest_;
+  std::array<float, kLatencyWindow> latency_ring_{};  ///< producer side
+  int latency_count_ = 0;
+  int latency_next_ = 0;
+  int64_t version_ = 0;
+  bool closed_ = false;
+  bool ended_ = false;
+  int64_t first_stamp_ns_ = -1;
+};
+
+// ---- server -------------------------------------------------------------------------------------
+
+/// What the control endpoints call, on server threads (each must be thread-safe, e.g. set an
+/// atomic the loop reads). An empty function makes its endpoint answer 501. A function returns
+/// an empty string on success or a reason the request cannot be done (answered with 409).
+struct LiveControls {
+  std::function<std::string(const std::string& why)> stop;   ///< POST /api/stop
+  std::function<std::string()> resume;                       ///< POST /api/resume
+  std::function<std::string(const GoalRequest& goal)> goal;  ///< POST /api/goal
+};
+
+/// A recorded run for the page's time slider (svnav-view): the server asks for frame `index`
+/// (0..frames-1) and gets its snapshot. Called on the encoder thread only.
+struct LiveRecording {
+  int64_t frames = 0;                                          ///< number of frames
+  std::function<void(int64_t index, LiveSnapshot& out)> load;  ///< fills `out` for a frame
+  std::vector<cv::Point2d> trajectory_m;  ///< the whole run's odometry positions, world frame
+  std::vector<double> frame_t_s;          ///< time of each frame since the first, s
+};
+
+/// Server counters (for tests and the summary).
+struct LiveServerStats {
+  int64_t requests = 0;          ///< HTTP requests answered
+  int64_t forbidden = 0;         ///< control requests refused with 403 (token missing or wrong)
+  int64_t rejected_clients = 0;  ///< event streams refused with 503 (max_clients reached)
+  int64_t frames_encoded = 0;    ///< snapshots the encoder turned into JPEG + JSON
+  int64_t control_requests = 0;  ///< control requests carried out (2xx)
+  int clients = 0;               ///< event streams open now
+};
+
+/// The live-view HTTP server. Endpoints (docs/live_view.md):
+///   GET  /, /app.js, /style.css      the page (compiled in)
+///   GET  /api/status                 newest status (JSON)
+///   GET  /api/events                 Server-Sent Events: "status" events as they come
+///   GET  /api/frame.jpg              newest decision view (JPEG); ?index=N with a recording
+///   GET  /api/map?since=N            trajectory points from the N-th, pose, goal (JSON)
+///   POST /api/stop, /api/resume      operator stop / resume (token)
+///   POST /api/goal                   {"x_m":..,"y_m":..} or {"clear":true} (token)
+///   POST /api/seek                   {"index": N}: recordings only (no token: changes nothing)
+/// Unknown paths get 404, wrong methods 405, bad JSON 400, large bodies 413, control requests
+/// without the right token 403.
+class LiveServer {
+ public:
+  /// Live: serves what `store` receives (must outlive the server). Binds and starts its threads;
+  /// throws svnav::Error for invalid params or an address that cannot be bound.
+  LiveServer(const LiveServerParams& params, SnapshotStore& store, LiveControls controls);
+  /// Recorded: serves `recording` with a time slider; starts at frame 0.
+  LiveServer(const LiveServerParams& params, LiveRecording recording);
+  ~LiveServer();  ///< stops the server (closes open streams within io_timeout_s)
+  LiveServer(const LiveServer&) = delete;
+  LiveServer& operator=(const LiveServer&) = delete;
+
+  int port() const;                  ///< the bound port (the free one chosen for port 0)
+  const std::string& token() const;  ///< the control token
+  std::string url() const;           ///< http://HOST:PORT/
+  LiveServerStats stats() const;
+  void stop();  ///< stops serving (idempotent)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---- pieces the server uses (tested separately) -------------------------------------------------
+
+/// The status JSON of a snapshot (one line), as /api/status and the event stream send it;
+/// `recording_frames` > 0 adds the slider position `recording_index`.
+std::string status_json(const LiveSnapshot& s, int64_t recording_index = 0,
+                        int64_t recording_frames = 0);
+
+/// Draws the decision view of a snapshot (annotate_frame plus a status strip) into `out_bgr`.
+void render_view(const LiveSnapshot& s, cv::Mat& out_bgr);
+
+/// The page's files compiled into the library: "/", "/app.js", "/style.css"; nullptr for any
+/// other path. `mime` gets the content type.
+const std::string* page_asset(const std::string& path, std::string& mime);
+
+}  // namespace svnav::live

@@ -1,0 +1,110 @@
+// Live view: the triple buffer between the drive loop and the server's encoder thread.
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <utility>
+
+#include "svnav/live_view.hpp"
+
+namespace svnav::live {
+
+namespace {
+
+LiveCounters counters_of(const DriveStats& s) {
+  LiveCounters c;
+  c.frames = s.frames;
+  c.commands_sent = s.commands_sent;
+  c.estop_events = s.estop_events;
+  c.cliff_events = s.cliff_events;
+  c.watchdog_stops = s.watchdog_stops;
+  c.link_down_events = s.link_down_events;
+  c.unknown_view_frames = s.unknown_view_frames;
+  c.reduced_speed_frames = s.reduced_speed_frames;
+  c.escapes = s.escapes;
+  c.log_frames_dropped = s.log_frames_dropped;
+  return c;
+}
+
+void swap_contents(LiveSnapshot& a, LiveSnapshot& b) {
+  std::swap(a, b);  // member-wise moves: Mats and vectors trade buffers, nothing is copied
+}
+
+}  // namespace
+
+SnapshotStore::SnapshotStore()
+    : writing_(std::make_unique<LiveSnapshot>()), latest_(std::make_unique<LiveSnapshot>()) {}
+
+void SnapshotStore::publish(const FrameResult& r, DriveSession& session, const LiveExtras& extras) {
+  LiveSnapshot& w = *writing_;  // the producer's own slot: no lock needed
+  Perception& p = session.perception();
+  w.frame = r;
+  w.counters = counters_of(session.stats());
+  latency_ring_[latency_next_] = static_cast<float>(r.timings.total_ms);
+  latency_next_ = (latency_next_ + 1) % kLatencyWindow;
+  latency_count_ = std::min(latency_count_ + 1, kLatencyWindow);
+  w.latency_ms = latency_ring_;
+  w.latency_count = latency_count_;
+  if (first_stamp_ns_ < 0) first_stamp_ns_ = r.stamp_ns;
+  w.t_s = (r.stamp_ns - first_stamp_ns_) * 1e-9;
+  w.odometry_distance_m = session.odometry().distance_m();
+  const std::string link = link_state(session.link());  // short: fits the small-string buffer
+  w.link.fill('\0');
+  std::memcpy(w.link.data(), link.data(), std::min(link.size(), w.link.size() - 1));
+  p.disparity_px16().copyTo(w.disparity_px16);  // same size every frame: reuses the buffer
+  p.segmenter().band_mask().copyTo(w.band_mask);
+  w.blobs.assign(p.blobs().begin(), p.blobs().end());  // keeps its capacity
+  w.split_column_px = p.segmenter().split_column_px();
+  w.num_disparities = p.params().matcher.min_disparity + p.params().matcher.num_disparities;
+  w.extras = extras;
+  publish(w);
+}
+
+void SnapshotStore::publish(LiveSnapshot& snapshot) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    snapshot.version = ++version_;
+    if (&snapshot == writing_.get()) {
+      std::swap(writing_, latest_);
+    } else {
+      swap_contents(snapshot, *latest_);
+    }
+  }
+  changed_.notify_one();
+}
+
+void SnapshotStore::mark_ended() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ended_ = true;
+  }
+  changed_.notify_all();
+}
+
+bool SnapshotStore::take(LiveSnapshot& out, int64_t after_version, int timeout_ms) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
+                    [&] { return closed_ || latest_->version > after_version; });
+  if (closed_ || latest_->version <= after_version) return false;
+  swap_contents(out, *latest_);
+  return true;
+}
+
+void SnapshotStore::close() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+  }
+  changed_.notify_all();
+}
+
+bool SnapshotStore::ended() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return ended_;
+}
+
+int64_t SnapshotStore::published() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return version_;
+}
+
+}  // namespace svnav::live
