@@ -3,7 +3,8 @@
 # Parts of the suite are built only when their tools are installed (avr-gcc: the firmware and its
 # size checks; simavr + libelf: firmware-on-simulated-MCU and firmware-in-the-loop tests; PCL:
 # svnav::reconstruction and its tests; clang with libFuzzer: the fuzz target; Python packages:
-# the ROS camera_info and Open3D interop tests; opencv-doc: the real-image tests). With
+# the ROS camera_info and Open3D interop tests; opencv-doc: the real-image tests; chromium, node
+# and the npm package playwright-core: the live view's browser test). With
 # SVNAV_FULL_SUITE=ON (the default when the tests are built) a missing part stops the
 # configuration with the list of what is missing and how to install it, so a suite that cannot
 # run whole never passes by leaving tests out. -DSVNAV_FULL_SUITE=OFF (scripts/test.sh
@@ -103,6 +104,10 @@ function(svnav_check_full_suite)
   _svnav_python_imports(open3d_ok "${SVNAV_PYTHON3}" open3d)
   if(NOT open3d_ok)
     list(APPEND missing "Open3D PLY/PCD interop test: ${python} cannot import open3d (apt install python3-open3d)")
+  endif()
+  get_property(browser_missing GLOBAL PROPERTY SVNAV_BROWSER_TEST_MISSING)
+  if(browser_missing)
+    list(APPEND missing "browser test of the live view: ${browser_missing}not found (apt install chromium nodejs; scripts/install-deps.sh installs playwright-core with npm)")
   endif()
   if(NOT EXISTS "${SVNAV_OPENCV_DATA_DIR}/aloeL.jpg")
     list(APPEND missing "real-image tests (Aloe pair, chessboards): opencv-doc sample data not "

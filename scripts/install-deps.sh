@@ -4,10 +4,14 @@
 # Usage: scripts/install-deps.sh [--minimal]
 #   --minimal   only what the core library and apps need (no firmware toolchain, simavr, aarch64
 #               cross toolchain and qemu,
-#               test-only Python packages or opencv-doc sample data)
+#               test-only Python packages, opencv-doc sample data or the browser test's
+#               Chromium and playwright-core)
 #
 # Runs apt-get only for packages that are not installed yet, so a second run is a no-op.
-# Needs root or sudo for the install step. Nothing is downloaded from outside Debian's archive.
+# Needs root or sudo for the install step. Everything comes from Debian's archive, except the
+# browser test's driver, playwright-core, from the npm registry (pinned version, no browser
+# download: the test runs Debian's chromium) into $SVNAV_NODE_DIR (default
+# ${XDG_CACHE_HOME:-~/.cache}/svnav/node), where tests/browser/CMakeLists.txt looks for it.
 set -euo pipefail
 
 core=(
@@ -21,6 +25,7 @@ core=(
   zlib1g-dev           # CRC-32 of run log records
   libpng-dev           # fast lossless images in run logs
   libhwy-dev           # Google Highway: portable SIMD with runtime dispatch for the matcher
+  libcpp-httplib-dev   # cpp-httplib 0.11: the live view's HTTP server (svnav-drive --serve)
 )
 full=(
   catch2               # Catch2 2.13
@@ -33,7 +38,9 @@ full=(
   python3-open3d                                   # PLY/PCD interop test
   g++-aarch64-linux-gnu qemu-user                  # matcher kernels cross-built and run on aarch64
   libhwy-dev:arm64                                 # (Highway for arm64: needs the arm64 architecture)
+  chromium nodejs                                  # live view browser test (headless Chromium)
 )
+playwright_version=1.66.1                          # npm: drives Debian's chromium in that test
 
 pkgs=("${core[@]}")
 full_suite=0
@@ -46,8 +53,23 @@ for p in "${pkgs[@]}"; do
   fi
 done
 
+# The browser test's driver from npm into a fixed directory (a no-op when that version is there).
+install_playwright() {
+  [[ $full_suite -eq 1 ]] || return 0
+  local dir=${SVNAV_NODE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/svnav/node}
+  local have
+  have=$(node -p "require('$dir/node_modules/playwright-core/package.json').version" 2>/dev/null || true)
+  if [[ "$have" == "$playwright_version" ]]; then return 0; fi
+  command -v npm >/dev/null || { echo "install-deps: npm not found (apt install npm)" >&2; exit 1; }
+  mkdir -p "$dir"
+  echo "install-deps: npm: playwright-core@$playwright_version into $dir"
+  PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm install --prefix "$dir" --no-audit --no-fund \
+    --loglevel=error "playwright-core@$playwright_version" >/dev/null
+}
+
 if [[ ${#missing[@]} -eq 0 ]]; then
   echo "install-deps: all ${#pkgs[@]} packages already installed"
+  install_playwright
   exit 0
 fi
 
@@ -64,4 +86,5 @@ if [[ $full_suite -eq 1 ]] && ! dpkg --print-foreign-architectures | grep -qx ar
 fi
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+install_playwright
 echo "install-deps: done"
