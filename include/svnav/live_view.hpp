@@ -210,7 +210,8 @@ struct LiveServerStats {
 class LiveServer {
  public:
   /// Live: serves what `store` receives (must outlive the server). Binds and starts its threads;
-  /// throws svnav::Error for invalid params or an address that cannot be bound.
+  /// throws svnav::Error for invalid params or an address that cannot be bound. Sets SIGPIPE to
+  /// SIG_IGN when it has the default action (a closed page must not end the process).
   LiveServer(const LiveServerParams& params, SnapshotStore& store, LiveControls controls);
   /// Recorded: serves `recording` with a time slider; starts at frame 0.
   LiveServer(const LiveServerParams& params, LiveRecording recording);

@@ -3,7 +3,7 @@
 # must be used as given: they select the library's build options). Not exported: svnav-drive and
 # svnav-view link it.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
+pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib>=0.11)
 
 set(assets ${CMAKE_CURRENT_SOURCE_DIR}/assets/index.html ${CMAKE_CURRENT_SOURCE_DIR}/assets/app.js
            ${CMAKE_CURRENT_SOURCE_DIR}/assets/style.css)

@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <csignal>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -353,6 +354,12 @@ void LiveServer::Impl::routes() {
 
 void LiveServer::Impl::start() {
   params.validate();
+  // httplib writes with plain send(): a page closed mid-answer raises SIGPIPE, whose default
+  // action ends the process. Ignore it unless the host installed a handler of its own.
+  struct sigaction old {};
+  if (sigaction(SIGPIPE, nullptr, &old) == 0 && old.sa_handler == SIG_DFL) {
+    std::signal(SIGPIPE, SIG_IGN);
+  }
   token = params.token.empty() ? random_token() : params.token;
   routes();
   const std::string& host = params.address.host;
