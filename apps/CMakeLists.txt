@@ -18,6 +18,6 @@ function(svnav_add_app name)
   endif()
 endfunction()
 
-foreach(app calibrate drive reconstruct bench)
+foreach(app calibrate drive reconstruct bench view)
   add_subdirectory(${app})
 endforeach()

@@ -178,12 +178,13 @@ struct LiveControls {
 };
 
 /// A recorded run for the page's time slider (svnav-view): the server asks for frame `index`
-/// (0..frames-1) and gets its snapshot. Called on the encoder thread only.
+/// (0..frames-1) and gets its snapshot, and optionally its decision view already encoded as
+/// JPEG (left empty: the server renders `out`). Called on the encoder thread only.
 struct LiveRecording {
-  int64_t frames = 0;                                          ///< number of frames
-  std::function<void(int64_t index, LiveSnapshot& out)> load;  ///< fills `out` for a frame
+  int64_t frames = 0;  ///< number of frames
+  /// Fills `out` (and optionally `jpeg`) for a frame.
+  std::function<void(int64_t index, LiveSnapshot& out, std::vector<uchar>& jpeg)> load;
   std::vector<cv::Point2d> trajectory_m;  ///< the whole run's odometry positions, world frame
-  std::vector<double> frame_t_s;          ///< time of each frame since the first, s
 };
 
 /// Server counters (for tests and the summary).

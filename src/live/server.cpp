@@ -76,7 +76,8 @@ struct LiveServer::Impl {
 
   void start();
   void encode_loop();
-  void publish_encoded(const LiveSnapshot& s, cv::Mat& view, int64_t index);
+  void publish_encoded(const LiveSnapshot& s, cv::Mat& view, int64_t index,
+                       std::vector<uchar>* jpeg = nullptr);
   void routes();
   void events(const httplib::Request& req, httplib::Response& res);
   void control(const httplib::Request& req, httplib::Response& res);
@@ -88,10 +89,15 @@ struct LiveServer::Impl {
   }
 };
 
-void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int64_t index) {
+void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int64_t index,
+                                       std::vector<uchar>* jpeg) {
   auto e = std::make_shared<Encoded>();
-  render_view(s, view);
-  cv::imencode(".jpg", view, e->jpeg, {cv::IMWRITE_JPEG_QUALITY, params.jpeg_quality});
+  if (jpeg && !jpeg->empty()) {
+    e->jpeg = *jpeg;
+  } else {
+    render_view(s, view);
+    cv::imencode(".jpg", view, e->jpeg, {cv::IMWRITE_JPEG_QUALITY, params.jpeg_quality});
+  }
   e->status = status_json(s, index, recording ? recording->frames : 0);
   std::lock_guard<std::mutex> lock(mutex);
   e->epoch = (encoded ? encoded->epoch : 0) + 1;
@@ -118,6 +124,7 @@ void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int
 void LiveServer::Impl::encode_loop() {
   LiveSnapshot snap;
   cv::Mat view;
+  std::vector<uchar> jpeg;
   const auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / params.max_fps));
   auto next = Clock::now();
@@ -136,9 +143,10 @@ void LiveServer::Impl::encode_loop() {
           seek_index = seek_request;
           index = seek_index;
         }
-        if (recording->frames > 0) recording->load(index, snap);
+        jpeg.clear();
+        if (recording->frames > 0) recording->load(index, snap, jpeg);
         snap.version = index + 1;
-        publish_encoded(snap, view, index);
+        publish_encoded(snap, view, index, &jpeg);
         continue;
       }
       std::this_thread::sleep_until(next);
