@@ -11,6 +11,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -40,12 +41,22 @@ struct Options {
   double serve_for_s = 0.0;
 };
 
-Reason reason_from_name(const std::string& name) {
+/// The decision's reason, continuation and vision verdict from the logged text (describe():
+/// "ACTION reason [cont] (vision VISION: ...").
+void parse_description(const std::string& text, Decision& d) {
+  std::istringstream in(text);
+  std::string action, reason, next;
+  in >> action >> reason >> next;
   for (int i = 0; i < 64; ++i) {
-    const auto r = static_cast<Reason>(i);
-    if (name == to_string(r)) return r;
+    if (reason == to_string(static_cast<Reason>(i))) d.reason = static_cast<Reason>(i);
   }
-  return Reason::Startup;
+  d.continuing = next == "cont";
+  const auto v = text.find("(vision ");
+  if (v == std::string::npos) return;
+  const std::string vision = text.substr(v + 8, text.find(':', v) - v - 8);
+  for (int i = 0; i < 4; ++i) {
+    if (vision == to_string(static_cast<VisionAction>(i))) d.vision.action = static_cast<VisionAction>(i);
+  }
 }
 
 SegmenterParams segmenter_from_config(const std::string& config_json) {
@@ -117,7 +128,7 @@ int view(const Options& o) {
       s.frame.decision.action = f->decision_code >= 0 && f->decision_code <= 5
                                     ? static_cast<Action>(f->decision_code)
                                     : Action::Stop;
-      s.frame.decision.reason = reason_from_name(f->decision_reason);
+      parse_description(f->decision_reason, s.frame.decision);
       for (int i = 0; i < 3; ++i) {
         s.frame.sensors.sonar_mm[i] =
             f->sonar_mm[i] == kSonarNoEchoMm ? kSonarNoEcho : f->sonar_mm[i];

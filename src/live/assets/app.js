@@ -25,21 +25,23 @@ function showStatus(s) {
   $('s-odometry').textContent = 'x ' + fmt(s.pose.x_m, 2) + ' m, y ' + fmt(s.pose.y_m, 2) +
     ' m, ' + fmt(s.pose.theta_deg, 0) + ' deg, ' + fmt(s.odometry_distance_m, 2) + ' m driven';
   const l = s.latency_ms;
-  $('s-latency').textContent = 'last ' + fmt(l.last, 1) + ', p50 ' + fmt(l.p50, 1) + ', p90 ' +
-    fmt(l.p90, 1) + ', p99 ' + fmt(l.p99, 1) + ' ms (last ' + l.window + ' frames)';
+  $('s-latency').textContent = l.window === 0 ? 'not recorded' : 'last ' + fmt(l.last, 1) +
+    ', p50 ' + fmt(l.p50, 1) + ', p90 ' + fmt(l.p90, 1) + ', p99 ' + fmt(l.p99, 1) +
+    ' ms (last ' + l.window + ' frames)';
   $('s-link').textContent = s.link + ', ' + s.counters.commands_sent + ' commands, ' +
     s.counters.link_down_events + ' link drops';
   const c = s.counters;
   $('s-recoveries').textContent = c.escapes + ' escapes, ' + c.estops + ' e-stops, ' +
     c.cliff_events + ' cliffs, ' + c.watchdog_stops + ' watchdog, ' + c.unknown_view_frames +
     ' blind frames';
-  $('s-sim').textContent = s.sim ? fmt(s.sim.distance_m, 2) + ' m true, ' + s.sim.collisions +
+  $('s-sim').textContent = s.sim ? (s.sim.distance_m >= 0 ? fmt(s.sim.distance_m, 2) +
+    ' m true, ' : '') + s.sim.collisions +
     ' collisions, ' + s.sim.falls + ' falls' : 'not simulated';
   $('s-time').textContent = 't ' + fmt(s.t_s, 1) + ' s, frame ' + s.sequence + ', ' + s.frames +
     ' frames';
   $('frame-info').textContent = 'frame ' + s.sequence;
   const rs = $('run-state');
-  rs.textContent = s.run_ended ? 'run ended' : (s.held ? 'held' : 'driving');
+  rs.textContent = s.recording ? 'recorded' : s.run_ended ? 'run ended' : (s.held ? 'held' : 'driving');
   rs.className = 'badge' + (s.run_ended ? ' ended' : (s.held ? ' held' : ''));
   if (s.recording) showRecording(s.recording);
 }
