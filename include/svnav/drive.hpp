@@ -13,6 +13,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <Eigen/Core>
+
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -27,6 +29,7 @@
 #include "svnav/matcher.hpp"
 #include "svnav/navigation.hpp"
 #include "svnav/odometry.hpp"
+#include "svnav/planning.hpp"
 #include "svnav/rectify.hpp"
 #include "svnav/runlog.hpp"
 #include "svnav/segmenter.hpp"
@@ -74,7 +77,10 @@ struct StageTimings {
   double match_ms = 0.0;    ///< BlockMatcher
   double segment_ms = 0.0;  ///< Segmenter
   double decide_ms = 0.0;   ///< NavigationPolicy::decide
-  double total_ms = 0.0;    ///< all four: the decision latency
+  /// DriveSession only: online map update (sonar + stereo layer) and the goal navigator's step
+  /// (a replan included); 0 when planning is off. Perception leaves it 0.
+  double plan_ms = 0.0;
+  double total_ms = 0.0;  ///< all of the above: the decision latency
 };
 
 /// One camera frame to one Decision: rectify, match, segment, decide. Colour pairs are converted
@@ -167,6 +173,47 @@ bool is_estop_event(const proto::Event& event);
 
 // ---- session ------------------------------------------------------------------------------------
 
+/// Goal navigator parameters the drive uses by default: GoalNavigatorParams with
+/// planner.unknown_cost 1 (unknown space costs as much as observed free space). On the online
+/// map of a drive most of the space is unknown and the observed free space is the sonar cones'
+/// fans; a higher unknown cost bends the plan from fan to fan (a straight 3 m corridor run
+/// planned as a zig-zag of 5-8 waypoints with cost 2).
+inline GoalNavigatorParams drive_navigator_params() {
+  GoalNavigatorParams p;
+  p.planner.unknown_cost = 1.0;
+  return p;
+}
+
+/// Online planning of a DriveSession: the map it builds while driving and the goal navigator
+/// (planning.hpp). Off by default (the paper's reactive drive); DriveSession::set_goal turns it
+/// on at runtime.
+struct DrivePlanningParams {
+  /// Build the online PlanningMap from every frame's sonar readings and stereo obstacle points
+  /// from the start (a goal set later then plans on everything seen so far).
+  bool enabled = false;
+  PlanningMapParams map;  ///< online grid, sensor models, inflation (robot radius)
+  /// Planner, follower (goal_tolerance_m), recovery (see drive_navigator_params).
+  GoalNavigatorParams navigator = drive_navigator_params();
+  FrontierParams frontiers;  ///< exploration's frontier clusters
+  /// Stereo obstacle layer: every n-th pixel of the disparity map in x and y is reprojected
+  /// (Q of the rig), 1..16 (4: ~19,000 samples of a 640 x 480 map, a 1.5 cm footprint at 2 m).
+  int stereo_pixel_stride = 4;
+  /// Points deeper than this along the optical axis are left out, metres, in (0, 20]; as
+  /// svnav-reconstruct's cloud (ReconstructionParams::max_range_m): the depth error grows
+  /// with the square of the depth.
+  double stereo_max_range_m = 2.0;
+  /// A sample is used only when at least this many of its 8 neighbours on the stride lattice
+  /// hold a disparity within max(1 px, 5 %) of its own (a surface, not a scattered noise
+  /// match), 0..8.
+  int stereo_min_support = 5;
+  /// The planning grid covers the start and the goal with this margin around them, metres
+  /// (>= 0): a goal in unseen space can be planned to (PlanningMap::require_region).
+  double region_margin_m = 2.0;
+
+  /// Throws svnav::Error naming the first field that breaks its rule (nested structs included).
+  void validate() const;
+};
+
 /// Parameters of DriveSession.
 struct DriveSessionParams {
   PerceptionParams perception;  ///< matcher, segmenter, policy
@@ -178,6 +225,7 @@ struct DriveSessionParams {
   /// Log every n-th frame's images (disparity and left); the other frame records carry pose,
   /// decision and sensors only. >= 1.
   int log_images_every = 1;
+  DrivePlanningParams planning;  ///< online map and goal navigation (off by default)
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -203,6 +251,12 @@ struct DriveStats {
   int64_t unknown_view_frames = 0;   ///< frames with an image half below min_confident_fraction
   int64_t reduced_speed_frames = 0;  ///< FORWARD decisions at reduced speed (VisionUnknown)
   int64_t escapes = 0;               ///< escape turns started after a stall
+  int64_t operator_stops = 0;        ///< operator holds started (DriveSession::set_hold)
+  int64_t operator_hold_frames = 0;  ///< frames commanded STOP by an operator hold
+  int64_t goals_set = 0;             ///< goals started (set_goal with a goal)
+  int64_t path_frames = 0;           ///< frames whose command came from the path follower
+  int64_t recovery_frames = 0;       ///< frames whose command came from a recovery behaviour
+  int64_t reactive_override_frames = 0;  ///< frames with a goal where the reactive layer won
   /// Decision latency (Perception total) of every frame, ms, in order.
   std::vector<double> latency_ms;
 };
@@ -216,14 +270,25 @@ std::string link_state(const RobotLink* link);
 
 /// The per-frame result of DriveSession::process_frame.
 struct FrameResult {
-  int64_t stamp_ns = 0;    ///< frame stamp
-  int64_t sequence = 0;    ///< frame sequence
-  Decision decision;       ///< what the policy decided
+  int64_t stamp_ns = 0;  ///< frame stamp
+  int64_t sequence = 0;  ///< frame sequence
+  /// The decision the command was made from: the policy's, the path follower's or a
+  /// recovery's with a goal, STOP during an operator hold (see source).
+  Decision decision;
+  Decision reactive;  ///< what the navigation policy (the reactive layer) decided this frame
+  /// Who chose `decision`: Reactive (the policy; always without a goal), Path, Recovery, Goal
+  /// (stopped at or without a reachable goal) or Operator (a hold).
+  CommandSource source = CommandSource::Reactive;
+  /// The decision as one line for logs and views: describe(decision), prefixed by the source
+  /// when it is not the policy's, e.g. "operator_stop (viewer: pause) STOP ...".
+  std::string reason;
   DriveCommand command;    ///< the command now set on the link
   SensorSnapshot sensors;  ///< the snapshot the decision used
   StageTimings timings;    ///< decision latency by stage
   ViewCoverage view;       ///< confident share of each image half (also in decision.view)
   Pose2D T_world_robot;    ///< odometry pose at the frame
+  NavStatus nav_status = NavStatus::Idle;  ///< the goal navigator's state after this frame
+  bool replanned = false;                  ///< the navigator planned during this frame
 };
 
 /// One robot's run: Perception + Odometry + the command mapping on an (optional) RobotLink, and
@@ -254,6 +319,48 @@ class DriveSession {
   /// Appends an event record to the log (if any).
   void log_event(int64_t stamp_ns, int32_t code, const std::string& name, const std::string& text);
 
+  // ---- operator and goals (call from the loop's thread between frames, e.g. from DriveLoop's
+  // frame callback; nothing here is thread-safe) ----
+
+  /// Operator hold: while held, perception and the policy keep running (their state stays
+  /// current, the map keeps growing) but every frame commands STOP, with source Operator and
+  /// the reason "operator_stop (why)". A hold that starts is counted (DriveStats::
+  /// operator_stops) and logged (event "operator.hold", text `why`); releasing logs
+  /// "operator.release" and normal driving resumes with the next frame (the goal navigator's
+  /// progress timer restarts, so the hold does not count as being stuck). Setting the state it
+  /// already has changes nothing.
+  void set_hold(bool held, const std::string& why = "operator");
+  bool held() const { return held_; }
+  const std::string& hold_reason() const { return hold_reason_; }  ///< `why` of the last hold
+
+  /// Starts goal navigation to `goal_world_m` (world frame, metres), replacing any current goal;
+  /// nullopt cancels it (the reactive policy drives again). Turns planning on when it is off:
+  /// the online map then starts from the next frame. Logged as "goal.set" / "goal.cancel".
+  /// Throws svnav::Error for a non-finite goal.
+  void set_goal(const std::optional<Eigen::Vector2d>& goal_world_m);
+  /// The current goal (nullopt: none, or cancelled).
+  const std::optional<Eigen::Vector2d>& goal() const { return goal_; }
+  /// The planned path of the current goal, world metres (the follower's waypoints, start to
+  /// goal); empty without a goal or a plan.
+  std::vector<Eigen::Vector2d> planned_path_m() const;
+  /// The navigator's last plan (cells and waypoints on planning_grid()); empty without one.
+  const Path& planned_path() const;
+  /// The goal navigator's state (Idle without a goal).
+  NavStatus nav_status() const;
+  /// Why the last plan failed or succeeded (PlanStatus::Ok without a plan).
+  PlanStatus plan_status() const;
+  /// Recoveries started for the current goal.
+  RecoveryCounts recoveries() const;
+  /// Plans after the first one for the current goal.
+  int replans() const;
+  /// The online planning map (nullptr while planning is off): its occupancy grid and the
+  /// inflated PlanningGrid the planner searches.
+  const PlanningMap* planning_map() const { return map_ ? &*map_ : nullptr; }
+  /// The inflated planning grid (nullptr while planning is off).
+  const PlanningGrid* planning_grid() const { return map_ ? &map_->grid() : nullptr; }
+  /// The online occupancy grid (nullptr while planning is off).
+  const OccupancyGrid* occupancy_grid() const { return map_ ? &map_->occupancy() : nullptr; }
+
   const FrameResult& last() const { return last_; }
   const DriveStats& stats() const { return stats_; }
   const Odometry& odometry() const { return odometry_; }
@@ -264,6 +371,9 @@ class DriveSession {
 
  private:
   void on_message(const BoardMessage& m);
+  void enable_planning();
+  void update_map(const Pose2D& pose);
+  void require_goal_region(const Pose2D& pose);
 
   DriveSessionParams params_;
   Perception perception_;
@@ -279,6 +389,17 @@ class DriveSession {
   FrameResult last_;
   DriveStats stats_;
   FrameRecord record_;  ///< reused frame record
+  bool held_ = false;
+  std::string hold_reason_;
+  std::optional<Eigen::Vector2d> goal_;
+  bool goal_started_ = false;  ///< the navigator got the current goal (on the next frame)
+  std::optional<PlanningMap> map_;
+  std::optional<GoalNavigator> navigator_;
+  std::vector<Eigen::Vector3f> stereo_points_;  ///< scratch: this frame's world points
+  cv::Mat samples_;                             ///< scratch: disparities on the stride lattice
+  std::optional<Pose2D> last_sonar_pose_;       ///< pose of the last integrated sonar set
+  std::array<int, 3> last_sonar_mm_{};          ///< its readings (policy mm)
+  Path no_path_;                                ///< planned_path() without a goal
 };
 
 /// Event codes DriveSession writes to the run log (EventRecord::code).
@@ -287,6 +408,11 @@ enum DriveEventCode : int32_t {
   kEventCodePort = 2,     ///< a link port changed state (name "link.<state>")
   kEventCodeHello = 3,    ///< a board said HELLO (name "hello.<board>")
   kEventCodeSession = 4,  ///< the session started or stopped (name "session.start"/"session.stop")
+  /// An operator hold or release (name "operator.hold" / "operator.release", text: why).
+  kEventCodeOperator = 5,
+  /// Goal navigation: "goal.set" / "goal.cancel" (text: the goal), "goal.end" (text: the
+  /// navigator's status and plan status), "nav.replan" (text: plan status, path length).
+  kEventCodeGoal = 6,
   kEventCodeSimTruth = 1000,  ///< simulated ground truth after each frame (name "sim.truth")
 };
 

@@ -258,9 +258,10 @@ enum class CommandSource : uint8_t {
   Path,      ///< the path follower
   Recovery,  ///< a recovery behaviour
   Goal,      ///< stopped: the goal is reached (or no goal / no path)
+  Operator,  ///< stopped by an operator hold (the drive's DriveSession::set_hold)
 };
 
-/// "reactive", "path", "recovery", "goal".
+/// "reactive", "path", "recovery", "goal", "operator".
 const char* to_string(CommandSource source);
 
 /// A command for the drive: the same Decision the policy produces (map it with
@@ -413,6 +414,11 @@ class GoalNavigator {
   /// The command for this frame.
   NavCommand step(const PlanningGrid& grid, const Pose2D& pose, const Decision& reactive,
                   int64_t stamp_ns);
+  /// Restarts the no-progress timer at `stamp_ns` (the rover was held still on purpose, e.g.
+  /// an operator stop: that time does not count towards stuck_time_s).
+  void restart_progress_timer(int64_t stamp_ns) { progress_ns_ = stamp_ns; }
+  /// Plans made for the current goal (the first one included).
+  int plans() const { return plans_; }
 
   NavStatus status() const { return status_; }
   PlanStatus plan_status() const { return plan_status_; }

@@ -1,5 +1,8 @@
 // DriveSession: telemetry -> sensors and odometry, frames -> decisions -> DRIVE commands, and the
 // run log.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <limits>
 #include <string>
 #include <type_traits>
@@ -7,6 +10,7 @@
 
 #include "svnav/drive.hpp"
 #include "svnav/error.hpp"
+#include "svnav/triangulation.hpp"
 
 namespace svnav {
 
@@ -49,12 +53,32 @@ const char* board_name(uint8_t board) {
 
 }  // namespace
 
+void DrivePlanningParams::validate() const {
+  map.validate();
+  navigator.validate();
+  frontiers.validate();
+  require(stereo_pixel_stride >= 1 && stereo_pixel_stride <= 16,
+          "DrivePlanningParams.stereo_pixel_stride must be in [1, 16], got " +
+              std::to_string(stereo_pixel_stride));
+  require(
+      std::isfinite(stereo_max_range_m) && stereo_max_range_m > 0.0 && stereo_max_range_m <= 20.0,
+      "DrivePlanningParams.stereo_max_range_m must be in (0, 20] m, got " +
+          std::to_string(stereo_max_range_m));
+  require(stereo_min_support >= 0 && stereo_min_support <= 8,
+          "DrivePlanningParams.stereo_min_support must be in [0, 8], got " +
+              std::to_string(stereo_min_support));
+  require(
+      std::isfinite(region_margin_m) && region_margin_m >= 0.0,
+      "DrivePlanningParams.region_margin_m must be >= 0 m, got " + std::to_string(region_margin_m));
+}
+
 void DriveSessionParams::validate() const {
   perception.validate();
   odometry.validate();
   command.validate();
   require(log_images_every >= 1, "DriveSessionParams.log_images_every must be >= 1, got " +
                                      std::to_string(log_images_every));
+  planning.validate();
 }
 
 uint64_t link_errors(const RobotLink& link) {
@@ -85,6 +109,165 @@ DriveSession::DriveSession(const StereoRig& rig, RobotLink* link, RunLogWriter* 
       log_(log) {
   sensors_.link_up = link_ == nullptr;  // without a robot: vision only, never "link down"
   log_event(0, kEventCodeSession, "session.start", link_ ? "with robot link" : "no robot link");
+  if (params_.planning.enabled) enable_planning();
+}
+
+void DriveSession::enable_planning() {
+  if (map_) return;
+  map_.emplace(params_.planning.map);
+  navigator_.emplace(params_.planning.navigator);
+  stereo_points_.reserve(static_cast<std::size_t>(perception_.rig().image_size.area()) / 16);
+  params_.planning.enabled = true;
+}
+
+void DriveSession::set_hold(bool held, const std::string& why) {
+  if (held == held_) return;
+  held_ = held;
+  const int64_t t = sensors_.stamp_ns;
+  if (held) {
+    hold_reason_ = why;
+    ++stats_.operator_stops;
+    log_event(t, kEventCodeOperator, "operator.hold", why);
+  } else {
+    log_event(t, kEventCodeOperator, "operator.release", why);
+    if (navigator_) navigator_->restart_progress_timer(t);
+  }
+}
+
+void DriveSession::set_goal(const std::optional<Eigen::Vector2d>& goal_world_m) {
+  if (goal_world_m) {
+    require(goal_world_m->allFinite(), "DriveSession::set_goal: the goal must be finite");
+    enable_planning();
+    goal_ = goal_world_m;
+    goal_started_ = false;  // the navigator takes it on the next frame (with the region)
+    ++stats_.goals_set;
+    log_event(sensors_.stamp_ns, kEventCodeGoal, "goal.set",
+              std::to_string(goal_->x()) + " " + std::to_string(goal_->y()));
+  } else {
+    if (goal_) log_event(sensors_.stamp_ns, kEventCodeGoal, "goal.cancel", "");
+    goal_.reset();
+    goal_started_ = false;
+    if (navigator_) navigator_.emplace(params_.planning.navigator);  // Idle, no path
+  }
+}
+
+std::vector<Eigen::Vector2d> DriveSession::planned_path_m() const {
+  return navigator_ && goal_ ? navigator_->path().waypoints_m : std::vector<Eigen::Vector2d>{};
+}
+
+const Path& DriveSession::planned_path() const {
+  return navigator_ && goal_ ? navigator_->path() : no_path_;
+}
+
+NavStatus DriveSession::nav_status() const {
+  return navigator_ && goal_ ? navigator_->status() : NavStatus::Idle;
+}
+
+PlanStatus DriveSession::plan_status() const {
+  return navigator_ && goal_ ? navigator_->plan_status() : PlanStatus::Ok;
+}
+
+RecoveryCounts DriveSession::recoveries() const {
+  return navigator_ ? navigator_->recoveries() : RecoveryCounts{};
+}
+
+int DriveSession::replans() const {
+  return navigator_ ? navigator_->replans() : 0;
+}
+
+void DriveSession::require_goal_region(const Pose2D& pose) {
+  const double m = params_.planning.region_margin_m;
+  const Eigen::Vector2d p(pose.x_m, pose.y_m);
+  const Eigen::Vector2d lo = p.cwiseMin(*goal_), hi = p.cwiseMax(*goal_);
+  map_->require_region(lo - Eigen::Vector2d(m, m), hi + Eigen::Vector2d(m, m));
+}
+
+void DriveSession::update_map(const Pose2D& pose) {
+  // Sonar: only with a robot (without one the snapshot holds no readings). Readings repeated
+  // from (almost) the same pose are not independent evidence (svnav-reconstruct's update rule,
+  // RunReconstructionParams::sonar_update_distance_m): integrated after 5 cm, 5 deg or a range
+  // change of more than a cell.
+  if (link_) {
+    std::array<double, 3> ranges_m{};
+    bool changed = !last_sonar_pose_;
+    for (int i = 0; i < 3; ++i) {
+      const int mm = sensors_.sonar_mm[i];
+      ranges_m[i] = mm > 0 ? mm / 1000.0 : 0.0;
+      if (std::abs(mm - last_sonar_mm_[i]) > 1000.0 * map_->params().grid.resolution_m) {
+        changed = true;
+      }
+    }
+    if (last_sonar_pose_) {
+      const Pose2D& q = *last_sonar_pose_;
+      changed = changed || std::hypot(pose.x_m - q.x_m, pose.y_m - q.y_m) >= 0.05 ||
+                std::abs(wrap_angle(pose.theta_rad - q.theta_rad)) >= deg_to_rad(5.0);
+    }
+    if (changed) {
+      map_->update_sonar(pose, ranges_m);
+      last_sonar_pose_ = pose;
+      last_sonar_mm_ = sensors_.sonar_mm;
+    }
+  }
+  // Stereo obstacle layer: the disparity map reprojected through Q on a pixel stride (as
+  // reproject_to_cloud, but only the sampled pixels), into the world at the frame's pose; the
+  // point layer's model (PointLayerParams) bins obstacle and floor points per cell.
+  const cv::Mat& disp = perception_.disparity_px16();
+  if (disp.empty()) return;
+  const cv::Mat& Q = perception_.rig().Q;
+  const double q[4][4] = {
+      {Q.at<double>(0, 0), Q.at<double>(0, 1), Q.at<double>(0, 2), Q.at<double>(0, 3)},
+      {Q.at<double>(1, 0), Q.at<double>(1, 1), Q.at<double>(1, 2), Q.at<double>(1, 3)},
+      {Q.at<double>(2, 0), Q.at<double>(2, 1), Q.at<double>(2, 2), Q.at<double>(2, 3)},
+      {Q.at<double>(3, 0), Q.at<double>(3, 1), Q.at<double>(3, 2), Q.at<double>(3, 3)}};
+  const Eigen::Isometry3f T_world_cam =
+      (pose.to_isometry() * perception_.rig().T_robot_cam).cast<float>();
+  const int stride = params_.planning.stereo_pixel_stride;
+  const float max_z = static_cast<float>(params_.planning.stereo_max_range_m);
+  // Samples on the stride lattice; a sample is kept only when enough of its 8 lattice
+  // neighbours hold a similar disparity (a surface), so the scattered noise matches of
+  // untextured floor do not become obstacles. svnav-reconstruct's cloud drops them by
+  // Euclidean clustering (PCL, in the reconstruction target the drive does not link); on a
+  // lattice of ~19,000 samples the neighbour count is the same idea at a fraction of the cost.
+  const int rows = (disp.rows - stride / 2 + stride - 1) / stride;
+  const int cols = (disp.cols - stride / 2 + stride - 1) / stride;
+  samples_.create(rows, cols, CV_32FC1);
+  for (int j = 0; j < rows; ++j) {
+    const int16_t* row = disp.ptr<int16_t>(stride / 2 + j * stride);
+    float* out = samples_.ptr<float>(j);
+    for (int i = 0; i < cols; ++i) {
+      const int16_t v = row[stride / 2 + i * stride];
+      out[i] = v == kInvalidDisparity16 || v <= 0 ? 0.0f : v / static_cast<float>(kDisparityScale);
+    }
+  }
+  const int min_support = params_.planning.stereo_min_support;
+  stereo_points_.clear();
+  for (int j = 1; j + 1 < rows; ++j) {
+    const float* up = samples_.ptr<float>(j - 1);
+    const float* mid = samples_.ptr<float>(j);
+    const float* down = samples_.ptr<float>(j + 1);
+    for (int i = 1; i + 1 < cols; ++i) {
+      const float d = mid[i];
+      if (d <= 0.0f) continue;
+      const float tol = std::max(1.0f, 0.05f * d);
+      int support = 0;
+      for (int k = -1; k <= 1; ++k) {
+        support += std::abs(up[i + k] - d) <= tol;
+        support += std::abs(down[i + k] - d) <= tol;
+      }
+      support += std::abs(mid[i - 1] - d) <= tol;
+      support += std::abs(mid[i + 1] - d) <= tol;
+      if (support < min_support) continue;
+      const double x = stride / 2 + i * stride, y = stride / 2 + j * stride;
+      const double w = q[3][0] * x + q[3][1] * y + q[3][2] * d + q[3][3];
+      if (!(std::abs(w) > 1e-12)) continue;
+      const float Z = static_cast<float>((q[2][0] * x + q[2][1] * y + q[2][2] * d + q[2][3]) / w);
+      if (!(Z > 0.0f) || Z > max_z) continue;
+      const float X = static_cast<float>((q[0][0] * x + q[0][1] * y + q[0][2] * d + q[0][3]) / w);
+      const float Y = static_cast<float>((q[1][0] * x + q[1][1] * y + q[1][2] * d + q[1][3]) / w);
+      stereo_points_.push_back(T_world_cam * Eigen::Vector3f(X, Y, Z));
+    }
+  }
+  map_->update_points(stereo_points_);
 }
 
 void DriveSession::log_event(int64_t stamp_ns, int32_t code, const std::string& name,
@@ -209,11 +392,56 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
   FrameResult& r = last_;
   r.stamp_ns = frame.stamp_ns;
   r.sequence = frame.sequence;
-  r.decision = perception_.process(frame, sensors_);
+  r.reactive = perception_.process(frame, sensors_);
+  r.decision = r.reactive;
+  r.source = CommandSource::Reactive;
   r.sensors = sensors_;
   r.timings = perception_.timings();
-  r.view = r.decision.view;
+  r.view = r.reactive.view;
   r.T_world_robot = odometry_.pose();
+  r.replanned = false;
+  if (map_) {
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point t0 = Clock::now();
+    if (goal_ && !goal_started_) {
+      require_goal_region(r.T_world_robot);
+      navigator_->set_goal(*goal_);
+      goal_started_ = true;
+    }
+    update_map(r.T_world_robot);
+    if (goal_) {
+      if (held_) {
+        navigator_->restart_progress_timer(now_ns);  // held still on purpose: not stuck
+      } else {
+        const int plans_before = navigator_->plans();
+        const NavCommand c = navigator_->step(map_->grid(), r.T_world_robot, r.reactive, now_ns);
+        r.decision = c.decision;
+        r.source = c.source;
+        r.replanned = navigator_->plans() != plans_before;
+      }
+    }
+    r.timings.plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    r.timings.total_ms += r.timings.plan_ms;
+  }
+  r.nav_status = nav_status();
+  if (held_) {
+    r.decision.action = Action::Stop;
+    r.decision.target_heading_rad = wrap_angle(r.T_world_robot.theta_rad);
+    r.decision.turn_angle_rad = 0.0;
+    r.decision.reduced_speed = false;
+    r.source = CommandSource::Operator;
+    ++stats_.operator_hold_frames;
+  }
+  r.reason = r.source == CommandSource::Operator
+                 ? "operator_stop (" + hold_reason_ + ") " + describe(r.decision)
+             : r.source == CommandSource::Reactive
+                 ? describe(r.decision)
+                 : std::string(to_string(r.source)) + " " + describe(r.decision);
+  if (goal_) {
+    if (r.source == CommandSource::Path) ++stats_.path_frames;
+    if (r.source == CommandSource::Recovery) ++stats_.recovery_frames;
+    if (r.source == CommandSource::Reactive) ++stats_.reactive_override_frames;
+  }
   r.command = to_drive_command(r.decision, odometry_.north_theta_rad(), params_.command);
   if (link_) {
     if (r.command != link_->command()) ++stats_.commands_sent;
@@ -234,7 +462,7 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
     f.pose_covariance = odometry_.covariance();
     f.decision_code = static_cast<int32_t>(r.decision.action);
     f.decision_name = to_string(r.decision.action);
-    f.decision_reason = describe(r.decision);
+    f.decision_reason = r.reason;
     for (int i = 0; i < 3; ++i) f.sonar_mm[i] = sonar_mm_for_log(sensors_.sonar_mm[i]);
     f.cliff_flags = (sensors_.cliff_left ? 1u : 0u) | (sensors_.cliff_right ? 2u : 0u);
     const bool images = (stats_.frames - 1) % params_.log_images_every == 0;

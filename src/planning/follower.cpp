@@ -54,6 +54,8 @@ const char* to_string(CommandSource source) {
       return "recovery";
     case CommandSource::Goal:
       return "goal";
+    case CommandSource::Operator:
+      return "operator";
   }
   return "unknown";
 }

@@ -2,6 +2,7 @@
 // simulated boards and its run log.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <variant>
@@ -231,4 +232,110 @@ TEST_CASE("drive session: without a link it decides from vision alone", "[drive]
   CHECK(session.sensors().link_up);
   // Startup: stopped until clear_frames clear frames, then forward (nothing near the start).
   CHECK(session.stats().decisions[static_cast<int>(Action::Forward)] >= 1);
+}
+
+TEST_CASE("drive session: an operator hold stops the rover, a release resumes, both logged",
+          "[drive][hold]") {
+  const std::string dir = temp_dir("session_hold");
+  Manifest m;
+  RunLogWriterParams lp;
+  lp.block_when_full = true;
+  RunLogWriter log(dir, m, lp);
+  test::SimRobot robot("corridor", test::simulated_boards(), &log);
+  int frame = 0, held_frames = 0, stop_commands_held = 0;
+  double moved_while_held = 0.0, moved_after = 0.0;
+  Pose2D at_hold, at_release;
+  robot.drive(9.0, [&](const FrameResult& r, const StereoFrame&) {
+    ++frame;
+    if (robot.session.held()) {
+      ++held_frames;
+      stop_commands_held += r.command.action == proto::kActionStop;
+      CHECK(r.source == CommandSource::Operator);
+      CHECK(r.reason.rfind("operator_stop (test pause)", 0) == 0);
+      CHECK(r.decision.action == Action::Stop);
+    }
+    if (frame == 30) {
+      robot.session.set_hold(true, "test pause");
+      at_hold = robot.sim.true_pose();
+    }
+    if (frame == 55) {  // 2.5 s held: anything it was doing has stopped by now
+      moved_while_held = std::hypot(robot.sim.true_pose().x_m - at_hold.x_m,
+                                    robot.sim.true_pose().y_m - at_hold.y_m);
+      robot.session.set_hold(false, "test resume");
+      at_release = robot.sim.true_pose();
+    }
+  });
+  moved_after = std::hypot(robot.sim.true_pose().x_m - at_release.x_m,
+                           robot.sim.true_pose().y_m - at_release.y_m);
+  log.close();
+  CHECK(held_frames == 25);
+  CHECK(stop_commands_held == 25);
+  CHECK(robot.session.stats().operator_stops == 1);
+  CHECK(robot.session.stats().operator_hold_frames == 25);
+  // The rover coasts a little after the STOP reaches it (one frame of latency), then stands.
+  CHECK(moved_while_held < 0.15);
+  CHECK(moved_after > 0.3);  // driving again after the release
+  RunLogReader reader(dir);
+  RunLogRecord rec;
+  int holds = 0, releases = 0, operator_frames = 0;
+  while (reader.next(rec)) {
+    if (const auto* e = std::get_if<EventRecord>(&rec)) {
+      holds += e->name == "operator.hold" && e->text == "test pause";
+      releases += e->name == "operator.release";
+      CHECK(e->code != 0);
+    }
+    if (const auto* f = std::get_if<FrameRecord>(&rec)) {
+      operator_frames += f->decision_reason.rfind("operator_stop", 0) == 0;
+    }
+  }
+  CHECK(holds == 1);
+  CHECK(releases == 1);
+  CHECK(operator_frames == 25);
+}
+
+TEST_CASE(
+    "drive session: a goal set at runtime plans on the online map; cancel returns to "
+    "the reactive drive",
+    "[drive][goal]") {
+  test::SimRobot robot("corridor", test::simulated_boards());
+  CHECK(robot.session.planning_map() == nullptr);  // planning is off by default
+  CHECK(robot.session.nav_status() == NavStatus::Idle);
+  CHECK(robot.session.planned_path_m().empty());
+  CHECK_THROWS_AS(robot.session.set_goal(Eigen::Vector2d(std::nan(""), 0.0)), Error);
+  int frame = 0;
+  std::size_t path_points = 0;
+  int path_frames = 0, reactive_after_cancel = 0, after_cancel = 0;
+  bool cancelled = false;
+  const Eigen::Vector2d goal(2.0, 0.9);  // 1.2 m east along the corridor's axis
+  robot.drive(16.0, [&](const FrameResult& r, const StereoFrame&) {
+    ++frame;
+    if (frame == 5) robot.session.set_goal(goal);
+    if (frame > 5 && robot.session.goal()) {
+      path_frames += r.source == CommandSource::Path;
+      path_points = std::max(path_points, robot.session.planned_path_m().size());
+    }
+    if (cancelled) {
+      ++after_cancel;
+      reactive_after_cancel += r.source == CommandSource::Reactive;
+    }
+    if (frame > 5 && robot.session.nav_status() == NavStatus::Reached && robot.session.goal()) {
+      robot.session.set_goal(std::nullopt);
+      cancelled = true;
+    }
+  });
+  REQUIRE(robot.session.planning_map() != nullptr);
+  const PlanningGrid* grid = robot.session.planning_grid();
+  REQUIRE(grid != nullptr);
+  CHECK(grid->cell_at(goal).has_value());                 // the region covers the goal
+  CHECK(robot.session.occupancy_grid()->readings() > 0);  // sonar went into the online map
+  CHECK(path_points >= 2);
+  CHECK(path_frames > 20);
+  // It reached the goal, then the cancel handed the rover back to the reactive policy.
+  CHECK(after_cancel > 0);
+  CHECK(reactive_after_cancel == after_cancel);
+  CHECK(robot.session.stats().goals_set == 1);
+  const Pose2D p = robot.sim.true_pose();
+  CHECK(robot.session.nav_status() == NavStatus::Idle);
+  CHECK(robot.session.planned_path_m().empty());
+  CHECK(std::abs(p.y_m - 0.9) < 0.5);
 }
