@@ -72,7 +72,7 @@ int drive(Options& o) {
 
   std::unique_ptr<drive_app::LiveGlue> live;
   if (!o.serve.address.empty()) {
-    live = std::make_unique<drive_app::LiveGlue>(o.serve, g_stop, run.sim.get());
+    live = std::make_unique<drive_app::LiveGlue>(o.serve, run.sim.get());
   }
 
   DriveRunCallbacks callbacks;

@@ -1,40 +1,45 @@
 // svnav-drive --serve: the live view attached to a run (composition of svnav::live).
 //
-// Stop: this build has no operator hold in DriveSession yet, so Stop ends the run through the
-// run's stop flag (the same path as SIGINT): the loop sees it at its next step (one poll period
-// in simulated time), commands STOP and flushes it, and summary.json records "end":
-// "stop_requested" with live_view.operator_stops. Resume therefore answers 409, and goals 501.
+// The controls run on server threads and only leave a request for the loop (under a mutex held
+// for a copy); the loop thread applies it in on_frame, between frames, with DriveSession's
+// set_hold / set_goal (not thread-safe, so never from a server thread). Stop also puts STOP on
+// the link at once, so it goes out at the loop's next poll instead of after the next frame.
 #include "serve.hpp"
 
 #include <chrono>
 #include <iostream>
+#include <optional>
 
 #include "svnav/drive_run.hpp"
 #include "svnav/error.hpp"
 
 namespace svnav::drive_app {
 
-LiveGlue::LiveGlue(const ServeOptions& options, std::atomic<bool>& stop, const sim::Simulator* sim)
-    : stop_(stop), sim_(sim) {
+LiveGlue::LiveGlue(const ServeOptions& options, const sim::Simulator* sim) : sim_(sim) {
   live::LiveServerParams p;
   p.address = live::parse_serve_address(options.address);
   p.token = options.token;
   p.max_clients = options.max_clients;
   live::LiveControls controls;
   controls.stop = [this](const std::string& why) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (stop_source_.empty()) stop_source_ = why;
-    }
-    ++stops_;
-    held_.store(true);
-    stop_.store(true);
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_hold_ = true;
+    pending_why_ = why;
+    ++stop_requests_;
     return std::string();
   };
-  controls.resume = [] {
-    return std::string(
-        "this build ends the run on Stop (no operator hold in the drive session): start a new "
-        "run");
+  controls.resume = [this] {
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_hold_ = false;
+    ++resume_requests_;
+    return std::string();
+  };
+  controls.goal = [this](const live::GoalRequest& g) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_goal_ = g.clear ? std::optional<Eigen::Vector2d>() : Eigen::Vector2d(g.x_m, g.y_m);
+    goal_pending_ = true;
+    ++goal_requests_;
+    return std::string();
   };
   server_ = std::make_unique<live::LiveServer>(p, store_, std::move(controls));
   publish_ms_.reserve(1 << 16);
@@ -52,7 +57,34 @@ LiveGlue::~LiveGlue() = default;
 
 void LiveGlue::on_frame(const FrameResult& r, DriveSession& session) {
   const auto t0 = std::chrono::steady_clock::now();
-  extras_.held = held_.load();
+  std::optional<bool> hold;
+  std::optional<std::optional<Eigen::Vector2d>> goal;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (pending_hold_) hold = *pending_hold_;
+    pending_hold_.reset();
+    if (goal_pending_) goal = pending_goal_;
+    goal_pending_ = false;
+    if (hold && *hold) hold_why_ = pending_why_;
+  }
+  if (hold && *hold != session.held()) {
+    session.set_hold(*hold, hold_why_);
+    if (*hold && session.link()) {  // STOP now, not after the next frame
+      DriveCommand stop;
+      stop.action = proto::kActionStop;
+      session.link()->set_command(stop, true);
+    }
+  }
+  if (goal) session.set_goal(*goal);
+  extras_.held = session.held();
+  extras_.hold_reason = session.hold_reason();
+  const auto& g = session.goal();
+  extras_.goal_m = g ? std::optional<cv::Point2d>(cv::Point2d(g->x(), g->y())) : std::nullopt;
+  extras_.path_m.clear();
+  if (g) {
+    for (const Eigen::Vector2d& p : session.planned_path_m())
+      extras_.path_m.emplace_back(p.x(), p.y());
+  }
   if (sim_) {
     extras_.sim_distance_m = sim_->distance_travelled_m();
     extras_.collisions = sim_->collisions();
@@ -60,6 +92,11 @@ void LiveGlue::on_frame(const FrameResult& r, DriveSession& session) {
     extras_.true_pose = sim_->true_pose();
   }
   store_.publish(r, session, extras_);
+  if (session.occupancy_grid() && ++frames_ % kGridEveryFrames == 0) {
+    store_.publish_grid(*session.occupancy_grid());
+  }
+  operator_stops_ = session.stats().operator_stops;
+  operator_hold_frames_ = session.stats().operator_hold_frames;
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (publish_ms_.size() < publish_ms_.capacity()) publish_ms_.push_back(ms);
@@ -75,9 +112,13 @@ nlohmann::json LiveGlue::summary() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return {{"live_view",
            {{"url", server_->url()},
-            {"operator_stops", stops_.load()},
-            {"stop_source",
-             stop_source_.empty() ? nlohmann::json(nullptr) : nlohmann::json(stop_source_)},
+            {"stop_requests", stop_requests_},
+            {"resume_requests", resume_requests_},
+            {"goal_requests", goal_requests_},
+            {"operator_stops", operator_stops_.load()},
+            {"operator_hold_frames", operator_hold_frames_.load()},
+            {"last_hold_reason",
+             hold_why_.empty() ? nlohmann::json(nullptr) : nlohmann::json(hold_why_)},
             {"requests", s.requests},
             {"forbidden", s.forbidden},
             {"rejected_clients", s.rejected_clients},

@@ -9,6 +9,10 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
+#include <optional>
+
 #include "svnav/drive.hpp"
 #include "svnav/live_view.hpp"
 #include "svnav/sim/sim.hpp"
@@ -26,29 +30,36 @@ struct ServeOptions {
 /// on_frame (a copy into the store: no encoding), the server threads the controls.
 class LiveGlue {
  public:
-  /// Starts the server and prints its address and token on stderr. `stop` is the run's stop
-  /// flag (Stop ends the run through it); `sim` may be null. Throws svnav::Error for a bad
+  /// Starts the server and prints its address and token on stderr. Stop / Resume hold and
+  /// release the session (DriveSession::set_hold), a goal starts goal navigation
+  /// (set_goal). The run goes on while held
+  /// (it ends as before: duration, SIGINT). `sim` may be null. Throws svnav::Error for a bad
   /// address or one that cannot be bound.
-  LiveGlue(const ServeOptions& options, std::atomic<bool>& stop, const sim::Simulator* sim);
+  LiveGlue(const ServeOptions& options, const sim::Simulator* sim);
   ~LiveGlue();
 
   /// Loop thread, after each frame: hands the frame to the store.
   void on_frame(const FrameResult& r, DriveSession& session);
   /// After the run: the page shows that it ended.
   void finish();
-  /// {"live_view": {...}}: url, operator stops, control and client counters, publish cost.
+  /// {"live_view": {...}}: url, control requests, the session's operator stops and held
+  /// frames, request and client counters, the loop's hand-over cost.
   nlohmann::json summary() const;
 
  private:
-  std::atomic<bool>& stop_;
   const sim::Simulator* sim_;
   live::SnapshotStore store_;
   live::LiveExtras extras_;
   std::unique_ptr<live::LiveServer> server_;
-  std::atomic<int> stops_{0};
-  std::atomic<bool> held_{false};
-  mutable std::mutex mutex_;
-  std::string stop_source_;
+  static constexpr int kGridEveryFrames = 5;  ///< the occupancy grid goes to the map every n frames
+  int64_t frames_ = 0;
+  mutable std::mutex mutex_;  ///< guards the requests below (server threads -> loop thread)
+  std::optional<bool> pending_hold_;
+  std::string pending_why_, hold_why_;
+  bool goal_pending_ = false;
+  std::optional<Eigen::Vector2d> pending_goal_;
+  int64_t stop_requests_ = 0, resume_requests_ = 0, goal_requests_ = 0;
+  std::atomic<int64_t> operator_stops_{0}, operator_hold_frames_{0};  ///< the session's counts
   std::vector<double> publish_ms_;  ///< wall time of each on_frame hand-over, ms
 };
 

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "svnav/drive.hpp"
+#include "svnav/map2d.hpp"
 
 namespace svnav::live {
 
@@ -87,6 +88,17 @@ struct LiveExtras {
   int falls = -1;                     ///< simulated falls; < 0 = not simulated
   std::optional<Pose2D> true_pose;    ///< simulated true pose, world frame
   std::optional<cv::Point2d> goal_m;  ///< current goal, world frame, m
+  std::vector<cv::Point2d> path_m;    ///< planned path to the goal, world frame, m (may be empty)
+  std::string hold_reason;            ///< why the operator holds (when held)
+};
+
+/// A copy of the drive's online occupancy grid (OccupancyGrid, map2d.hpp) for the map.
+struct LiveGrid {
+  int64_t version = 0;        ///< 1, 2, ... per copy (0 = none yet)
+  cv::Mat log_odds;           ///< CV_16S log-odds * OccupancyGrid::kLogOddsScale
+  cv::Mat observed;           ///< CV_8U, 1 where a reading touched the cell
+  cv::Point2d origin_m;       ///< corner (min x, min y) of cell (0, 0), world frame, m
+  double resolution_m = 0.0;  ///< cell side, m
 };
 
 /// Frames the latency percentiles of the live status cover.
@@ -103,6 +115,10 @@ struct LiveCounters {
   int64_t unknown_view_frames = 0;   ///< frames with a blind image half
   int64_t reduced_speed_frames = 0;  ///< FORWARD at reduced speed
   int64_t escapes = 0;               ///< stall escapes (recoveries)
+  int64_t operator_stops = 0;        ///< operator holds started
+  int64_t operator_hold_frames = 0;  ///< frames commanded STOP by an operator hold
+  int64_t recovery_frames = 0;       ///< frames driven by a recovery behaviour
+  int64_t path_frames = 0;           ///< frames driven by the path follower
   int64_t log_frames_dropped = 0;    ///< frames the run log could not take
 };
 
@@ -141,6 +157,11 @@ class SnapshotStore {
   /// Loop side: publishes `snapshot` as it is (recorded runs, tests); its buffers are swapped
   /// with the store's slot (the caller gets an unspecified snapshot back).
   void publish(LiveSnapshot& snapshot);
+  /// Loop side: copies `grid` for the map unless the consumer is reading the previous copy
+  /// (then this one is skipped: try_lock, the loop never waits). Call every few frames.
+  void publish_grid(const OccupancyGrid& grid);
+  /// Consumer side: copies the newest grid into `out` when it is newer than out.version.
+  bool take_grid(LiveGrid& out);
   /// Loop side: marks the run as ended (the page shows it); wakes the consumer.
   void mark_ended();
 
@@ -164,6 +185,8 @@ class SnapshotStore {
   bool closed_ = false;
   bool ended_ = false;
   int64_t first_stamp_ns_ = -1;
+  std::mutex grid_mutex_;  ///< guards grid_ (try_lock on the loop side)
+  LiveGrid grid_;
 };
 
 // ---- server -------------------------------------------------------------------------------------
@@ -194,6 +217,7 @@ struct LiveServerStats {
   int64_t rejected_clients = 0;  ///< event streams refused with 503 (max_clients reached)
   int64_t frames_encoded = 0;    ///< snapshots the encoder turned into JPEG + JSON
   int64_t control_requests = 0;  ///< control requests carried out (2xx)
+  int64_t grids_encoded = 0;     ///< occupancy grid copies turned into PNG
   int clients = 0;               ///< event streams open now
 };
 
@@ -202,7 +226,8 @@ struct LiveServerStats {
 ///   GET  /api/status                 newest status (JSON)
 ///   GET  /api/events                 Server-Sent Events: "status" events as they come
 ///   GET  /api/frame.jpg              newest decision view (JPEG); ?index=N with a recording
-///   GET  /api/map?since=N            trajectory points from the N-th, pose, goal (JSON)
+///   GET  /api/map?since=N            trajectory points from the N-th, pose, goal, path, grid
+///   GET  /api/grid.png               the online occupancy grid (PNG, top row = highest y)
 ///   POST /api/stop, /api/resume      operator stop / resume (token)
 ///   POST /api/goal                   {"x_m":..,"y_m":..} or {"clear":true} (token)
 ///   POST /api/seek                   {"index": N}: recordings only (no token: changes nothing)
@@ -237,6 +262,10 @@ class LiveServer {
 /// `recording_frames` > 0 adds the slider position `recording_index`.
 std::string status_json(const LiveSnapshot& s, int64_t recording_index = 0,
                         int64_t recording_frames = 0);
+
+/// The occupancy grid as a BGRA image for the map: unknown cells transparent, observed cells
+/// grey from white (free) to black, likely occupied ones red; row 0 is the highest y.
+void render_grid(const LiveGrid& grid, cv::Mat& out_bgra);
 
 /// Draws the decision view of a snapshot (annotate_frame plus a status strip) into `out_bgr`.
 void render_view(const LiveSnapshot& s, cv::Mat& out_bgr);

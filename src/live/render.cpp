@@ -71,8 +71,17 @@ std::string status_json(const LiveSnapshot& s, int64_t recording_index, int64_t 
         {"unknown_view_frames", c.unknown_view_frames},
         {"reduced_speed_frames", c.reduced_speed_frames},
         {"escapes", c.escapes},
+        {"operator_stops", c.operator_stops},
+        {"operator_hold_frames", c.operator_hold_frames},
+        {"recovery_frames", c.recovery_frames},
+        {"path_frames", c.path_frames},
         {"log_frames_dropped", c.log_frames_dropped}}},
       {"held", e.held},
+      {"hold_reason", e.held ? json(e.hold_reason) : json(nullptr)},
+      {"source", to_string(f.source)},
+      {"nav_status", to_string(f.nav_status)},
+      {"reactive",
+       {{"action", to_string(f.reactive.action)}, {"reason", to_string(f.reactive.reason)}}},
       {"run_ended", e.run_ended},
       {"goal", e.goal_m ? json{{"x_m", e.goal_m->x}, {"y_m", e.goal_m->y}} : json(nullptr)},
       {"sim", nullptr},
@@ -90,6 +99,24 @@ std::string status_json(const LiveSnapshot& s, int64_t recording_index, int64_t 
   return j.dump();
 }
 
+void render_grid(const LiveGrid& grid, cv::Mat& out_bgra) {
+  out_bgra.create(grid.log_odds.rows, grid.log_odds.cols, CV_8UC4);
+  for (int r = 0; r < grid.log_odds.rows; ++r) {
+    const int16_t* lo = grid.log_odds.ptr<int16_t>(r);
+    const uint8_t* seen = grid.observed.ptr<uint8_t>(r);
+    cv::Vec4b* out = out_bgra.ptr<cv::Vec4b>(grid.log_odds.rows - 1 - r);  // top = highest y
+    for (int c = 0; c < grid.log_odds.cols; ++c) {
+      if (!seen[c]) {
+        out[c] = {0, 0, 0, 0};
+        continue;
+      }
+      const double p = 1.0 / (1.0 + std::exp(-lo[c] / double(OccupancyGrid::kLogOddsScale)));
+      const auto v = static_cast<uint8_t>(std::lround(230.0 * (1.0 - p)));
+      out[c] = p > 0.65 ? cv::Vec4b(40, 40, 220, 255) : cv::Vec4b(v, v, v, 140);
+    }
+  }
+}
+
 void render_view(const LiveSnapshot& s, cv::Mat& out_bgr) {
   if (s.disparity_px16.empty()) {
     out_bgr.create(480, 640, CV_8UC3);
@@ -103,8 +130,8 @@ void render_view(const LiveSnapshot& s, cv::Mat& out_bgr) {
   if (s.extras.held) {
     const int h = out_bgr.rows, w = out_bgr.cols;
     cv::rectangle(out_bgr, {0, h - 34}, {w - 1, h - 1}, cv::Scalar(0, 0, 200), cv::FILLED);
-    cv::putText(out_bgr, "STOPPED BY OPERATOR", {10, h - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.7,
-                cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
+    cv::putText(out_bgr, "STOPPED BY OPERATOR (" + s.extras.hold_reason + ")", {10, h - 10},
+                cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
   }
 }
 

@@ -70,12 +70,16 @@ struct LiveServer::Impl {
   int64_t map_epoch = 1;  ///< changes when the trajectory is thinned (clients start again)
   std::optional<Pose2D> pose, true_pose;
   std::optional<cv::Point2d> goal;
+  std::vector<cv::Point2d> path;
+  std::shared_ptr<const std::vector<uchar>> grid_png;  ///< render_grid of the newest grid
+  LiveGrid grid_meta;                                  ///< its version, origin, size (no pixels)
   LiveServerStats stats;
   std::condition_variable seek_changed;
   int64_t seek_index = 0, seek_request = 0;
 
   void start();
   void encode_loop();
+  void publish_grid(const LiveGrid& g, cv::Mat& bgra);
   void publish_encoded(const LiveSnapshot& s, cv::Mat& view, int64_t index,
                        std::vector<uchar>* jpeg = nullptr);
   void routes();
@@ -106,6 +110,7 @@ void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int
   pose = s.frame.T_world_robot;
   true_pose = s.extras.true_pose;
   goal = s.extras.goal_m;
+  path = s.extras.path_m;
   if (!recording) {
     const cv::Point2d p(s.frame.T_world_robot.x_m, s.frame.T_world_robot.y_m);
     if (trajectory.empty() || cv::norm(p - trajectory.back()) >= params.map_min_step_m) {
@@ -121,10 +126,25 @@ void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int
   encoded_changed.notify_all();
 }
 
+void LiveServer::Impl::publish_grid(const LiveGrid& g, cv::Mat& bgra) {
+  render_grid(g, bgra);
+  auto png = std::make_shared<std::vector<uchar>>();
+  cv::imencode(".png", bgra, *png);
+  std::lock_guard<std::mutex> lock(mutex);
+  grid_png = std::move(png);
+  grid_meta.version = g.version;
+  grid_meta.origin_m = g.origin_m;
+  grid_meta.resolution_m = g.resolution_m;
+  grid_meta.log_odds = cv::Mat(g.log_odds.size(), CV_8U, cv::Scalar(0));  // size only
+  ++stats.grids_encoded;
+}
+
 void LiveServer::Impl::encode_loop() {
   LiveSnapshot snap;
   cv::Mat view;
   std::vector<uchar> jpeg;
+  LiveGrid grid;
+  cv::Mat grid_bgra;
   const auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / params.max_fps));
   auto next = Clock::now();
@@ -151,6 +171,7 @@ void LiveServer::Impl::encode_loop() {
       }
       std::this_thread::sleep_until(next);
       if (store->take(snap, snap.version, 200)) {
+        if (store->take_grid(grid)) publish_grid(grid, grid_bgra);
         publish_encoded(snap, view, 0);
         next = std::max(next + period, Clock::now());
       } else if (store->ended() && !ended_sent && snap.version > 0) {
@@ -255,7 +276,19 @@ void LiveServer::Impl::map(const httplib::Request& req, httplib::Response& res) 
     const auto pose_j = [](const std::optional<Pose2D>& p) {
       return p ? json{p->x_m, p->y_m, p->theta_rad} : json(nullptr);
     };
+    json path_j = json::array();
+    for (const cv::Point2d& q : path) path_j.push_back({q.x, q.y});
+    json grid_j = nullptr;
+    if (grid_meta.version > 0) {
+      grid_j = {{"version", grid_meta.version},
+                {"origin_m", {grid_meta.origin_m.x, grid_meta.origin_m.y}},
+                {"resolution_m", grid_meta.resolution_m},
+                {"cols", grid_meta.log_odds.cols},
+                {"rows", grid_meta.log_odds.rows}};
+    }
     j = {{"epoch", e},
+         {"path", path_j},
+         {"grid", grid_j},
          {"from", since},
          {"total", total},
          {"points", points},
@@ -339,6 +372,16 @@ void LiveServer::Impl::routes() {
     res.set_header("Cache-Control", "no-store");
     res.set_content(reinterpret_cast<const char*>(e->jpeg.data()), e->jpeg.size(), "image/jpeg");
   });
+  http.Get("/api/grid.png", [this](const httplib::Request&, httplib::Response& res) {
+    std::shared_ptr<const std::vector<uchar>> png;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      png = grid_png;
+    }
+    if (!png) return set_error(res, 404, "no occupancy grid (planning is off)");
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(reinterpret_cast<const char*>(png->data()), png->size(), "image/png");
+  });
   http.Get("/api/events",
            [this](const httplib::Request& req, httplib::Response& res) { events(req, res); });
   http.Get("/api/map",
@@ -352,8 +395,8 @@ void LiveServer::Impl::routes() {
   }
   http.Post("/api/seek",
             [this](const httplib::Request& req, httplib::Response& res) { seek(req, res); });
-  for (const char* path :
-       {"/", "/app.js", "/style.css", "/api/status", "/api/frame.jpg", "/api/events", "/api/map"}) {
+  for (const char* path : {"/", "/app.js", "/style.css", "/api/status", "/api/frame.jpg",
+                           "/api/events", "/api/map", "/api/grid.png"}) {
     http.Post(path, [](const httplib::Request&, httplib::Response& res) {
       set_error(res, 405, "use GET");
     });

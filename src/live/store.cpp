@@ -21,6 +21,10 @@ LiveCounters counters_of(const DriveStats& s) {
   c.unknown_view_frames = s.unknown_view_frames;
   c.reduced_speed_frames = s.reduced_speed_frames;
   c.escapes = s.escapes;
+  c.operator_stops = s.operator_stops;
+  c.operator_hold_frames = s.operator_hold_frames;
+  c.recovery_frames = s.recovery_frames;
+  c.path_frames = s.path_frames;
   c.log_frames_dropped = s.log_frames_dropped;
   return c;
 }
@@ -70,6 +74,27 @@ void SnapshotStore::publish(LiveSnapshot& snapshot) {
     }
   }
   changed_.notify_one();
+}
+
+void SnapshotStore::publish_grid(const OccupancyGrid& grid) {
+  std::unique_lock<std::mutex> lock(grid_mutex_, std::try_to_lock);
+  if (!lock.owns_lock() || grid.empty()) return;  // the server is copying the last one
+  grid.log_odds().copyTo(grid_.log_odds);
+  grid.observed().copyTo(grid_.observed);
+  grid_.origin_m = {grid.origin_m().x(), grid.origin_m().y()};
+  grid_.resolution_m = grid.resolution_m();
+  ++grid_.version;
+}
+
+bool SnapshotStore::take_grid(LiveGrid& out) {
+  std::lock_guard<std::mutex> lock(grid_mutex_);
+  if (grid_.version <= out.version) return false;
+  grid_.log_odds.copyTo(out.log_odds);
+  grid_.observed.copyTo(out.observed);
+  out.origin_m = grid_.origin_m;
+  out.resolution_m = grid_.resolution_m;
+  out.version = grid_.version;
+  return true;
 }
 
 void SnapshotStore::mark_ended() {

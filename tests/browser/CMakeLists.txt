@@ -1,5 +1,5 @@
 # Browser test of the live view (label `browser`): svnav-drive --sim --serve in the background,
-# the page in Debian's headless Chromium driven by playwright-core (npm; scripts/install-deps.sh
+# the page in Debian's headless Chromium driven by playwright-core, then svnav-view over its log (npm; scripts/install-deps.sh
 # installs it into SVNAV_NODE_MODULES, by default ~/.cache/svnav/node/node_modules). The full
 # suite (cmake/SvnavFullSuite.cmake) requires chromium, node and playwright-core.
 find_program(SVNAV_NODE node PATHS /usr/bin NO_DEFAULT_PATH)
@@ -24,8 +24,8 @@ endif()
 if(NOT EXISTS "${SVNAV_NODE_MODULES}/playwright-core/package.json")
   string(APPEND missing "playwright-core (in ${SVNAV_NODE_MODULES}) ")
 endif()
-if(NOT TARGET svnav-drive)
-  string(APPEND missing "svnav-drive (SVNAV_BUILD_APPS) ")
+if(NOT TARGET svnav-drive OR NOT TARGET svnav-view)
+  string(APPEND missing "svnav-drive and svnav-view (SVNAV_BUILD_APPS) ")
 endif()
 if(missing)
   set_property(GLOBAL PROPERTY SVNAV_BROWSER_TEST_MISSING "${missing}")
@@ -35,6 +35,6 @@ endif()
 
 add_test(NAME browser/live_view
          COMMAND ${SVNAV_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/live_view_test.cjs
-                 --drive $<TARGET_FILE:svnav-drive> --out ${CMAKE_CURRENT_BINARY_DIR}/live_view
+                 --drive $<TARGET_FILE:svnav-drive> --view $<TARGET_FILE:svnav-view> --out ${CMAKE_CURRENT_BINARY_DIR}/live_view
                  --modules ${SVNAV_NODE_MODULES} --chromium ${SVNAV_CHROMIUM})
 set_tests_properties(browser/live_view PROPERTIES LABELS "browser;apps" TIMEOUT 120)

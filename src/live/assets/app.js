@@ -5,7 +5,7 @@ const $ = (id) => document.getElementById(id);
 const state = {
   frameVersion: -1, frameLoading: false, frameUpdates: 0,
   mapEpoch: 0, points: [], pose: null, truePose: null, goal: null, mapUpdates: 0,
-  mapLoading: false, mapVersion: -1, recording: null, seeking: false,
+  mapLoading: false, mapVersion: -1, recording: null, seeking: false, path: [], grid: null, gridImage: null,
 };
 const hash = new URLSearchParams(location.hash.slice(1));
 if (hash.get('token')) $('token').value = hash.get('token');
@@ -14,8 +14,11 @@ function fmt(v, digits) { return v === null || v === undefined ? '-' : Number(v)
 function mm(v) { return v === null ? 'no echo' : v + ' mm'; }
 
 function showStatus(s) {
-  $('s-decision').textContent = s.action + ' (' + s.reason + ')' +
-    (s.reduced_speed ? ', reduced speed' : '') + (s.held ? ', OPERATOR STOP' : '');
+  $('s-decision').textContent = s.action + ' (' + (s.held ? 'operator stop: ' + s.hold_reason :
+    s.reason) + ')' + (s.source && s.source !== 'reactive' ? ', by ' + s.source : '') +
+    (s.reduced_speed ? ', reduced speed' : '');
+  $('s-goal').textContent = s.goal ? 'goal (' + fmt(s.goal.x_m, 2) + ', ' + fmt(s.goal.y_m, 2) +
+    ') m, ' + s.nav_status + ', ' + s.counters.path_frames + ' path frames' : 'none (reactive)';
   $('s-vision').textContent = s.vision;
   $('s-view').textContent = 'L ' + fmt(s.view.left, 2) + (s.unknown.left ? ' (blind)' : '') +
     ', R ' + fmt(s.view.right, 2) + (s.unknown.right ? ' (blind)' : '');
@@ -31,7 +34,8 @@ function showStatus(s) {
   $('s-link').textContent = s.link + ', ' + s.counters.commands_sent + ' commands, ' +
     s.counters.link_down_events + ' link drops';
   const c = s.counters;
-  $('s-recoveries').textContent = c.escapes + ' escapes, ' + c.estops + ' e-stops, ' +
+  $('s-recoveries').textContent = c.escapes + ' escapes, ' + c.recovery_frames +
+    ' recovery frames, ' + c.estops + ' e-stops, ' +
     c.cliff_events + ' cliffs, ' + c.watchdog_stops + ' watchdog, ' + c.unknown_view_frames +
     ' blind frames';
   $('s-sim').textContent = s.sim ? (s.sim.distance_m >= 0 ? fmt(s.sim.distance_m, 2) +
@@ -84,6 +88,13 @@ function loadMap(version) {
       state.mapEpoch = m.epoch;
       state.points.push(...m.points);
       state.pose = m.pose; state.truePose = m.true_pose; state.goal = m.goal;
+      state.path = m.path || [];
+      if (m.grid && (!state.grid || m.grid.version !== state.grid.version)) {
+        const img = new Image();
+        img.onload = () => { state.gridImage = img; drawMap(); };
+        img.src = '/api/grid.png?v=' + m.grid.version;
+      }
+      state.grid = m.grid;
       drawMap();
       state.mapVersion = version;
       state.mapUpdates += 1;
@@ -101,11 +112,17 @@ function drawMap() {
   if (state.pose) all.push([state.pose[0], state.pose[1]]);
   if (state.truePose) all.push([state.truePose[0], state.truePose[1]]);
   if (state.goal) all.push(state.goal);
+  if (state.grid && state.gridImage) {
+    const gr = state.grid, o = gr.origin_m;
+    all.push(o, [o[0] + gr.cols * gr.resolution_m, o[1] + gr.rows * gr.resolution_m]);
+  }
   let x0 = -1, x1 = 1, y0 = -1, y1 = 1;
   if (all.length) {
     x0 = Math.min(...all.map((p) => p[0])) - 1; x1 = Math.max(...all.map((p) => p[0])) + 1;
     y0 = Math.min(...all.map((p) => p[1])) - 1; y1 = Math.max(...all.map((p) => p[1])) + 1;
   }
+  const grow = (a, b) => { const m = Math.max(0, 6 - (b - a)) / 2; return [a - m, b + m]; };
+  [x0, x1] = grow(x0, x1); [y0, y1] = grow(y0, y1);  // at least 6 m across
   const scale = Math.min(cv.width / (x1 - x0), cv.height / (y1 - y0));
   const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
   view = { scale, cx, cy };
@@ -119,6 +136,17 @@ function drawMap() {
   for (let y = Math.floor(y0); y <= y1; y++) {
     const a = px([x0, y]), b = px([x1, y]);
     g.beginPath(); g.moveTo(a[0], a[1]); g.lineTo(b[0], b[1]); g.stroke();
+  }
+  if (state.grid && state.gridImage) {  // the online occupancy grid under everything else
+    const gr = state.grid, o = gr.origin_m, size = gr.resolution_m * scale;
+    const tl = px([o[0], o[1] + gr.rows * gr.resolution_m]);
+    g.imageSmoothingEnabled = false;
+    g.drawImage(state.gridImage, tl[0], tl[1], gr.cols * size, gr.rows * size);
+  }
+  if (state.path && state.path.length > 1) {
+    g.strokeStyle = '#66bb6a'; g.lineWidth = 2; g.setLineDash([6, 4]); g.beginPath();
+    state.path.forEach((p, i) => { const q = px(p); if (i) g.lineTo(q[0], q[1]); else g.moveTo(q[0], q[1]); });
+    g.stroke(); g.setLineDash([]);
   }
   if (state.points.length > 1) {
     g.strokeStyle = '#4fc3f7'; g.lineWidth = 2; g.beginPath();
@@ -143,7 +171,8 @@ function drawMap() {
     g.beginPath(); g.arc(c[0], c[1], 8, 0, 2 * Math.PI); g.stroke();
   }
   g.fillStyle = '#9aa'; g.font = '12px sans-serif';
-  g.fillText('grid 1 m; yellow: odometry pose' + (state.truePose ? ', grey: true pose' : ''), 8, cv.height - 8);
+  g.fillText('1 m grid; yellow: pose' + (state.truePose ? ', grey: true pose' : '') +
+    (state.goal ? ', green: goal, plan' : '') + (state.gridImage ? ', red: occupied' : ''), 8, cv.height - 8);
 }
 
 function control(path, body) {
