@@ -3,6 +3,8 @@
 // which runs the loop and the log; this file prints the status lines and writes summary.json.
 #include <nlohmann/json.hpp>
 
+#include <sys/resource.h>
+
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -123,6 +125,10 @@ int drive(Options& o) {
                   {"final_pose_true", {tp.x_m, tp.y_m, tp.theta_rad}}});
   }
   if (live) extra.update(live->summary());
+  rusage loop_usage{};  // this thread ran the loop: its CPU time, whatever else the machine does
+  getrusage(RUSAGE_THREAD, &loop_usage);
+  extra["loop_thread_cpu_s"] = loop_usage.ru_utime.tv_sec + loop_usage.ru_stime.tv_sec +
+                               1e-6 * (loop_usage.ru_utime.tv_usec + loop_usage.ru_stime.tv_usec);
   const std::string text = drive_summary_json(r, extra.dump());
   if (!o.log_dir.empty()) write_text_file_atomic(o.log_dir + "/summary.json", text);
   if (!o.summary_path.empty()) write_text_file_atomic(o.summary_path, text);

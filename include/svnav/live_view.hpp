@@ -48,13 +48,16 @@ struct LiveServerParams {
   /// empty = a random 128-bit token (LiveServer::token()). If given: >= 8 characters, no
   /// whitespace.
   std::string token;
-  int max_clients = 4;           ///< event streams (open pages) at once; more get 503; 1..64
-  double max_fps = 10.0;         ///< frames encoded and pushed per second at most, Hz; (0, 60]
-  int jpeg_quality = 80;         ///< JPEG quality of the decision view, 10..100
-  int max_body_bytes = 4096;     ///< larger request bodies are refused with 413, bytes; >= 64
-  double io_timeout_s = 2.0;     ///< a socket read or write that waits longer drops it, s; (0, 60]
-  int max_map_points = 20000;    ///< trajectory points kept for the map (then every 2nd); >= 100
-  double map_min_step_m = 0.01;  ///< a pose closer than this to the last map point is skipped, m
+  int max_clients = 4;         ///< event streams (open pages) at once; more get 503; 1..64
+  double max_fps = 10.0;       ///< frames encoded and pushed per second at most, Hz; (0, 60]
+  int jpeg_quality = 80;       ///< JPEG quality of the decision view, 10..100
+  int max_body_bytes = 4096;   ///< larger request bodies are refused with 413, bytes; >= 64
+  double io_timeout_s = 2.0;   ///< a socket read or write that waits longer drops it, s; (0, 60]
+  int max_map_points = 20000;  ///< trajectory points kept for the map (then every 2nd); >= 100
+  double map_min_step_m = 0.01;
+  /// Nice value added to the encoder thread (Linux: per thread), so that on a busy machine the
+  /// loop wins the CPU over the rendering and encoding; 0..19.
+  int encoder_nice = 10;  ///< a pose closer than this to the last map point is skipped, m
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;

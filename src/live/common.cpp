@@ -70,6 +70,8 @@ void LiveServerParams::validate() const {
           "LiveServerParams.io_timeout_s must be in (0, 60] s");
   require(max_map_points >= 100, "LiveServerParams.max_map_points must be >= 100");
   require(map_min_step_m >= 0.0, "LiveServerParams.map_min_step_m must be >= 0 m");
+  require(encoder_nice >= 0 && encoder_nice <= 19,
+          "LiveServerParams.encoder_nice must be in 0..19");
 }
 
 std::string random_token() {

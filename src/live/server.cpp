@@ -13,6 +13,10 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -140,6 +144,12 @@ void LiveServer::Impl::publish_grid(const LiveGrid& g, cv::Mat& bgra) {
 }
 
 void LiveServer::Impl::encode_loop() {
+  // Lower this thread's priority only (on Linux a tid is a valid PRIO_PROCESS target); failure
+  // (e.g. a sandbox) leaves it as it is.
+  if (params.encoder_nice > 0) {
+    setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)),
+                getpriority(PRIO_PROCESS, 0) + params.encoder_nice);
+  }
   LiveSnapshot snap;
   cv::Mat view;
   std::vector<uchar> jpeg;
