@@ -6,6 +6,8 @@
 // the link at once, so it goes out at the loop's next poll instead of after the next frame.
 #include "serve.hpp"
 
+#include <time.h>
+
 #include <chrono>
 #include <iostream>
 #include <optional>
@@ -43,6 +45,7 @@ LiveGlue::LiveGlue(const ServeOptions& options, const sim::Simulator* sim) : sim
   };
   server_ = std::make_unique<live::LiveServer>(p, store_, std::move(controls));
   publish_ms_.reserve(1 << 16);
+  publish_cpu_ms_.reserve(1 << 16);
   if (p.address.host.rfind("127.", 0) != 0) {
     std::cerr << "svnav-drive: warning: the live view listens on " << p.address.host
               << ": whoever reaches this address sees the robot's view (controls need the token)"
@@ -55,8 +58,17 @@ LiveGlue::LiveGlue(const ServeOptions& options, const sim::Simulator* sim) : sim
 
 LiveGlue::~LiveGlue() = default;
 
+namespace {
+double thread_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+}  // namespace
+
 void LiveGlue::on_frame(const FrameResult& r, DriveSession& session) {
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = thread_cpu_ms();
   std::optional<bool> hold;
   std::optional<std::optional<Eigen::Vector2d>> goal;
   {
@@ -99,7 +111,10 @@ void LiveGlue::on_frame(const FrameResult& r, DriveSession& session) {
   operator_hold_frames_ = session.stats().operator_hold_frames;
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  if (publish_ms_.size() < publish_ms_.capacity()) publish_ms_.push_back(ms);
+  if (publish_ms_.size() < publish_ms_.capacity()) {
+    publish_ms_.push_back(ms);
+    publish_cpu_ms_.push_back(thread_cpu_ms() - cpu0);
+  }
 }
 
 void LiveGlue::finish() {
@@ -109,6 +124,7 @@ void LiveGlue::finish() {
 nlohmann::json LiveGlue::summary() const {
   const live::LiveServerStats s = server_->stats();
   const Percentiles pub = percentiles(publish_ms_);
+  const Percentiles cpu = percentiles(publish_cpu_ms_);
   std::lock_guard<std::mutex> lock(mutex_);
   return {{"live_view",
            {{"url", server_->url()},
@@ -123,7 +139,8 @@ nlohmann::json LiveGlue::summary() const {
             {"forbidden", s.forbidden},
             {"rejected_clients", s.rejected_clients},
             {"frames_encoded", s.frames_encoded},
-            {"publish_ms", {{"p50", pub.p50}, {"p99", pub.p99}, {"max", pub.max}}}}}};
+            {"publish_ms", {{"p50", pub.p50}, {"p99", pub.p99}, {"max", pub.max}}},
+            {"publish_cpu_ms", {{"p50", cpu.p50}, {"p99", cpu.p99}, {"max", cpu.max}}}}}};
 }
 
 }  // namespace svnav::drive_app

@@ -60,7 +60,8 @@ class LiveGlue {
   std::optional<Eigen::Vector2d> pending_goal_;
   int64_t stop_requests_ = 0, resume_requests_ = 0, goal_requests_ = 0;
   std::atomic<int64_t> operator_stops_{0}, operator_hold_frames_{0};  ///< the session's counts
-  std::vector<double> publish_ms_;  ///< wall time of each on_frame hand-over, ms
+  std::vector<double> publish_cpu_ms_;  ///< the same in the loop thread's CPU time, ms
+  std::vector<double> publish_ms_;      ///< wall time of each on_frame hand-over, ms
 };
 
 }  // namespace svnav::drive_app

@@ -55,7 +55,8 @@ void parse_description(const std::string& text, Decision& d) {
   if (v == std::string::npos) return;
   const std::string vision = text.substr(v + 8, text.find(':', v) - v - 8);
   for (int i = 0; i < 4; ++i) {
-    if (vision == to_string(static_cast<VisionAction>(i))) d.vision.action = static_cast<VisionAction>(i);
+    if (vision == to_string(static_cast<VisionAction>(i)))
+      d.vision.action = static_cast<VisionAction>(i);
   }
 }
 

@@ -11,7 +11,6 @@
 'use strict';
 const { spawn } = require('child_process');
 const fs = require('fs');
-const os = require('os');
 const path = require('path');
 
 const args = {};
@@ -19,7 +18,7 @@ for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].slice(2)] 
 for (const k of ['drive', 'view', 'out', 'modules']) {
   if (!args[k]) { console.error('missing --' + k); process.exit(2); }
 }
-const { chromium } = require(path.join(args.modules, 'playwright-core'));
+const chromium = require('./chromium.cjs');
 const chromiumBin = args.chromium || '/usr/bin/chromium';
 const duration = 60;  // simulated seconds; Stop ends the run long before
 
@@ -28,18 +27,7 @@ function check(ok, what) {
   if (ok) { passes++; console.log('ok: ' + what); } else { failures++; console.log('FAILED: ' + what); }
 }
 
-// Debian's Chromium, headless, with a fresh profile and no background networking.
-async function launch() {
-  const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'svnav-chromium-'));
-  const context = await chromium.launchPersistentContext(profile, {
-    executablePath: chromiumBin,
-    headless: true,
-    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-    viewport: { width: 1240, height: 1000 },
-  });
-  return { context, profile };
-}
+const launch = () => chromium.launch(args.modules, chromiumBin);
 
 // svnav-view over the recorded run: the slider shows another frame.
 async function recorded(runDir) {
@@ -55,7 +43,7 @@ async function recorded(runDir) {
     });
     view.on('exit', () => reject(new Error('svnav-view exited before serving:\n' + stderr)));
   });
-  const { context, profile } = await launch();
+  const { context, close } = await launch();
   try {
     const page = context.pages()[0] || await context.newPage();
     await page.goto(url);
@@ -73,8 +61,7 @@ async function recorded(runDir) {
     check(await page.isHidden('#controls'), 'svnav-view: no controls over a recording');
     await page.screenshot({ path: path.join(args.out, 'view_recorded.png') });
   } finally {
-    await context.close();
-    fs.rmSync(profile, { recursive: true, force: true });
+    await close();
     view.kill('SIGTERM');
   }
   check(await exited === 0, 'svnav-view ended cleanly on SIGTERM');
@@ -100,7 +87,7 @@ async function main() {
   const { url, token } = await served;
   check(!/0\.0\.0\.0/.test(url), 'binds the loopback address by default: ' + url);
 
-  const { context, profile } = await launch();
+  const { context, close } = await launch();
   try {
     const page = context.pages()[0] || await context.newPage();
     const pageErrors = [];
@@ -139,6 +126,9 @@ async function main() {
     await page.waitForFunction(() => document.getElementById('run-state').textContent === 'held',
       null, { timeout: 10000 });
     const status = async () => page.evaluate(async () => (await fetch('/api/status')).json());
+    // The frame in flight when Stop arrived was decided before it; the next ones are STOP.
+    await page.waitForFunction(() => fetch('/api/status').then((r) => r.json())
+      .then((j) => j.source === 'operator'), null, { timeout: 10000, polling: 100 });
     let s = await status();
     check(s.held && s.action === 'STOP' && s.source === 'operator' && s.hold_reason === 'live view',
       'Stop: the status shows the operator hold (' + s.action + ', ' + s.source + ', ' + s.hold_reason + ')');
@@ -168,8 +158,7 @@ async function main() {
     await page.screenshot({ path: path.join(args.out, 'live_view_goal.png') });
     check(pageErrors.length === 0, 'no JavaScript errors on the page' + (pageErrors.length ? ': ' + pageErrors : ''));
   } finally {
-    await context.close();
-    fs.rmSync(profile, { recursive: true, force: true });
+    await close();
   }
 
   drive.kill('SIGTERM');  // the run goes on after a resume: end it as Ctrl-C would

@@ -31,11 +31,13 @@ rows = {"plain": [], "serve": []}
 for i in range(1, n + 1):
     for k in rows:
         rows[k].append(json.load(open(f"{out}/{k}_{i}.json")))
-print("run      frames  wall_s  loop CPU ms/frame  latency p50   p90    p99 ms   (publish p50/p99 ms, frames encoded)")
+print("run      frames  wall_s  loop CPU ms/frame  latency p50   p90    p99 ms   (hand-over p50/p99 ms, frames encoded)")
 for i in range(n):
     for k in ("plain", "serve"):
         s = rows[k][i]; l = s["latency_ms"]; lv = s.get("live_view")
-        extra = f"  ({lv['publish_ms']['p50']:.3f}/{lv['publish_ms']['p99']:.3f}, {lv['frames_encoded']})" if lv else ""
+        extra = (f"  ({lv['publish_ms']['p50']:.3f}/{lv['publish_ms']['p99']:.3f} wall, "
+                 f"{lv['publish_cpu_ms']['p50']:.3f}/{lv['publish_cpu_ms']['p99']:.3f} CPU, "
+                 f"{lv['frames_encoded']})") if lv else ""
         cpu = 1000 * s["loop_thread_cpu_s"] / s["frames"]
         print(f"{k}_{i+1}  {s['frames']:6d}  {s['wall_s']:6.1f}  {cpu:17.2f}  {l['p50']:11.2f} {l['p90']:5.2f} {l['p99']:6.2f}{extra}")
 def med(v): v = sorted(v); return v[len(v) // 2]

@@ -357,3 +357,57 @@ TEST_CASE("server: event streams, the client limit and slow clients", "[live]") 
   d.send(get_events);
   CHECK(d.read_until("\r\n\r\n").find(" 200 ") != std::string::npos);
 }
+
+TEST_CASE("server: a recording seeks with the slider, refuses controls", "[live]") {
+  LiveRecording rec;
+  rec.frames = 3;
+  rec.trajectory_m = {{0, 0}, {1, 0}, {2, 0}};
+  std::atomic<int> loads{0};
+  rec.load = [&loads](int64_t index, LiveSnapshot& out, std::vector<uchar>& jpeg) {
+    out = make_snapshot(100 + index);
+    if (index == 2) jpeg = {0xff, 0xd8, 0xff, 0xd9};  // pre-encoded view is served as it is
+    ++loads;
+  };
+  LiveServerParams p;
+  p.token = kToken;
+  LiveServer server(p, std::move(rec));
+  httplib::Client c("127.0.0.1", server.port());
+  const auto status = [&] {
+    for (int i = 0; i < 200; ++i) {
+      auto r = c.Get("/api/status");
+      if (r && r->status == 200) return json::parse(r->body);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    FAIL("no status");
+    return json();
+  };
+  CHECK(status()["recording"]["frames"] == 3);
+  CHECK(status()["sequence"] == 100);
+  auto r = c.Post("/api/seek", R"({"index": 2})", "application/json");
+  REQUIRE(r);
+  CHECK(r->status == 200);
+  json s;
+  for (int i = 0; i < 200 && (s = status())["sequence"] != 102; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  CHECK(s["recording"]["index"] == 2);
+  r = c.Get("/api/frame.jpg");
+  REQUIRE(r);
+  CHECK(r->body.size() == 4);
+  for (const char* bad : {R"({"index": 3})", R"({"index": -1})", R"({"index": "1"})", "{"}) {
+    CAPTURE(bad);
+    r = c.Post("/api/seek", bad, "application/json");
+    REQUIRE(r);
+    CHECK(r->status == 400);
+  }
+  r = c.Get("/api/map?since=0&epoch=1");
+  REQUIRE(r);
+  CHECK(json::parse(r->body)["total"] == 3);
+  httplib::Headers h{{"X-Svnav-Token", kToken}};
+  r = c.Post("/api/stop", h, "{}", "application/json");
+  REQUIRE(r);
+  CHECK(r->status == 501);  // a recording has no robot to stop
+  r = c.Post("/api/stop", "{}", "application/json");
+  REQUIRE(r);
+  CHECK(r->status == 403);
+}
