@@ -139,6 +139,7 @@ nlohmann::json LiveGlue::summary() const {
             {"forbidden", s.forbidden},
             {"rejected_clients", s.rejected_clients},
             {"frames_encoded", s.frames_encoded},
+            {"frames_rendered", s.frames_rendered},
             {"publish_ms", {{"p50", pub.p50}, {"p99", pub.p99}, {"max", pub.max}}},
             {"publish_cpu_ms", {{"p50", cpu.p50}, {"p99", cpu.p99}, {"max", cpu.max}}}}}};
 }

@@ -218,7 +218,10 @@ struct LiveServerStats {
   int64_t requests = 0;          ///< HTTP requests answered
   int64_t forbidden = 0;         ///< control requests refused with 403 (token missing or wrong)
   int64_t rejected_clients = 0;  ///< event streams refused with 503 (max_clients reached)
-  int64_t frames_encoded = 0;    ///< snapshots the encoder turned into JPEG + JSON
+  int64_t frames_encoded = 0;    ///< snapshots the encoder took (status JSON, map)
+  /// Of these, decision views drawn and JPEG-encoded (skipped while nobody watches: no event
+  /// stream open and no frame fetched for 2 s).
+  int64_t frames_rendered = 0;
   int64_t control_requests = 0;  ///< control requests carried out (2xx)
   int64_t grids_encoded = 0;     ///< occupancy grid copies turned into PNG
   int clients = 0;               ///< event streams open now

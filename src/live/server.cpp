@@ -39,9 +39,10 @@ using Clock = std::chrono::steady_clock;
 
 /// What the encoder made of one snapshot; shared read-only by the request threads.
 struct Encoded {
-  int64_t epoch = 0;        ///< 1, 2, ... per encode
-  std::string status;       ///< status_json
-  std::vector<uchar> jpeg;  ///< the decision view
+  int64_t epoch = 0;   ///< 1, 2, ... per encode
+  std::string status;  ///< status_json
+  /// The decision view (shared with the previous Encoded while nobody looks at it).
+  std::shared_ptr<const std::vector<uchar>> jpeg;
 };
 
 void set_error(httplib::Response& res, int status, const std::string& message) {
@@ -91,6 +92,12 @@ struct LiveServer::Impl {
   void control(const httplib::Request& req, httplib::Response& res);
   void map(const httplib::Request& req, httplib::Response& res);
   void seek(const httplib::Request& req, httplib::Response& res);
+  std::atomic<int64_t> last_frame_request{INT64_MIN / 2};  ///< steady clock ticks
+  int64_t frames_rendered = 0;                             ///< encoder thread only
+  int stats_clients() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return stats.clients;
+  }
   std::shared_ptr<const Encoded> current() {
     std::lock_guard<std::mutex> lock(mutex);
     return encoded;
@@ -100,17 +107,30 @@ struct LiveServer::Impl {
 void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int64_t index,
                                        std::vector<uchar>* jpeg) {
   auto e = std::make_shared<Encoded>();
+  const std::shared_ptr<const Encoded> previous = current();
+  // Nobody watching (no event stream, no frame fetched for 2 s): keep the last view and spare
+  // the CPU the annotation and the JPEG; status and map go on.
+  const bool watched =
+      recording || stats_clients() > 0 ||
+      Clock::now().time_since_epoch().count() - last_frame_request.load() <
+          std::chrono::duration_cast<Clock::duration>(std::chrono::seconds(2)).count();
   if (jpeg && !jpeg->empty()) {
-    e->jpeg = *jpeg;
+    e->jpeg = std::make_shared<const std::vector<uchar>>(*jpeg);
+  } else if (!watched && previous && previous->jpeg) {
+    e->jpeg = previous->jpeg;
   } else {
+    auto bytes = std::make_shared<std::vector<uchar>>();
     render_view(s, view);
-    cv::imencode(".jpg", view, e->jpeg, {cv::IMWRITE_JPEG_QUALITY, params.jpeg_quality});
+    cv::imencode(".jpg", view, *bytes, {cv::IMWRITE_JPEG_QUALITY, params.jpeg_quality});
+    e->jpeg = std::move(bytes);
+    ++frames_rendered;
   }
   e->status = status_json(s, index, recording ? recording->frames : 0);
   std::lock_guard<std::mutex> lock(mutex);
   e->epoch = (encoded ? encoded->epoch : 0) + 1;
   encoded = std::move(e);
   ++stats.frames_encoded;
+  stats.frames_rendered = frames_rendered;
   pose = s.frame.T_world_robot;
   true_pose = s.extras.true_pose;
   goal = s.extras.goal_m;
@@ -380,7 +400,8 @@ void LiveServer::Impl::routes() {
     const auto e = current();
     if (!e) return set_error(res, 503, "no frame yet");
     res.set_header("Cache-Control", "no-store");
-    res.set_content(reinterpret_cast<const char*>(e->jpeg.data()), e->jpeg.size(), "image/jpeg");
+    last_frame_request.store(Clock::now().time_since_epoch().count());
+    res.set_content(reinterpret_cast<const char*>(e->jpeg->data()), e->jpeg->size(), "image/jpeg");
   });
   http.Get("/api/grid.png", [this](const httplib::Request&, httplib::Response& res) {
     std::shared_ptr<const std::vector<uchar>> png;

@@ -411,3 +411,16 @@ TEST_CASE("server: a recording seeks with the slider, refuses controls", "[live]
   REQUIRE(r);
   CHECK(r->status == 403);
 }
+
+TEST_CASE("server: no decision view is drawn while nobody watches", "[live]") {
+  Fixture f;
+  for (int i = 1; i <= 5; ++i) f.publish_and_wait(i);
+  CHECK(f.server->stats().frames_encoded == 5);
+  CHECK(f.server->stats().frames_rendered == 1);  // the first one, then nobody asked
+  RawSocket page(f.server->port());
+  page.send("GET /api/events HTTP/1.1\r\nHost: t\r\n\r\n");
+  REQUIRE(page.read_until("data: {").find("event: status") != std::string::npos);
+  f.publish_and_wait(6);
+  f.publish_and_wait(7);
+  CHECK(f.server->stats().frames_rendered == 3);  // a page is open: every frame is drawn
+}
