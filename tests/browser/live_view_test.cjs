@@ -126,18 +126,24 @@ async function main() {
     await page.waitForFunction(() => document.getElementById('run-state').textContent === 'held',
       null, { timeout: 10000 });
     const status = async () => page.evaluate(async () => (await fetch('/api/status')).json());
+    const until = async (pred, what, timeoutMs) => {  // polls /api/status until pred holds
+      const end = Date.now() + timeoutMs;
+      for (;;) {
+        const j = await status();
+        if (pred(j)) return j;
+        if (Date.now() > end) throw new Error('timed out waiting for ' + what + ': ' + JSON.stringify(j));
+        await page.waitForTimeout(100);
+      }
+    };
     // The frame in flight when Stop arrived was decided before it; the next ones are STOP.
-    await page.waitForFunction(() => fetch('/api/status').then((r) => r.json())
-      .then((j) => j.source === 'operator'), null, { timeout: 10000, polling: 100 });
-    let s = await status();
+    let s = await until((j) => j.source === 'operator', 'an operator-held frame', 10000);
     check(s.held && s.action === 'STOP' && s.source === 'operator' && s.hold_reason === 'live view',
       'Stop: the status shows the operator hold (' + s.action + ', ' + s.source + ', ' + s.hold_reason + ')');
     await page.waitForTimeout(700);  // the robot comes to rest
     const d0 = (await status()).sim.distance_m;
     const f0 = (await status()).frames;
-    await page.waitForFunction((f) => fetch('/api/status').then((r) => r.json()).then((j) => j.frames >= f + 10),
-      f0, { timeout: 20000, polling: 200 });
-    s = await status();
+    s = await until((j) => j.frames >= f0 + 10, '10 more frames', 20000);
+    check(s.held && s.source === 'operator', 'still held 10 frames later');
     check(s.sim.distance_m - d0 < 0.01, 'held: the simulated robot does not move over 10 frames (' +
       (s.sim.distance_m - d0).toFixed(4) + ' m)');
     await page.screenshot({ path: path.join(args.out, 'live_view_stopped.png') });
