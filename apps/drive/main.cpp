@@ -72,10 +72,24 @@ int drive(Options& o) {
         std::make_unique<DriveAnnotator>(o.annotate_dir, o.annotate_video, o.annotate_every, fps);
   }
 
+#ifdef SVNAV_HAVE_LIVE
   std::unique_ptr<drive_app::LiveGlue> live;
   if (!o.serve.address.empty()) {
     live = std::make_unique<drive_app::LiveGlue>(o.serve, run.sim.get());
   }
+#else
+  struct NoLive {  // this build has no live view (svnav_live needs cpp-httplib)
+    void on_frame(const FrameResult&, DriveSession&) {}
+    void finish() {}
+    json summary() const { return json::object(); }
+  };
+  std::unique_ptr<NoLive> live;
+  if (!o.serve.address.empty()) {
+    return app::not_implemented("svnav-drive",
+                                "--serve in this build (the live view needs cpp-httplib: apt "
+                                "install libcpp-httplib-dev)");
+  }
+#endif
 
   DriveRunCallbacks callbacks;
   callbacks.on_frame = [&](const FrameResult& r, DriveSession& session) {

@@ -2,8 +2,16 @@
 # cpp-httplib from Debian (libcpp-httplib-dev: a compiled library with pkg-config flags, which
 # must be used as given: they select the library's build options). Not exported: svnav-drive and
 # svnav-view link it.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib>=0.11)
+# Without it there is no svnav_live: svnav-drive answers --serve with "not implemented", svnav-view
+# and the live tests are not built, and the full suite (cmake/SvnavFullSuite.cmake) says so.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(CPPHTTPLIB QUIET IMPORTED_TARGET GLOBAL cpp-httplib>=0.11)
+endif()
+if(NOT CPPHTTPLIB_FOUND)
+  message(STATUS "svnav: cpp-httplib not found: no live view (apt install libcpp-httplib-dev)")
+  return()
+endif()
 
 set(assets ${CMAKE_CURRENT_SOURCE_DIR}/assets/index.html ${CMAKE_CURRENT_SOURCE_DIR}/assets/app.js
            ${CMAKE_CURRENT_SOURCE_DIR}/assets/style.css)
