@@ -11,6 +11,8 @@
 #include "svnav/drive_run.hpp"
 #include "svnav/sim/sim.hpp"
 
+#include <Eigen/Core>
+
 namespace svnav::drive_app {
 
 /// Everything the command line sets.
@@ -40,6 +42,11 @@ struct Options {
   std::string realism = "real";  ///< --realism: sim::parse_realism
   std::string latency;           ///< --latency: "" (profile default), none, measured or ms
   std::string calib_cache;       ///< --calib-cache ("" = sim::default_cache_dir())
+  // goals
+  bool goal_given = false;  ///< --goal was on the command line (with or without a value)
+  std::string goal;         ///< --goal value: "X,Y" (metres) or "" = the world file's goal
+  double goal_tolerance_m = 0.3;
+  bool explore = false;
   // robot
   int baud = 115200;
   DriveSessionParams session;
@@ -68,6 +75,14 @@ std::string calibration_json(const sim::SimCalibration& c);
 /// timeout). Returns 0, or app::kNotImplemented for a mode this build cannot run. Throws
 /// svnav::Error for bad option combinations.
 int open_mode(Options& o, Run& run, DriveRunParams& params);
+
+/// Exit codes of svnav-drive beyond app::run's (0 success, 1 error, 3 not implemented).
+inline constexpr int kExitGoalUnreachable = 4;  ///< the planner proved the goal unreachable
+inline constexpr int kExitGoalFailed = 5;       ///< recoveries exhausted before the goal
+inline constexpr int kExitGoalNotReached = 6;   ///< --duration ended before the goal
+
+/// Parses --goal's "X,Y" (two finite numbers, metres). Throws svnav::Error naming the option.
+Eigen::Vector2d parse_goal(const std::string& text);
 
 /// Prints the one-line status of `s` to stderr (simulated runs add distance, collisions, falls).
 void print_status(const Run& run, const DriveStatus& s);

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,7 @@
 #include "svnav/drive.hpp"
 #include "svnav/drive_run.hpp"
 #include "svnav/error.hpp"
+#include "svnav/sim/closed_loop.hpp"
 #include "svnav/sim/sim.hpp"
 
 namespace {
@@ -71,6 +73,7 @@ int drive(Options& o) {
   }
 
   DriveRunCallbacks callbacks;
+  std::vector<Pose2D> trajectory;  // odometry poses, for map.png
   callbacks.on_frame = [&](const FrameResult& r, DriveSession& session) {
     if (simulated && !o.log_dir.empty()) {  // ground truth for the scorers
       const Pose2D& p = run.sim->true_pose();
@@ -80,7 +83,8 @@ int drive(Options& o) {
                           {"falls", run.sim->falls()}};
       session.log_event(r.stamp_ns, kEventCodeSimTruth, "sim.truth", truth.dump());
     }
-    if (annotator) annotator->add(session.perception(), r);
+    if (annotator) annotator->add(session, r);
+    if (session.planning_map()) trajectory.push_back(r.T_world_robot);
   };
   callbacks.on_status = [&](const DriveStatus& s) { drive_app::print_status(run, s); };
   callbacks.on_start = [&] {
@@ -91,6 +95,18 @@ int drive(Options& o) {
               << (run.backend_description.empty() ? "" : ", " + run.backend_description)
               << ", source " << run.source->description() << (o.dry_run ? ", dry run" : "")
               << std::endl;
+  };
+  std::optional<double> coverage;
+  callbacks.on_end = [&](DriveSession& session) {
+    if (simulated && o.explore && session.occupancy_grid()) {
+      coverage = sim::exploration_coverage(run.sim->world(), run.sim->params().rover,
+                                           {run.sim->world().start.x_m, run.sim->world().start.y_m},
+                                           *session.occupancy_grid(),
+                                           params.session.planning.map.inflation_radius_m());
+    }
+    if (!o.log_dir.empty() && session.planning_map()) {
+      save_plan_png(session, trajectory, o.log_dir + "/map.png");
+    }
   };
   const DriveRunResult r = run_drive({&run.rig, run.source.get(), run.clock.get(), run.link.get()},
                                      params, callbacks, &g_stop);
@@ -113,7 +129,24 @@ int drive(Options& o) {
                   {"collisions", run.sim->collisions()},
                   {"falls", run.sim->falls()},
                   {"wheel_drops", run.sim->wheel_drops()},
-                  {"final_pose_true", {tp.x_m, tp.y_m, tp.theta_rad}}});
+                  {"final_pose_true", {tp.x_m, tp.y_m, tp.theta_rad}},
+                  {"path_length_m", run.sim->distance_travelled_m()}});
+    const Eigen::Vector2d start(run.sim->world().start.x_m, run.sim->world().start.y_m);
+    if (params.goal_m) {
+      const sim::OptimalPathLength opt =
+          sim::optimal_path_length(run.sim->world(), run.sim->params().rover, start, *params.goal_m,
+                                   params.session.planning);
+      extra["optimal_path_length_m"] =
+          opt.status == PlanStatus::Ok ? json(opt.length_m) : json(nullptr);
+      extra["optimal_plan_status"] = to_string(opt.status);
+      if (opt.status == PlanStatus::Ok && opt.length_m > 0.0 && r.time_to_goal_s) {
+        const double cruise_mps =
+            sim::cruise_speed_mps(run.sim->params().rover, params.session.command.forward_pwm);
+        extra["time_ratio"] = *r.time_to_goal_s / (opt.length_m / cruise_mps);
+        extra["path_ratio"] = run.sim->distance_travelled_m() / opt.length_m;
+      }
+    }
+    if (coverage) extra["coverage"] = *coverage;
   }
   const std::string text = drive_summary_json(r, extra.dump());
   if (!o.log_dir.empty()) write_text_file_atomic(o.log_dir + "/summary.json", text);
@@ -132,6 +165,31 @@ int drive(Options& o) {
   if (!r.error.empty()) throw Error(r.error);
   if (r.end == LoopEnd::ConnectFailed) {
     throw Error("the robot's boards did not answer (link " + r.link_state + ")");
+  }
+  if (params.goal_m) {
+    const std::string where =
+        "(" + json(params.goal_m->x()).dump() + ", " + json(params.goal_m->y()).dump() + ")";
+    if (r.navigation_end == "goal_unreachable") {
+      std::cerr << "svnav-drive: goal " << where << " is unreachable: " << to_string(r.plan_status)
+                << " ("
+                << (r.plan_status == PlanStatus::GoalBlocked    ? "inside an obstacle"
+                    : r.plan_status == PlanStatus::GoalOutside  ? "outside the map"
+                    : r.plan_status == PlanStatus::NoPath       ? "enclosed: no way to it"
+                    : r.plan_status == PlanStatus::StartOutside ? "the rover is off the map"
+                                                                : "the rover is boxed in")
+                << ")" << std::endl;
+      return drive_app::kExitGoalUnreachable;
+    }
+    if (r.navigation_end == "goal_failed") {
+      std::cerr << "svnav-drive: goal " << where << " not reached: recoveries exhausted ("
+                << r.stats.recoveries.total() << ")" << std::endl;
+      return drive_app::kExitGoalFailed;
+    }
+    if (r.navigation_end != "goal_reached") {
+      std::cerr << "svnav-drive: goal " << where << " not reached before the end (" << end << ")"
+                << std::endl;
+      return drive_app::kExitGoalNotReached;
+    }
   }
   return 0;
 }
@@ -179,6 +237,22 @@ int main(int argc, char** argv) {
       "printf pattern, folder or list file); vision only, no robot; needs --calib; none by "
       "default");
 
+  CLI::Option* goal_opt =
+      cli.add_option("--goal", o.goal,
+                     "Drive to X,Y (metres, world frame: in simulation the world file's frame, "
+                     "on the real rover the frame of the start pose) on the map built while "
+                     "driving, with the reactive layer always able to override; no value = the "
+                     "world file's goal: {x_m, y_m}. The run ends when the goal is reached (exit "
+                     "0), proven unreachable (exit 4), the recoveries are exhausted (exit 5) or "
+                     "--duration ends first (exit 6). None by default (wander)")
+          ->expected(0, 1);
+  cli.add_option("--goal-tolerance", o.goal_tolerance_m,
+                 "The goal counts as reached within this distance, m")
+      ->capture_default_str();
+  cli.add_flag("--explore", o.explore,
+               "Frontier exploration: drive to the nearest reachable frontier of the map built "
+               "while driving until none is left (exit 0) or --duration ends (exit 0); the run "
+               "log holds map snapshots as it grew. Off by default");
   cli.add_option(
       "--calib", o.calib,
       "Stereo calibration (svnav-calibrate YAML) for --camera / --replay; none by default");
@@ -286,6 +360,7 @@ int main(int argc, char** argv) {
   return svnav::app::run(cli, argc, argv, [&] {
     o.sim = sim_opt->count() > 0;
     o.firmware_sim = fil_opt->count() > 0;
+    o.goal_given = goal_opt->count() > 0;
     return drive(o);
   });
 }

@@ -2,6 +2,7 @@
 // --replay (composition only; the run itself is svnav::run_drive).
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -88,6 +89,25 @@ std::string sim_section(const Run& run, const Options& o, const DriveLoopParams&
 
 }  // namespace
 
+Eigen::Vector2d parse_goal(const std::string& text) {
+  const auto comma = text.find(',');
+  double v[2] = {0.0, 0.0};
+  bool ok = comma != std::string::npos && text.find(',', comma + 1) == std::string::npos;
+  for (int i = 0; ok && i < 2; ++i) {
+    const std::string part = i == 0 ? text.substr(0, comma) : text.substr(comma + 1);
+    std::size_t used = 0;
+    try {
+      v[i] = std::stod(part, &used);
+    } catch (const std::exception&) {
+      ok = false;
+    }
+    ok = ok && !part.empty() && used == part.size() && std::isfinite(v[i]);
+  }
+  require(ok, "--goal expects X,Y in metres (world frame), e.g. --goal 4.5,2.0, got '" + text +
+                  "' (naming a topology place is not supported yet)");
+  return {v[0], v[1]};
+}
+
 std::string calibration_json(const sim::SimCalibration& c) {
   return json{{"calibrated", c.calibrated},
               {"from_cache", c.from_cache},
@@ -112,6 +132,24 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
   if (modes > 1) throw Error("--sim, --firmware-sim, --camera and --replay exclude each other");
   RobotLinkParams link_params;
   link_params.send_drive = !o.dry_run;
+  require(!(o.goal_given && o.explore), "--goal and --explore exclude each other");
+  require(std::isfinite(o.goal_tolerance_m) && o.goal_tolerance_m > 0.0,
+          "--goal-tolerance must be > 0 m, got " + std::to_string(o.goal_tolerance_m));
+  if (!o.replay.empty()) {
+    require(!o.goal_given,
+            "--goal needs a robot that drives (--sim, --firmware-sim or --camera "
+            "with --serial); --replay only watches recorded images");
+    require(!o.explore,
+            "--explore needs a robot that drives (--sim, --firmware-sim or --camera "
+            "with --serial); --replay only watches recorded images");
+  }
+  if (o.goal_given && !o.goal.empty()) params.goal_m = parse_goal(o.goal);
+  params.explore = o.explore;
+  if (o.goal_given || o.explore) {
+    params.session.planning.enabled = true;
+    params.session.planning.navigator.follower.goal_tolerance_m = o.goal_tolerance_m;
+    params.loop.end_on_navigation = true;
+  }
   if (o.sim || o.firmware_sim) {
     require(o.calib.empty(),
             "--calib is not used in simulated modes (the simulated calibration is used)");
@@ -150,6 +188,18 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
                 << 100.0 * e.depth_rms_rel_1m << " % at 1 m (rms)" << std::endl;
     }
     params.session.initial_pose = run.sim->true_pose();
+    if (o.goal_given && o.goal.empty()) {
+      require(run.sim->world().goal_m.has_value(),
+              "--goal without X,Y drives to the world file's goal, but world '" +
+                  run.sim->world().name + "' has none (add goal: {x_m: X, y_m: Y} or give X,Y)");
+      params.goal_m = run.sim->world().goal_m;
+    }
+    // The online map's sonar cones where the simulated sonars sit (svnav-reconstruct does the
+    // same for simulated runs).
+    params.session.planning.map.grid.mounts.clear();
+    for (const auto& m : sim::SonarParams{}.mounts) {
+      params.session.planning.map.grid.mounts.push_back({m.x_m, m.y_m, deg_to_rad(m.yaw_deg)});
+    }
     sim::SimStereoSourceParams cam;
     cam.frame_rate_hz = o.sim_frame_rate_hz;
     cam.advance_time = false;
@@ -165,6 +215,8 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
   } else if (!o.camera.empty()) {
     run.mode = "camera";
     require(!o.calib.empty(), "--camera needs --calib RIG.yaml (from svnav-calibrate)");
+    require(!o.goal_given || !o.goal.empty(),
+            "--goal needs X,Y on the real robot (only simulated worlds carry a goal)");
     require(!o.serial.empty() || o.dry_run,
             "--camera needs --serial ENCODER,MOTION (or --dry-run to only watch)");
     const auto dev = split_pair(o.camera, "--camera");

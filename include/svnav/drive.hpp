@@ -184,6 +184,19 @@ inline GoalNavigatorParams drive_navigator_params() {
   return p;
 }
 
+/// Online map parameters the drive uses by default: PlanningMapParams with
+/// grid.sonar.no_echo_clear_range_m 0.05 m (svnav-reconstruct's 0.3 m). A sonar facing a wall
+/// at a glancing angle reports no echo; with the rover's bumper a few centimetres from that
+/// wall, clearing 0.3 m from the sensor erased the wall behind it and the planner drove into
+/// the hole (a goal outside a closed 2.4 m room was planned through its east wall for 120 s).
+/// For planning, an unseen cell is as good as a free one (unknown_cost 1), so clearing on no
+/// echo buys nothing and costs walls.
+inline PlanningMapParams drive_planning_map_params() {
+  PlanningMapParams p;
+  p.grid.sonar.no_echo_clear_range_m = 0.05;
+  return p;
+}
+
 /// Online planning of a DriveSession: the map it builds while driving and the goal navigator
 /// (planning.hpp). Off by default (the paper's reactive drive); DriveSession::set_goal turns it
 /// on at runtime.
@@ -191,7 +204,8 @@ struct DrivePlanningParams {
   /// Build the online PlanningMap from every frame's sonar readings and stereo obstacle points
   /// from the start (a goal set later then plans on everything seen so far).
   bool enabled = false;
-  PlanningMapParams map;  ///< online grid, sensor models, inflation (robot radius)
+  /// Online grid, sensor models, inflation (robot radius); see drive_planning_map_params.
+  PlanningMapParams map = drive_planning_map_params();
   /// Planner, follower (goal_tolerance_m), recovery (see drive_navigator_params).
   GoalNavigatorParams navigator = drive_navigator_params();
   FrontierParams frontiers;  ///< exploration's frontier clusters
@@ -209,6 +223,10 @@ struct DrivePlanningParams {
   /// The planning grid covers the start and the goal with this margin around them, metres
   /// (>= 0): a goal in unseen space can be planned to (PlanningMap::require_region).
   double region_margin_m = 2.0;
+  /// With a run log: the planning grid is written as a "map.snapshot" event
+  /// (encode_map_snapshot) every this many seconds of session time and when the session stops,
+  /// so the log holds the map as it grew; 0 = never. >= 0.
+  double map_snapshot_period_s = 10.0;
 
   /// Throws svnav::Error naming the first field that breaks its rule (nested structs included).
   void validate() const;
@@ -257,8 +275,16 @@ struct DriveStats {
   int64_t path_frames = 0;           ///< frames whose command came from the path follower
   int64_t recovery_frames = 0;       ///< frames whose command came from a recovery behaviour
   int64_t reactive_override_frames = 0;  ///< frames with a goal where the reactive layer won
-  /// Decision latency (Perception total) of every frame, ms, in order.
+  int64_t replans = 0;                   ///< plans after each goal's first, all goals summed
+  RecoveryCounts recoveries;             ///< recoveries started, all goals summed
+  int64_t frontier_goals = 0;            ///< exploration goals chosen (frontiers)
+  int64_t frontiers_abandoned = 0;       ///< exploration goals that ended unreachable or failed
+  /// Decision latency (Perception total, planning included) of every frame, ms, in order.
   std::vector<double> latency_ms;
+  /// Planning's part of it (StageTimings::plan_ms) per frame while planning is on, ms, and
+  /// whether the frame (re)planned (1) or not (0); both empty while planning is off.
+  std::vector<double> plan_ms;
+  std::vector<uint8_t> replanned;
 };
 
 /// Link error counters summed over all ports (CRC and format errors, overruns, sequence gaps,
@@ -338,8 +364,26 @@ class DriveSession {
   /// the online map then starts from the next frame. Logged as "goal.set" / "goal.cancel".
   /// Throws svnav::Error for a non-finite goal.
   void set_goal(const std::optional<Eigen::Vector2d>& goal_world_m);
-  /// The current goal (nullopt: none, or cancelled).
+  /// The current goal (nullopt: none, or cancelled); during exploration the frontier driven to.
   const std::optional<Eigen::Vector2d>& goal() const { return goal_; }
+  /// Frontier exploration (on: turns planning on; off: stops choosing frontiers and cancels the
+  /// frontier goal). Whenever there is no goal or the current one has ended, the session picks
+  /// the nearest reachable frontier (ranked_frontiers on the planning grid) as the next goal;
+  /// frontiers whose goal ended unreachable or failed are not chosen again (within
+  /// region_margin_m / 4). When no reachable frontier is left, exploration ends
+  /// (navigation_end() "exploration_done"). Logged as "explore.start" / "explore.goal" /
+  /// "explore.done".
+  void set_explore(bool on);
+  bool exploring() const { return exploring_; }
+  /// How goal navigation or exploration ended: "" while running or when neither was asked for;
+  /// "goal_reached", "goal_unreachable" (the planner proved it: plan_status() says why),
+  /// "goal_failed" (recoveries exhausted), "exploration_done" (no reachable frontier left).
+  const std::string& navigation_end() const { return navigation_end_; }
+  /// navigation_end() is set.
+  bool navigation_done() const { return !navigation_end_.empty(); }
+  /// Session time (process_frame's now_ns) from the first frame with the current user goal
+  /// to the frame it was reached, s; nullopt while not reached.
+  std::optional<double> time_to_goal_s() const { return time_to_goal_s_; }
   /// The planned path of the current goal, world metres (the follower's waypoints, start to
   /// goal); empty without a goal or a plan.
   std::vector<Eigen::Vector2d> planned_path_m() const;
@@ -374,6 +418,8 @@ class DriveSession {
   void enable_planning();
   void update_map(const Pose2D& pose);
   void require_goal_region(const Pose2D& pose);
+  void next_frontier(const Pose2D& pose, int64_t now_ns);
+  void account_goal(int64_t now_ns);
 
   DriveSessionParams params_;
   Perception perception_;
@@ -400,6 +446,17 @@ class DriveSession {
   std::optional<Pose2D> last_sonar_pose_;       ///< pose of the last integrated sonar set
   std::array<int, 3> last_sonar_mm_{};          ///< its readings (policy mm)
   Path no_path_;                                ///< planned_path() without a goal
+  bool exploring_ = false;
+  bool frontier_goal_ = false;  ///< the current goal is a frontier (exploration)
+  std::vector<Eigen::Vector2d> abandoned_frontiers_;
+  std::optional<GridPlanner> frontier_planner_;  ///< Dijkstra for ranking frontiers
+  std::string navigation_end_;
+  int64_t goal_start_ns_ = -1;  ///< first frame with the current goal
+  std::optional<double> time_to_goal_s_;
+  int last_replans_ = 0;  ///< navigator counts already added to stats_
+  RecoveryCounts last_recoveries_;
+  bool goal_ended_ = false;  ///< the current goal's end was accounted
+  int64_t last_snapshot_ns_ = INT64_MIN;
 };
 
 /// Event codes DriveSession writes to the run log (EventRecord::code).
@@ -410,11 +467,28 @@ enum DriveEventCode : int32_t {
   kEventCodeSession = 4,  ///< the session started or stopped (name "session.start"/"session.stop")
   /// An operator hold or release (name "operator.hold" / "operator.release", text: why).
   kEventCodeOperator = 5,
+  /// A snapshot of the online planning grid (name "map.snapshot", text encode_map_snapshot).
+  kEventCodeMap = 7,
   /// Goal navigation: "goal.set" / "goal.cancel" (text: the goal), "goal.end" (text: the
-  /// navigator's status and plan status), "nav.replan" (text: plan status, path length).
+  /// navigator's status and plan status), "nav.plan" (text: plan status, path length and
+  /// waypoints of each plan), "explore.start" / "explore.goal" (text: the frontier goal) /
+  /// "explore.done" / "explore.stop".
   kEventCodeGoal = 6,
   kEventCodeSimTruth = 1000,  ///< simulated ground truth after each frame (name "sim.truth")
 };
+
+/// Version of the map snapshot text encode_map_snapshot writes.
+inline constexpr int kMapSnapshotVersion = 1;
+
+/// A planning grid as the text of a "map.snapshot" event: one JSON object {"format":
+/// "svnav.map_snapshot", "version": kMapSnapshotVersion, "stamp_ns", "resolution_m",
+/// "origin_m": [x, y], "rows", "cols", "cells"} where "cells" run-length encodes the cell
+/// classes row by row from row 0 (lowest y) as "<count><class>" with class f (free),
+/// u (unknown), i (inflated) or o (occupied), e.g. "120u3f2o".
+std::string encode_map_snapshot(const PlanningGrid& grid, int64_t stamp_ns);
+/// Parses encode_map_snapshot's text (and its stamp into `stamp_ns` when not null). Throws
+/// svnav::Error for another format or version, or malformed or inconsistent cells.
+PlanningGrid decode_map_snapshot(const std::string& text, int64_t* stamp_ns = nullptr);
 
 // ---- loop ---------------------------------------------------------------------------------------
 
@@ -490,6 +564,10 @@ struct DriveLoopParams {
   /// kMeasured: the floor of the latency, ns; < 0 = one frame period (the USB webcam delivers a
   /// frame about one frame period after its exposure).
   int64_t min_latency_ns = -1;
+  /// End the run (LoopEnd::NavigationEnded) once the session's goal navigation or exploration
+  /// has ended (DriveSession::navigation_done()): svnav-drive --goal / --explore. false: keep
+  /// going (e.g. a viewer that sets goals at runtime).
+  bool end_on_navigation = false;
 
   /// Throws svnav::Error naming the field and the rule.
   void validate() const;
@@ -501,8 +579,11 @@ enum class LoopEnd : uint8_t {
   SourceEnded,    ///< the camera source has no more frames
   StopRequested,  ///< the stop flag was set (SIGINT / SIGTERM)
   ConnectFailed,  ///< the boards did not come up within connect_timeout_ns
+  /// DriveLoopParams::end_on_navigation and the session's goal navigation or exploration
+  /// ended (DriveSession::navigation_end() says how).
+  NavigationEnded,
 };
-/// "duration", "source_ended", "stop_requested", "connect_failed".
+/// "duration", "source_ended", "stop_requested", "connect_failed", "navigation_ended".
 const char* to_string(LoopEnd end);
 
 /// Runs a DriveSession: polls the link, hands its messages to the session, reads frames from
@@ -554,5 +635,32 @@ class DriveLoop {
 void annotate_frame(const cv::Mat& disparity_px16, const cv::Mat& band_mask,
                     const std::vector<Blob>& blobs, double split_column_px,
                     const Decision& decision, int num_disparities, cv::Mat& out_bgr);
+
+/// Replaces annotate_frame's banner with the frame's reason line (FrameResult::reason: who
+/// chose the command, e.g. "path", "recovery", "operator_stop (why)", and the decision).
+void annotate_source(const FrameResult& frame, cv::Mat& out_bgr);
+
+/// Draws a plan inset into the lower-right corner of `out_bgr` (CV_8UC3): the planning grid
+/// around the rover (3 m each way, rover at the centre, heading up), free white, unknown grey,
+/// inflated light red, occupied black, the planned path in blue and the goal as a magenta disc
+/// (an arrow on the inset's edge when it lies farther). Nothing is drawn for an image smaller
+/// than 200 x 200 px.
+void annotate_plan_inset(const PlanningGrid& grid, const Pose2D& T_world_robot,
+                         const std::vector<Eigen::Vector2d>& path_m,
+                         const std::optional<Eigen::Vector2d>& goal_m, cv::Mat& out_bgr);
+
+/// The online map as a picture: render_map of the occupancy grid (fused sonar + stereo layer,
+/// map2d.hpp; the whole grid) with the inflated cells tinted, the trajectory, the planned
+/// path (blue) and the goal (magenta disc with a ring of the goal tolerance when > 0).
+cv::Mat render_plan_map(const PlanningMap& map, const std::vector<Pose2D>& trajectory,
+                        const std::vector<Eigen::Vector2d>& path_m,
+                        const std::optional<Eigen::Vector2d>& goal_m, double goal_tolerance_m,
+                        int pixels_per_cell = 4);
+
+/// render_plan_map of a session's online map (with its path, goal and tolerance) written as a
+/// PNG (temporary name, then rename). Throws Error when the session does not plan or the file
+/// cannot be written.
+void save_plan_png(const DriveSession& session, const std::vector<Pose2D>& trajectory,
+                   const std::string& png_path);
 
 }  // namespace svnav

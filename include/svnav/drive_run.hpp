@@ -8,6 +8,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <Eigen/Core>
+
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -46,6 +48,10 @@ struct DriveRunParams {
   std::map<std::string, std::string> manifest_sections;
   /// Wall-clock period of the status callback, seconds; 0 = never. >= 0.
   double status_period_s = 1.0;
+  /// Drive to this goal (world frame, metres; DriveSession::set_goal before the first frame).
+  std::optional<Eigen::Vector2d> goal_m;
+  /// Explore (DriveSession::set_explore) from the first frame; excludes goal_m.
+  bool explore = false;
 
   /// Throws Error naming the first field that breaks its rule (nested structs included).
   void validate() const;
@@ -71,6 +77,9 @@ struct DriveRunCallbacks {
   std::function<void(const DriveStatus&)> on_status;
   /// Once, after the session is set up and before the loop starts.
   std::function<void()> on_start;
+  /// Once, after the loop ended (also after a failure) and before the session goes: e.g. to
+  /// save its online map (save_plan_png) or score it.
+  std::function<void(DriveSession&)> on_end;
 };
 
 /// Nearest-rank percentiles of a sample (units of the sample).
@@ -97,6 +106,15 @@ struct DriveRunResult {
   std::string link_state;               ///< link_state() at the end
   /// The log's writer statistics after closing it; nullopt without a log.
   std::optional<RunLogWriterStats> log;
+  /// Goal navigation / exploration: DriveSession::navigation_end() at the end ("" when the
+  /// run had neither, or neither ended), the goal (nullopt: none at the end), whether it was
+  /// reached and in how long (DriveSession::time_to_goal_s), its nav and plan status.
+  std::string navigation_end;
+  std::optional<Eigen::Vector2d> goal_m;
+  bool exploring = false;  ///< exploration was asked for (DriveRunParams::explore)
+  std::optional<double> time_to_goal_s;
+  NavStatus nav_status = NavStatus::Idle;
+  PlanStatus plan_status = PlanStatus::Ok;
 };
 
 /// Runs the closed loop on `robot` (DriveSession + DriveLoop) until the duration, the end of
@@ -116,8 +134,13 @@ DriveRunResult run_drive(const DriveRig& robot, const DriveRunParams& params,
 std::string drive_config_json(const DriveSessionParams& session,
                               const std::string& extra_json = "{}");
 
+/// The summary's "end": "error" when the run failed, DriveRunResult::navigation_end when the
+/// goal navigation or exploration ended the run, else to_string(LoopEnd).
+std::string end_reason(const DriveRunResult& result);
+
 /// svnav-drive's summary.json of a run (`indent` spaces per level, -1 = one line; newline-
-/// terminated): end, error,
+/// terminated): end (end_reason), error, goal, goal_reached, time_to_goal_s, nav_status,
+/// plan_status, replans, recoveries (by kind), operator_stops, exploration's frontier goals,
 /// elapsed and wall time, frames, decisions per action, commands, odometry, firmware event
 /// counters, link errors, latency percentiles, dropped log frames, merged with `extra_json`
 /// (a JSON object text, e.g. mode, world, collisions; its keys win). Throws Error when
@@ -140,11 +163,16 @@ class DriveAnnotator {
   /// Annotates `r` when it is an every-th frame, from the perception's last frame. Throws Error
   /// when a file cannot be written.
   void add(Perception& perception, const FrameResult& r);
+  /// As above, from the session's perception, with the plan inset (annotate_plan_inset) when
+  /// the session plans.
+  void add(DriveSession& session, const FrameResult& r);
   /// Finishes the video.
   void close();
   int64_t written() const { return written_; }  ///< frames annotated
 
  private:
+  void add_impl(Perception& perception, const DriveSession* session, const FrameResult& r);
+
   std::string dir_;
   std::string video_path_;
   int every_;

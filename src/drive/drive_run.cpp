@@ -59,6 +59,8 @@ void DriveRunParams::validate() const {
           "DriveRunParams.status_period_s must be >= 0 s, got " + std::to_string(status_period_s));
   const json config = json::parse(config_json, nullptr, false);
   require(!config.is_discarded(), "DriveRunParams.config_json must be JSON text");
+  require(!goal_m || goal_m->allFinite(), "DriveRunParams.goal_m must be finite");
+  require(!(goal_m && explore), "DriveRunParams: goal_m and explore exclude each other");
 }
 
 Percentiles percentiles(std::vector<double> v) {
@@ -94,6 +96,8 @@ DriveRunResult run_drive(const DriveRig& robot, const DriveRunParams& params,
     log = std::make_unique<RunLogWriter>(params.log_dir, m, lp);
   }
   DriveSession session(*robot.rig, robot.link, log.get(), params.session);
+  if (params.goal_m) session.set_goal(*params.goal_m);
+  if (params.explore) session.set_explore(true);
   DriveLoop loop(session, *robot.source, *robot.clock, robot.link, params.loop);
   if (callbacks.on_start) callbacks.on_start();
 
@@ -129,6 +133,13 @@ DriveRunResult run_drive(const DriveRig& robot, const DriveRunParams& params,
     out.error = e.what();
     out.end = LoopEnd::StopRequested;
   }
+  if (callbacks.on_end) {
+    try {
+      callbacks.on_end(session);
+    } catch (const std::exception& e) {
+      if (out.error.empty()) out.error = e.what();
+    }
+  }
   out.wall_s = std::chrono::duration<double>(WallClock::now() - wall0).count();
   out.elapsed_s = (robot.clock->now_ns() - loop.start_ns()) * 1e-9;
   out.decision_latency_last_ms = loop.last_latency_ns() * 1e-6;
@@ -142,6 +153,12 @@ DriveRunResult run_drive(const DriveRig& robot, const DriveRunParams& params,
   out.odometry_distance_m = session.odometry().distance_m();
   if (robot.link) out.link_errors = link_errors(*robot.link);
   out.link_state = link_state(robot.link);
+  out.navigation_end = session.navigation_end();
+  out.goal_m = params.goal_m ? params.goal_m : session.goal();
+  out.exploring = params.explore;
+  out.time_to_goal_s = session.time_to_goal_s();
+  out.nav_status = session.nav_status();
+  out.plan_status = session.plan_status();
   return out;
 }
 
@@ -191,15 +208,30 @@ std::string drive_config_json(const DriveSessionParams& session, const std::stri
   return merged(config, extra_json, "drive_config_json");
 }
 
+std::string end_reason(const DriveRunResult& r) {
+  if (!r.error.empty()) return "error";
+  if (!r.navigation_end.empty()) return r.navigation_end;
+  return to_string(r.end);
+}
+
 std::string drive_summary_json(const DriveRunResult& r, const std::string& extra_json, int indent) {
   const DriveStats& s = r.stats;
   json decisions = json::object();
   for (int a = 0; a < 6; ++a) decisions[to_string(static_cast<Action>(a))] = s.decisions[a];
   const Percentiles& lat = r.latency_ms;
   const Pose2D& op = r.final_pose_odometry;
+  // Planning's share of the decision latency, frames with and without a (re)plan apart.
+  std::vector<double> no_replan, replan;
+  for (std::size_t i = 0; i < s.plan_ms.size() && i < s.replanned.size(); ++i) {
+    (s.replanned[i] ? replan : no_replan).push_back(s.plan_ms[i]);
+  }
+  const auto percentiles_json = [](const std::vector<double>& v) {
+    const Percentiles p = percentiles(v);
+    return json{{"p50", p.p50}, {"p90", p.p90}, {"p99", p.p99}, {"max", p.max}, {"mean", p.mean}};
+  };
   const json summary = {
       {"software_version", kVersion},
-      {"end", r.error.empty() ? to_string(r.end) : "error"},
+      {"end", end_reason(r)},
       {"error", r.error.empty() ? json(nullptr) : json(r.error)},
       {"elapsed_s", r.elapsed_s},
       {"wall_s", r.wall_s},
@@ -225,10 +257,32 @@ std::string drive_summary_json(const DriveRunResult& r, const std::string& extra
         {"p99", lat.p99},
         {"max", lat.max},
         {"mean", lat.mean}}},
+      {"planning_ms",
+       {{"no_replan", percentiles_json(no_replan)},
+        {"replan", percentiles_json(replan)},
+        {"replan_frames", static_cast<int64_t>(replan.size())}}},
       {"log_frames_dropped", r.log ? json(r.log->frames_dropped) : json(nullptr)},
       {"distance_travelled_m", r.odometry_distance_m},
       {"collisions", nullptr},
       {"falls", nullptr},
+      {"operator_stops", s.operator_stops},
+      {"goal", r.goal_m ? json{r.goal_m->x(), r.goal_m->y()} : json(nullptr)},
+      {"explore", r.exploring},
+      {"goal_reached", r.navigation_end == "goal_reached"},
+      {"time_to_goal_s", r.time_to_goal_s ? json(*r.time_to_goal_s) : json(nullptr)},
+      {"nav_status", to_string(r.nav_status)},
+      {"plan_status", to_string(r.plan_status)},
+      {"replans", s.replans},
+      {"recoveries", s.recoveries.total()},
+      {"recoveries_by_kind",
+       {{"back_off", s.recoveries.back_off},
+        {"rotate", s.recoveries.rotate},
+        {"replan", s.recoveries.replan}}},
+      {"frontier_goals", s.frontier_goals},
+      {"frontiers_abandoned", s.frontiers_abandoned},
+      {"path_frames", s.path_frames},
+      {"reactive_override_frames", s.reactive_override_frames},
+      {"path_length_m", r.odometry_distance_m},
   };
   return merged(summary, extra_json, "drive_summary_json", indent);
 }
@@ -259,12 +313,28 @@ DriveAnnotator::DriveAnnotator(const std::string& dir, const std::string& video_
 }
 
 void DriveAnnotator::add(Perception& perception, const FrameResult& r) {
+  add_impl(perception, nullptr, r);
+}
+
+void DriveAnnotator::add(DriveSession& session, const FrameResult& r) {
+  add_impl(session.perception(), &session, r);
+}
+
+void DriveAnnotator::add_impl(Perception& perception, const DriveSession* session,
+                              const FrameResult& r) {
   if (count_++ % every_ != 0) return;
   annotate_frame(
       perception.disparity_px16(), perception.segmenter().band_mask(), perception.blobs(),
       perception.segmenter().split_column_px(), r.decision,
       perception.params().matcher.min_disparity + perception.params().matcher.num_disparities,
       image_);
+  if (session) {
+    if (r.source != CommandSource::Reactive) annotate_source(r, image_);
+    if (const PlanningGrid* grid = session->planning_grid()) {
+      annotate_plan_inset(*grid, r.T_world_robot, session->planned_path_m(), session->goal(),
+                          image_);
+    }
+  }
   if (!dir_.empty()) {
     char name[64];
     std::snprintf(name, sizeof name, "/frame_%06lld.png", static_cast<long long>(r.sequence));

@@ -64,6 +64,8 @@ const char* to_string(LoopEnd end) {
       return "stop_requested";
     case LoopEnd::ConnectFailed:
       return "connect_failed";
+    case LoopEnd::NavigationEnded:
+      return "navigation_ended";
   }
   return "unknown";
 }
@@ -158,6 +160,10 @@ LoopEnd DriveLoop::run(const std::atomic<bool>* stop_requested, const FrameCallb
           }
           const FrameResult& r = session_.process_frame(frame_, t);
           if (on_frame) on_frame(r, frame_);
+          if (params_.end_on_navigation && session_.navigation_done()) {
+            result = LoopEnd::NavigationEnded;
+            break;
+          }
           // The world moves on while the frame is processed: the boards keep the previous
           // command until the loop polls the link again at t + latency (rounded up to polls).
           const int64_t latency = decision_latency_ns(r);
@@ -187,6 +193,10 @@ LoopEnd DriveLoop::run(const std::atomic<bool>* stop_requested, const FrameCallb
         const FrameResult& r = session_.process_frame(frame_, t);
         if (link_) link_->poll(clock_.now_ns());  // send a changed command at once
         if (on_frame) on_frame(r, frame_);
+        if (params_.end_on_navigation && session_.navigation_done()) {
+          result = LoopEnd::NavigationEnded;
+          break;
+        }
       }
     }
   } catch (...) {

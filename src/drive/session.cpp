@@ -8,6 +8,8 @@
 #include <type_traits>
 #include <variant>
 
+#include <nlohmann/json.hpp>
+
 #include "svnav/drive.hpp"
 #include "svnav/error.hpp"
 #include "svnav/triangulation.hpp"
@@ -81,6 +83,85 @@ void DriveSessionParams::validate() const {
   planning.validate();
 }
 
+std::string encode_map_snapshot(const PlanningGrid& grid, int64_t stamp_ns) {
+  static constexpr char kClass[4] = {'f', 'u', 'i', 'o'};
+  std::string cells;
+  cells.reserve(static_cast<std::size_t>(grid.rows()) * 4);
+  int run = 0;
+  char current = 0;
+  for (int row = 0; row < grid.rows(); ++row) {
+    const uint8_t* p = grid.cells.ptr<uint8_t>(row);
+    for (int col = 0; col < grid.cols(); ++col) {
+      const char c = kClass[std::min<uint8_t>(p[col], 3)];
+      if (c != current && run > 0) {
+        cells += std::to_string(run);
+        cells += current;
+        run = 0;
+      }
+      current = c;
+      ++run;
+    }
+  }
+  if (run > 0) {
+    cells += std::to_string(run);
+    cells += current;
+  }
+  const nlohmann::json j = {{"format", "svnav.map_snapshot"},
+                            {"version", kMapSnapshotVersion},
+                            {"stamp_ns", stamp_ns},
+                            {"resolution_m", grid.resolution_m},
+                            {"origin_m", {grid.origin_m.x(), grid.origin_m.y()}},
+                            {"rows", grid.rows()},
+                            {"cols", grid.cols()},
+                            {"cells", cells}};
+  return j.dump();
+}
+
+PlanningGrid decode_map_snapshot(const std::string& text, int64_t* stamp_ns) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  require(!j.is_discarded() && j.is_object() && j.value("format", "") == "svnav.map_snapshot",
+          "decode_map_snapshot: not a map snapshot (format svnav.map_snapshot)");
+  require(j.value("version", 0) == kMapSnapshotVersion,
+          "decode_map_snapshot: version " + std::to_string(j.value("version", 0)) +
+              " (this library reads version " + std::to_string(kMapSnapshotVersion) + ")");
+  PlanningGrid g;
+  try {
+    g.resolution_m = j.at("resolution_m").get<double>();
+    g.origin_m = {j.at("origin_m").at(0).get<double>(), j.at("origin_m").at(1).get<double>()};
+    const int rows = j.at("rows").get<int>(), cols = j.at("cols").get<int>();
+    require(rows >= 0 && cols >= 0 && g.resolution_m > 0.0,
+            "decode_map_snapshot: bad size or resolution");
+    g.cells.create(rows, cols, CV_8UC1);
+    const std::string cells = j.at("cells").get<std::string>();
+    std::size_t at = 0, i = 0;
+    const std::size_t total = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+    uint8_t* out = g.cells.ptr<uint8_t>();  // continuous: just created
+    while (i < cells.size()) {
+      std::size_t n = 0, digits = 0;
+      while (i < cells.size() && cells[i] >= '0' && cells[i] <= '9') {
+        n = n * 10 + static_cast<std::size_t>(cells[i++] - '0');
+        ++digits;
+      }
+      require(digits > 0 && i < cells.size(), "decode_map_snapshot: malformed cells");
+      const char c = cells[i++];
+      const uint8_t v = c == 'f'   ? PlanningGrid::kFree
+                        : c == 'u' ? PlanningGrid::kUnknown
+                        : c == 'i' ? PlanningGrid::kInflated
+                        : c == 'o' ? PlanningGrid::kOccupied
+                                   : 255;
+      require(v != 255, std::string("decode_map_snapshot: unknown cell class '") + c + "'");
+      require(at + n <= total, "decode_map_snapshot: more cells than rows x cols");
+      std::fill(out + at, out + at + n, v);
+      at += n;
+    }
+    require(at == total, "decode_map_snapshot: fewer cells than rows x cols");
+    if (stamp_ns) *stamp_ns = j.at("stamp_ns").get<int64_t>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("decode_map_snapshot: ") + e.what());
+  }
+  return g;
+}
+
 uint64_t link_errors(const RobotLink& link) {
   uint64_t n = 0;
   for (std::size_t i = 0; i < link.port_count(); ++i) {
@@ -138,17 +219,96 @@ void DriveSession::set_goal(const std::optional<Eigen::Vector2d>& goal_world_m) 
   if (goal_world_m) {
     require(goal_world_m->allFinite(), "DriveSession::set_goal: the goal must be finite");
     enable_planning();
+    account_goal(sensors_.stamp_ns);
     goal_ = goal_world_m;
     goal_started_ = false;  // the navigator takes it on the next frame (with the region)
+    frontier_goal_ = false;
+    exploring_ = false;
+    navigation_end_.clear();
+    time_to_goal_s_.reset();
     ++stats_.goals_set;
     log_event(sensors_.stamp_ns, kEventCodeGoal, "goal.set",
               std::to_string(goal_->x()) + " " + std::to_string(goal_->y()));
   } else {
     if (goal_) log_event(sensors_.stamp_ns, kEventCodeGoal, "goal.cancel", "");
+    account_goal(sensors_.stamp_ns);
     goal_.reset();
     goal_started_ = false;
+    frontier_goal_ = false;
     if (navigator_) navigator_.emplace(params_.planning.navigator);  // Idle, no path
+    last_replans_ = 0;
+    last_recoveries_ = RecoveryCounts{};
   }
+}
+
+void DriveSession::set_explore(bool on) {
+  if (on == exploring_) return;
+  if (on) {
+    enable_planning();
+    if (!frontier_planner_) frontier_planner_.emplace(params_.planning.navigator.planner);
+    if (goal_ && !frontier_goal_) set_goal(std::nullopt);
+    exploring_ = true;
+    navigation_end_.clear();
+    log_event(sensors_.stamp_ns, kEventCodeGoal, "explore.start", "");
+  } else {
+    exploring_ = false;
+    if (frontier_goal_) set_goal(std::nullopt);
+    log_event(sensors_.stamp_ns, kEventCodeGoal, "explore.stop", "");
+  }
+}
+
+// Adds the navigator's counts of the current goal not yet in stats_ (per-goal counts restart
+// with each goal).
+void DriveSession::account_goal(int64_t now_ns) {
+  (void)now_ns;
+  if (!navigator_ || !goal_started_) return;
+  stats_.replans += navigator_->replans() - last_replans_;
+  const RecoveryCounts& c = navigator_->recoveries();
+  stats_.recoveries.back_off += c.back_off - last_recoveries_.back_off;
+  stats_.recoveries.rotate += c.rotate - last_recoveries_.rotate;
+  stats_.recoveries.replan += c.replan - last_recoveries_.replan;
+  last_replans_ = navigator_->replans();
+  last_recoveries_ = c;
+}
+
+void DriveSession::next_frontier(const Pose2D& pose, int64_t now_ns) {
+  const Eigen::Vector2d p(pose.x_m, pose.y_m);
+  const double near_m = 0.25 * params_.planning.region_margin_m + 0.25;
+  std::optional<Eigen::Vector2d> next;
+  if (map_->grid().cell_at(p)) {
+    const std::vector<Frontier> ranked =
+        ranked_frontiers(map_->grid(), p, *frontier_planner_, params_.planning.frontiers);
+    for (const Frontier& f : ranked) {
+      if (!f.reachable()) break;  // sorted: the rest are unreachable too
+      // Already there (the frontier is within the goal tolerance: nothing to drive to).
+      if ((f.goal_m - p).norm() <= params_.planning.navigator.follower.goal_tolerance_m) continue;
+      bool abandoned = false;
+      for (const Eigen::Vector2d& a : abandoned_frontiers_) {
+        abandoned = abandoned || (a - f.goal_m).norm() < near_m;
+      }
+      if (abandoned) continue;
+      next = f.goal_m;
+      break;
+    }
+  }
+  if (!next) {
+    account_goal(now_ns);
+    goal_.reset();
+    goal_started_ = false;
+    frontier_goal_ = false;
+    exploring_ = false;
+    navigation_end_ = "exploration_done";
+    log_event(now_ns, kEventCodeGoal, "explore.done",
+              std::to_string(stats_.frontier_goals) + " frontier goals");
+    return;
+  }
+  account_goal(now_ns);
+  goal_ = next;
+  goal_started_ = false;
+  frontier_goal_ = true;
+  ++stats_.frontier_goals;
+  log_event(now_ns, kEventCodeGoal, "explore.goal",
+            std::to_string(next->x()) + " " + std::to_string(next->y()));
 }
 
 std::vector<Eigen::Vector2d> DriveSession::planned_path_m() const {
@@ -403,12 +563,27 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
   if (map_) {
     using Clock = std::chrono::steady_clock;
     const Clock::time_point t0 = Clock::now();
+    update_map(r.T_world_robot);
+    if (exploring_ && !held_) {
+      const NavStatus st = nav_status();
+      if (!goal_ || st == NavStatus::Reached || st == NavStatus::Unreachable ||
+          st == NavStatus::Failed) {
+        if (goal_ && st != NavStatus::Reached) {
+          abandoned_frontiers_.push_back(*goal_);
+          ++stats_.frontiers_abandoned;
+        }
+        next_frontier(r.T_world_robot, now_ns);
+      }
+    }
     if (goal_ && !goal_started_) {
       require_goal_region(r.T_world_robot);
       navigator_->set_goal(*goal_);
       goal_started_ = true;
+      goal_ended_ = false;
+      goal_start_ns_ = now_ns;
+      last_replans_ = 0;
+      last_recoveries_ = RecoveryCounts{};
     }
-    update_map(r.T_world_robot);
     if (goal_) {
       if (held_) {
         navigator_->restart_progress_timer(now_ns);  // held still on purpose: not stuck
@@ -418,10 +593,40 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
         r.decision = c.decision;
         r.source = c.source;
         r.replanned = navigator_->plans() != plans_before;
+        if (r.replanned && log_) {
+          log_event(now_ns, kEventCodeGoal, "nav.plan",
+                    std::string(to_string(navigator_->plan_status())) + " length_m " +
+                        std::to_string(navigator_->path().length_m) + " waypoints " +
+                        std::to_string(navigator_->path().waypoints_m.size()));
+        }
+        account_goal(now_ns);
+        const NavStatus st = navigator_->status();
+        const bool ended =
+            st == NavStatus::Reached || st == NavStatus::Unreachable || st == NavStatus::Failed;
+        if (ended && !goal_ended_) {
+          goal_ended_ = true;
+          log_event(now_ns, kEventCodeGoal, "goal.end",
+                    std::string(to_string(st)) + " " + to_string(navigator_->plan_status()));
+          if (!frontier_goal_) {
+            navigation_end_ = st == NavStatus::Reached       ? "goal_reached"
+                              : st == NavStatus::Unreachable ? "goal_unreachable"
+                                                             : "goal_failed";
+            if (st == NavStatus::Reached) time_to_goal_s_ = (now_ns - goal_start_ns_) * 1e-9;
+          }
+        }
       }
     }
     r.timings.plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     r.timings.total_ms += r.timings.plan_ms;
+    const double period_s = params_.planning.map_snapshot_period_s;
+    if (log_ && period_s > 0.0 && !map_->grid().cells.empty() &&
+        (last_snapshot_ns_ == INT64_MIN ||
+         static_cast<double>(now_ns - last_snapshot_ns_) * 1e-9 >= period_s)) {
+      last_snapshot_ns_ = now_ns;  // after the timing: the log's encoding is not decision work
+      log_event(now_ns, kEventCodeMap, "map.snapshot", encode_map_snapshot(map_->grid(), now_ns));
+    }
+    stats_.plan_ms.push_back(r.timings.plan_ms);
+    stats_.replanned.push_back(r.replanned ? 1 : 0);
   }
   r.nav_status = nav_status();
   if (held_) {
@@ -479,6 +684,9 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
 }
 
 void DriveSession::stop(int64_t now_ns, const std::string& why) {
+  if (log_ && map_ && params_.planning.map_snapshot_period_s > 0.0 && !map_->grid().cells.empty()) {
+    log_event(now_ns, kEventCodeMap, "map.snapshot", encode_map_snapshot(map_->grid(), now_ns));
+  }
   if (link_) {
     DriveCommand c;
     c.action = proto::kActionStop;

@@ -63,7 +63,115 @@ class ClearanceField {
   std::vector<Eigen::Vector2d> local_;
 };
 
+// True free cells of the rover body's height range at `res` (255 free) and the grid.
+cv::Mat true_free(const World& world, const RoverParams& rover, double res, OccupancyGrid& grid) {
+  return detail::body_free_cells(world, rover, res, grid);
+}
+
 }  // namespace
+
+namespace {
+
+PlanningGrid true_planning_grid(const World& world, const RoverParams& rover,
+                                const DrivePlanningParams& planning) {
+  OccupancyGrid truth;
+  const double res = planning.map.grid.resolution_m;
+  const cv::Mat free = true_free(world, rover, res, truth);
+  const cv::Mat occupied = free == 0;
+  const cv::Mat known(free.size(), CV_8UC1, cv::Scalar(255));
+  return PlanningGrid::from_masks(occupied, known, res, truth.origin_m,
+                                  planning.map.inflation_radius_m());
+}
+
+}  // namespace
+
+std::optional<Eigen::Vector2d> pick_goal(const World& world, const RoverParams& rover,
+                                         const Eigen::Vector2d& start_m,
+                                         const DrivePlanningParams& planning, double min_path_m,
+                                         uint64_t seed) {
+  planning.validate();
+  const PlanningGrid grid = true_planning_grid(world, rover, planning);
+  GridPlanner planner(planning.navigator.planner);
+  const cv::Mat& cost = planner.cost_to_all(grid, start_m);
+  std::vector<cv::Point> candidates;
+  for (int row = 0; row < cost.rows; ++row) {
+    const float* c = cost.ptr<float>(row);
+    for (int col = 0; col < cost.cols; ++col) {
+      if (c[col] >= min_path_m && c[col] <= min_path_m + 1.5) candidates.emplace_back(col, row);
+    }
+  }
+  if (candidates.empty()) return std::nullopt;
+  // splitmix64 of the seed: a deterministic pick that does not depend on the standard library.
+  uint64_t z = seed + 0x9e3779b97f4a7c15ull;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  z ^= z >> 31;
+  return grid.cell_center(candidates[z % candidates.size()]);
+}
+
+PlanResult optimal_path(const World& world, const RoverParams& rover,
+                        const Eigen::Vector2d& start_m, const Eigen::Vector2d& goal_m,
+                        const DrivePlanningParams& planning) {
+  planning.validate();
+  const PlanningGrid grid = true_planning_grid(world, rover, planning);
+  GridPlanner planner(planning.navigator.planner);
+  return planner.plan(grid, start_m, goal_m, 0.5 * planning.navigator.follower.goal_tolerance_m);
+}
+
+OptimalPathLength optimal_path_length(const World& world, const RoverParams& rover,
+                                      const Eigen::Vector2d& start_m, const Eigen::Vector2d& goal_m,
+                                      const DrivePlanningParams& planning) {
+  const PlanResult opt = optimal_path(world, rover, start_m, goal_m, planning);
+  OptimalPathLength out;
+  out.status = opt.status;
+  for (std::size_t i = 1; opt.status == PlanStatus::Ok && i < opt.path.waypoints_m.size(); ++i) {
+    out.length_m += (opt.path.waypoints_m[i] - opt.path.waypoints_m[i - 1]).norm();
+  }
+  return out;
+}
+
+double cruise_speed_mps(const RoverParams& rover, int forward_pwm) {
+  return rover.top_speed_mps() * forward_pwm / 255.0;
+}
+
+double exploration_coverage(const World& world, const RoverParams& rover,
+                            const Eigen::Vector2d& start_m, const svnav::OccupancyGrid& online,
+                            double inflation_radius_m) {
+  if (online.empty()) return 0.0;
+  OccupancyGrid truth;
+  const double res = online.resolution_m();
+  const cv::Mat free = true_free(world, rover, res, truth);
+  // Where the robot's centre can be: the free space eroded by the inflation radius, the part
+  // connected to the start.
+  const cv::Mat kernel = inflation_kernel(inflation_radius_m, res);
+  cv::Mat centre;
+  cv::erode(free, centre, kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  const cv::Point s = truth.cell_of(start_m);
+  if (s.x < 0 || s.y < 0 || s.x >= centre.cols || s.y >= centre.rows || !centre.at<uint8_t>(s)) {
+    return 0.0;
+  }
+  cv::Mat mask = cv::Mat::zeros(centre.rows + 2, centre.cols + 2, CV_8UC1);
+  cv::floodFill(centre, mask, s, cv::Scalar(128), nullptr, cv::Scalar(0), cv::Scalar(0),
+                8 | cv::FLOODFILL_MASK_ONLY | (255 << 8));
+  const cv::Mat reach_centre = mask(cv::Rect(1, 1, centre.cols, centre.rows));
+  // The free space within the inflation radius of those positions: what the rover can get at.
+  cv::Mat reachable;
+  cv::dilate(reach_centre, reachable, kernel);
+  reachable &= free;
+  int64_t total = 0, seen = 0;
+  for (int row = 0; row < reachable.rows; ++row) {
+    const uint8_t* r = reachable.ptr<uint8_t>(row);
+    for (int col = 0; col < reachable.cols; ++col) {
+      if (!r[col]) continue;
+      ++total;
+      const auto c = online.cell_at(truth.cell_center({col, row}));
+      if (c && (online.observed().at<uint8_t>(*c) || online.point_observed().at<uint8_t>(*c))) {
+        ++seen;
+      }
+    }
+  }
+  return total > 0 ? static_cast<double>(seen) / static_cast<double>(total) : 0.0;
+}
 
 void ClosedLoopParams::validate() const {
   sim.validate();
@@ -79,6 +187,8 @@ void ClosedLoopParams::validate() const {
   require(clearance_resolution_m >= 0.005 && clearance_resolution_m <= 0.05,
           w + "clearance_resolution_m must be in 0.005..0.05, got " +
               detail::fmt(clearance_resolution_m));
+  require(!goal_m || goal_m->allFinite(), w + "goal_m must be finite");
+  require(!(goal_m && explore), w + "goal_m and explore exclude each other");
 }
 
 bool ClosedLoopResult::meets(const ClosedLoopTargets& t) const {
@@ -137,7 +247,10 @@ ClosedLoopResult run_closed_loop(const World& world, const ClosedLoopParams& par
   // As svnav-drive --sim: under `real` the calibration svnav computed from rendered chessboards.
   r.calibration = calibrate_sim_rig(params.sim, params.calibration_cache_dir);
   DriveSession session(r.calibration.rig, &link, nullptr, sp);
+  if (params.goal_m) session.set_goal(*params.goal_m);
+  if (params.explore) session.set_explore(true);
   DriveLoopParams lp = params.loop;
+  lp.end_on_navigation = lp.end_on_navigation || params.goal_m || params.explore;
   if (params.sim.realism == Realism::kIdeal && params.ideal_without_latency) {
     lp.latency = DecisionLatency::kNone;
   }
@@ -178,6 +291,20 @@ ClosedLoopResult run_closed_loop(const World& world, const ClosedLoopParams& par
   r.person_contacts = sim.person_contacts();
   r.blind_fraction = halves > 0 ? static_cast<double>(blind_halves) / halves : 0.0;
   r.link_errors = svnav::link_errors(link);
+  r.navigation_end = session.navigation_end();
+  r.goal_reached = r.navigation_end == "goal_reached";
+  r.time_to_goal_s = session.time_to_goal_s();
+  const Eigen::Vector2d start(world.start.x_m, world.start.y_m);
+  if (params.goal_m) {
+    const OptimalPathLength opt =
+        optimal_path_length(world, params.sim.rover, start, *params.goal_m, sp.planning);
+    r.optimal_status = opt.status;
+    r.optimal_path_length_m = opt.length_m;
+  }
+  if (params.explore && session.occupancy_grid()) {
+    r.coverage = exploration_coverage(world, params.sim.rover, start, *session.occupancy_grid(),
+                                      sp.planning.map.inflation_radius_m());
+  }
   return r;
 }
 

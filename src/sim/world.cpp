@@ -222,7 +222,7 @@ World parse_root(const Reader& r, const cv::FileNode& root) {
       root, "",
       {"format_version", "name", "description", "surfaces", "room", "boxes", "cylinders", "ledges",
        "people", "lighting", "ambient", "light_direction", "lamp_m", "magnetic_north_deg",
-       "field_horizontal_gauss", "field_down_gauss", "magnetic_disturbances", "start"});
+       "field_horizontal_gauss", "field_down_gauss", "magnetic_disturbances", "start", "goal"});
   const double version = r.number(root, "", "format_version", 1);
   if (version != 1)
     r.fail("format_version",
@@ -357,6 +357,12 @@ World parse_root(const Reader& r, const cv::FileNode& root) {
   w.start.x_m = r.required_number(start, "start", "x_m");
   w.start.y_m = r.required_number(start, "start", "y_m");
   w.start.theta_rad = wrap_angle(radians(r.number(start, "start", "yaw_deg", 0.0)));
+  if (!root["goal"].empty()) {
+    const cv::FileNode goal = root["goal"];
+    r.check_map(goal, "goal", {"x_m", "y_m"});
+    w.goal_m = Eigen::Vector2d(r.required_number(goal, "goal", "x_m"),
+                               r.required_number(goal, "goal", "y_m"));
+  }
 
   try {
     w.validate();
@@ -481,6 +487,7 @@ void World::validate() const {
   const Eigen::Vector2d s(start.x_m, start.y_m);
   require(std::isfinite(start.x_m) && std::isfinite(start.y_m) && std::isfinite(start.theta_rad),
           w + "start must be finite");
+  require(!goal_m || goal_m->allFinite(), w + "goal must be finite");
   require(geom::point_in_polygon(s, room_poly), w + "start " + fmt(s) + " is outside the room");
   for (std::size_t i = 0; i < ledges.size(); ++i)
     require(!geom::point_in_polygon(s, ledges[i].polygon_m),
@@ -656,6 +663,9 @@ std::string world_to_yaml(const World& w) {
       << ", field_gauss: " << Y::vec2(d.field_gauss) << "}\n";
   o << "start: {x_m: " << Y::num(w.start.x_m) << ", y_m: " << Y::num(w.start.y_m)
     << ", yaw_deg: " << Y::num(Y::deg(w.start.theta_rad)) << "}\n";
+  if (w.goal_m) {
+    o << "goal: {x_m: " << Y::num(w.goal_m->x()) << ", y_m: " << Y::num(w.goal_m->y()) << "}\n";
+  }
   return y.str();
 }
 

@@ -12,10 +12,12 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "svnav/drive.hpp"
+#include "svnav/planning.hpp"
 #include "svnav/sim/calibrated_rig.hpp"
 #include "svnav/sim/simulator.hpp"
 #include "svnav/sim/world.hpp"
@@ -65,6 +67,12 @@ struct ClosedLoopParams {
   /// svnav's calibration made of rendered chessboards of this robot's cameras; empty = no cache
   /// (calibrates every run). Default: default_cache_dir(), as svnav-drive.
   std::filesystem::path calibration_cache_dir = default_cache_dir();
+  /// Drive to this goal (world metres) instead of wandering; the run ends when the goal is
+  /// reached, proven unreachable or the recoveries are exhausted (or at duration_s).
+  std::optional<Eigen::Vector2d> goal_m;
+  /// Frontier exploration instead of wandering (ends when no reachable frontier is left);
+  /// excludes goal_m.
+  bool explore = false;
 
   /// Throws Error naming the first field that breaks its rule (also of nested params).
   void validate() const;
@@ -93,12 +101,62 @@ struct ClosedLoopResult {
   SimCalibration calibration;  ///< the rig the drive used and its error against the truth
   DriveStats stats;            ///< the session's counters
   uint64_t link_errors = 0;    ///< link error counters summed over the ports
+  /// Goal runs and exploration: DriveSession::navigation_end() ("" when it did not end).
+  std::string navigation_end;
+  bool goal_reached = false;             ///< navigation_end == "goal_reached"
+  std::optional<double> time_to_goal_s;  ///< from the first frame to the goal, s
+  /// Goal runs: optimal_path() of the goal (status and length; length 0 unless status Ok).
+  PlanStatus optimal_status = PlanStatus::NoPath;
+  double optimal_path_length_m = 0.0;
+  /// Exploration: exploration_coverage() of the online map at the end (0 otherwise).
+  double coverage = 0.0;
 
   /// Whether the run meets `targets` (distance scaled to the run length).
   bool meets(const ClosedLoopTargets& targets) const;
   /// The target it misses first ("2 collisions", "11.2 m < 15 m", ...), or "" when it meets them.
   std::string missed(const ClosedLoopTargets& targets) const;
 };
+
+/// The optimal path of a goal in `world`: the drive's planner (planning.navigator.planner) on
+/// the true occupancy (obstacles in the rover body's height range, drop-offs and the outside
+/// blocked) at the online map's resolution, inflated as the online map is
+/// (planning.map.inflation_radius_m()), to within half the goal tolerance as GoalNavigator
+/// plans. Throws Error for invalid params.
+PlanResult optimal_path(const World& world, const RoverParams& rover,
+                        const Eigen::Vector2d& start_m, const Eigen::Vector2d& goal_m,
+                        const DrivePlanningParams& planning);
+
+/// The optimal path's status and its length along the waypoints (the any-angle length after
+/// line-of-sight shortcuts; the 8-connected cell path is up to 8 % longer), metres (0 unless Ok).
+struct OptimalPathLength {
+  PlanStatus status = PlanStatus::NoPath;
+  double length_m = 0.0;
+};
+/// optimal_path() reduced to its status and waypoint length.
+OptimalPathLength optimal_path_length(const World& world, const RoverParams& rover,
+                                      const Eigen::Vector2d& start_m, const Eigen::Vector2d& goal_m,
+                                      const DrivePlanningParams& planning);
+
+/// A goal for a goal-navigation benchmark: a cell of the inflated true free space (as
+/// optimal_path) whose optimal path cost from `start_m` lies in [min_path_m, min_path_m +
+/// 1.5 m], chosen by `seed` among them (deterministic); nullopt when none is that far.
+std::optional<Eigen::Vector2d> pick_goal(const World& world, const RoverParams& rover,
+                                         const Eigen::Vector2d& start_m,
+                                         const DrivePlanningParams& planning, double min_path_m,
+                                         uint64_t seed);
+
+/// Cruise speed of `rover` at a FORWARD PWM: top_speed_mps() * pwm / 255 (the motor model is
+/// linear in the duty above its dead band), m/s.
+double cruise_speed_mps(const RoverParams& rover, int forward_pwm);
+
+/// Fraction of the reachable true free space observed by an online map: reachable = the true
+/// free cells (rover body's height range) within the inflation radius of a cell the robot's
+/// centre can reach from `start_m` through the inflated true free space; observed = the online
+/// grid's cell at the same world position was touched by a sonar reading or a point frame
+/// (OccupancyGrid::observed / point_observed). In [0, 1]; 0 for an empty map.
+double exploration_coverage(const World& world, const RoverParams& rover,
+                            const Eigen::Vector2d& start_m, const svnav::OccupancyGrid& online,
+                            double inflation_radius_m);
 
 /// Called after every frame with the simulator (for truth) and the frame's result.
 using ClosedLoopFrameCallback = std::function<void(const Simulator&, const FrameResult&)>;

@@ -143,6 +143,9 @@ struct World {
   double field_down_gauss = 0.43;        ///< vertical Earth field component pointing down
   std::vector<MagneticDisturbance> magnetic_disturbances;
   Pose2D start;  ///< where the robot starts (x, y, heading)
+  /// Optional goal for goal navigation (svnav-drive --goal's default), world metres; it may
+  /// lie anywhere (an unreachable goal is a valid test), but must be finite.
+  std::optional<Eigen::Vector2d> goal_m;
 
   /// Checks geometry and values; throws Error naming the world, the element and the rule
   /// ("world 'office': boxes[2] (desk).size_m must be > 0, got 0"). The start pose must be
