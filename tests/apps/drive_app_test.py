@@ -3,7 +3,7 @@
 
     drive_app_test.py SVNAV_DRIVE SVLOG_READER WORKDIR CASE
 
-CASE: dry_run_log | bad_args | sigint | replay
+CASE: dry_run_log | bad_args | sigint | replay | goal
 """
 import json
 import os
@@ -120,6 +120,14 @@ def bad_args(exe, reader, work):
         (["--replay", "a.avi,b.avi", "--calib", "x.yaml"], "x.yaml"),
         (["--replay", "only_one", "--calib", "x.yaml"], "two comma-separated"),
         (["--sim", "--no-such-option"], "no-such-option"),
+        (["--sim", "--goal", "abc"], "--goal expects X,Y"),
+        (["--sim", "--goal", "1,2,3"], "--goal expects X,Y"),
+        (["--sim", "--goal", "1,nan"], "--goal expects X,Y"),
+        (["--sim", "--goal", "1,2", "--explore"], "exclude each other"),
+        (["--sim", "--goal", "1,2", "--goal-tolerance", "0"], "--goal-tolerance"),
+        (["--sim", "office", "--goal"], "has none"),
+        (["--replay", "a.avi,b.avi", "--calib", "x.yaml", "--goal", "1,2"], "--replay only"),
+        (["--replay", "a.avi,b.avi", "--calib", "x.yaml", "--explore"], "--replay only"),
     ]
     # A real-robot run with a camera that does not exist (the rig from a short simulated run).
     d = os.path.join(work, "bad_args_rig")
@@ -183,11 +191,49 @@ def replay(exe, reader, work):
     check(summary["collisions"] is None, "collisions in replay")
 
 
+def goal(exe, reader, work):
+    """A short goal run along the corridor: it ends when the goal is reached, with the goal
+    fields in summary.json, map.png, and the goal events and map snapshots in the log."""
+    d = os.path.join(work, "goal")
+    shutil.rmtree(d, ignore_errors=True)
+    code, out, err = run(exe, ["--sim", "corridor", "--goal", "2.0,0.9", "--duration", "40",
+                               "--log", d, "--quiet"], timeout=600)
+    check(code == 0, "goal run exit %d: %s" % (code, err))
+    s = json.loads(out.strip().splitlines()[-1])
+    check(s["end"] == "goal_reached" and s["goal_reached"] is True, "end %s" % s["end"])
+    check(s["goal"] == [2.0, 0.9], "goal %s" % s["goal"])
+    check(0 < s["time_to_goal_s"] < 40, "time_to_goal_s %s" % s["time_to_goal_s"])
+    # 1.2 m from the start to the goal, ending within half the 0.3 m tolerance.
+    check(1.0 < s["optimal_path_length_m"] < 1.2, "optimal %s" % s["optimal_path_length_m"])
+    check(s["path_length_m"] > 0.9, "path length %s" % s["path_length_m"])
+    for k in ("replans", "recoveries", "time_ratio", "path_ratio", "planning_ms"):
+        check(k in s, "summary lacks " + k)
+    check(s["collisions"] == 0 and s["falls"] == 0, "collisions/falls")
+    check(os.path.getsize(os.path.join(d, "map.png")) > 1000, "no map.png")
+    log = read_log(reader, d)
+    names = [r["name"] for r in log["records"] if r["type"] == "event"]
+    for n in ("goal.set", "nav.plan", "goal.end", "map.snapshot"):
+        check(n in names, "log has no %s event" % n)
+    snap = [r for r in log["records"] if r["type"] == "event" and r["name"] == "map.snapshot"]
+    body = json.loads(snap[-1]["text"])
+    check(body["format"] == "svnav.map_snapshot" and body["version"] == 1, "snapshot format")
+    cells = 0
+    num = ""
+    for ch in body["cells"]:
+        if ch.isdigit():
+            num += ch
+        else:
+            check(ch in "fuio", "snapshot class %r" % ch)
+            cells += int(num)
+            num = ""
+    check(cells == body["rows"] * body["cols"], "snapshot cells %d" % cells)
+
+
 def main():
     exe, reader, work, case = sys.argv[1:5]
     os.makedirs(work, exist_ok=True)
-    {"dry_run_log": dry_run_log, "bad_args": bad_args, "sigint": sigint, "replay": replay}[case](
-        exe, reader, work)
+    {"dry_run_log": dry_run_log, "bad_args": bad_args, "sigint": sigint, "replay": replay,
+     "goal": goal}[case](exe, reader, work)
     print("ok", case)
 
 

@@ -10,6 +10,7 @@
 #include "drive_test_util.hpp"
 #include "svnav/drive.hpp"
 #include "svnav/error.hpp"
+#include "svnav/sim/closed_loop.hpp"
 #include "svnav/sim/sim.hpp"
 
 using namespace svnav;
@@ -338,4 +339,66 @@ TEST_CASE(
   CHECK(robot.session.nav_status() == NavStatus::Idle);
   CHECK(robot.session.planned_path_m().empty());
   CHECK(std::abs(p.y_m - 0.9) < 0.5);
+}
+
+TEST_CASE("map snapshots: encode and decode give the same planning grid; bad text is refused",
+          "[drive][snapshot]") {
+  PlanningGrid g;
+  g.resolution_m = 0.05;
+  g.origin_m = {-1.25, 0.5};
+  g.cells.create(7, 9, CV_8UC1);
+  for (int r = 0; r < 7; ++r)
+    for (int c = 0; c < 9; ++c)
+      g.cells.at<uint8_t>(r, c) = static_cast<uint8_t>((r * 3 + c / 2) % 4);
+  const std::string text = encode_map_snapshot(g, 123456789);
+  int64_t stamp = 0;
+  const PlanningGrid back = decode_map_snapshot(text, &stamp);
+  CHECK(stamp == 123456789);
+  CHECK(back.resolution_m == g.resolution_m);
+  CHECK(back.origin_m == g.origin_m);
+  REQUIRE(back.cells.size() == g.cells.size());
+  CHECK(cv::countNonZero(back.cells != g.cells) == 0);
+  CHECK_THROWS_WITH(decode_map_snapshot("{\"format\": \"other\"}"), Catch::Contains("format"));
+  std::string short_text = text;
+  short_text.replace(short_text.find("\"rows\":7"), 8, "\"rows\":8");
+  CHECK_THROWS_WITH(decode_map_snapshot(short_text), Catch::Contains("fewer cells"));
+  std::string bad_class = text;
+  bad_class[bad_class.rfind('"') - 1] = 'x';
+  CHECK_THROWS_AS(decode_map_snapshot(bad_class), Error);
+}
+
+TEST_CASE(
+    "goal benchmark truth: optimal path on the floor plan, goals picked by path distance, "
+    "coverage of an online map",
+    "[drive][goal_truth]") {
+  const sim::World corridor = sim::builtin_world("corridor");
+  const sim::RoverParams rover;
+  const DrivePlanningParams planning;
+  const Eigen::Vector2d start(corridor.start.x_m, corridor.start.y_m);
+  // Along the L: (0.8, 0.9) to the inflated inner corner (8.42, 1.58), 7.65 m, then to the
+  // goal, 3.49 m, ending within half the 0.3 m tolerance: 10.99 m (grid: a few cm less).
+  const sim::OptimalPathLength l =
+      sim::optimal_path_length(corridor, rover, start, {9.1, 5.0}, planning);
+  REQUIRE(l.status == PlanStatus::Ok);
+  CHECK(l.length_m > 10.8);
+  CHECK(l.length_m < 11.2);
+  // Outside the room: blocked (the outside is not free space).
+  CHECK(sim::optimal_path_length(corridor, rover, start, {5.0, 4.0}, planning).status !=
+        PlanStatus::Ok);
+  // Picked goals lie 5..6.5 m along the optimal path, and the same seed picks the same goal.
+  const auto g1 = sim::pick_goal(corridor, rover, start, planning, 5.0, 7);
+  REQUIRE(g1.has_value());
+  CHECK(*g1 == *sim::pick_goal(corridor, rover, start, planning, 5.0, 7));
+  const double d = sim::optimal_path_length(corridor, rover, start, *g1, planning).length_m;
+  CHECK(d > 4.6);  // the waypoint length is a little shorter than the 8-connected cost
+  CHECK(d < 6.6);
+  CHECK_FALSE(sim::pick_goal(corridor, rover, start, planning, 50.0, 7).has_value());
+  // Coverage: nothing observed scores 0; a map that has seen the whole corridor scores 1.
+  OccupancyGrid online;
+  CHECK(sim::exploration_coverage(corridor, rover, start, online, 0.22) == 0.0);
+  std::vector<Eigen::Vector3f> floor;
+  for (double x = -0.5; x <= 10.5; x += 0.02)
+    for (double y = -0.5; y <= 6.5; y += 0.02) floor.emplace_back(x, y, 0.0f);
+  online.integrate_points(floor);
+  CHECK(sim::exploration_coverage(corridor, rover, start, online, 0.22) == Approx(1.0));
 }
