@@ -161,7 +161,7 @@ TEST_CASE("parse_goal_request accepts coordinates or clear, refuses the rest", "
   }
 }
 
-TEST_CASE("tokens: random, compared in full; params validated", "[live]") {
+TEST_CASE("tokens are random and compared in full, params are validated", "[live]") {
   const std::string a = random_token(), b = random_token();
   CHECK(a.size() == 32);
   CHECK(a != b);
