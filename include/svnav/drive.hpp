@@ -13,6 +13,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <Eigen/Core>
+
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -27,6 +29,7 @@
 #include "svnav/matcher.hpp"
 #include "svnav/navigation.hpp"
 #include "svnav/odometry.hpp"
+#include "svnav/planning.hpp"
 #include "svnav/rectify.hpp"
 #include "svnav/runlog.hpp"
 #include "svnav/segmenter.hpp"
@@ -76,7 +79,10 @@ struct StageTimings {
   double match_ms = 0.0;    ///< BlockMatcher
   double segment_ms = 0.0;  ///< Segmenter
   double decide_ms = 0.0;   ///< NavigationPolicy::decide
-  double total_ms = 0.0;    ///< all four: the decision latency
+  /// DriveSession only: online map update (sonar + stereo layer) and the goal navigator's step
+  /// (a replan included); 0 when planning is off. Perception leaves it 0.
+  double plan_ms = 0.0;
+  double total_ms = 0.0;  ///< all of the above: the decision latency
 };
 
 /// One camera frame to one Decision: rectify, match, segment, decide. Colour pairs are converted
@@ -169,6 +175,65 @@ bool is_estop_event(const proto::Event& event);
 
 // ---- session ------------------------------------------------------------------------------------
 
+/// Goal navigator parameters the drive uses by default: GoalNavigatorParams with
+/// planner.unknown_cost 1 (unknown space costs as much as observed free space). On the online
+/// map of a drive most of the space is unknown and the observed free space is the sonar cones'
+/// fans; a higher unknown cost bends the plan from fan to fan (a straight 3 m corridor run
+/// planned as a zig-zag of 5-8 waypoints with cost 2).
+inline GoalNavigatorParams drive_navigator_params() {
+  GoalNavigatorParams p;
+  p.planner.unknown_cost = 1.0;
+  return p;
+}
+
+/// Online map parameters the drive uses by default: PlanningMapParams with
+/// grid.sonar.no_echo_clear_range_m 0.05 m (svnav-reconstruct's 0.3 m). A sonar facing a wall
+/// at a glancing angle reports no echo; with the rover's bumper a few centimetres from that
+/// wall, clearing 0.3 m from the sensor erased the wall behind it and the planner drove into
+/// the hole (a goal outside a closed 2.4 m room was planned through its east wall for 120 s).
+/// For planning, an unseen cell is as good as a free one (unknown_cost 1), so clearing on no
+/// echo buys nothing and costs walls.
+inline PlanningMapParams drive_planning_map_params() {
+  PlanningMapParams p;
+  p.grid.sonar.no_echo_clear_range_m = 0.05;
+  return p;
+}
+
+/// Online planning of a DriveSession: the map it builds while driving and the goal navigator
+/// (planning.hpp). Off by default (the paper's reactive drive); DriveSession::set_goal turns it
+/// on at runtime.
+struct DrivePlanningParams {
+  /// Build the online PlanningMap from every frame's sonar readings and stereo obstacle points
+  /// from the start (a goal set later then plans on everything seen so far).
+  bool enabled = false;
+  /// Online grid, sensor models, inflation (robot radius); see drive_planning_map_params.
+  PlanningMapParams map = drive_planning_map_params();
+  /// Planner, follower (goal_tolerance_m), recovery (see drive_navigator_params).
+  GoalNavigatorParams navigator = drive_navigator_params();
+  FrontierParams frontiers;  ///< exploration's frontier clusters
+  /// Stereo obstacle layer: every n-th pixel of the disparity map in x and y is reprojected
+  /// (Q of the rig), 1..16 (4: ~19,000 samples of a 640 x 480 map, a 1.5 cm footprint at 2 m).
+  int stereo_pixel_stride = 4;
+  /// Points deeper than this along the optical axis are left out, metres, in (0, 20]; as
+  /// svnav-reconstruct's cloud (ReconstructionParams::max_range_m): the depth error grows
+  /// with the square of the depth.
+  double stereo_max_range_m = 2.0;
+  /// A sample is used only when at least this many of its 8 neighbours on the stride lattice
+  /// hold a disparity within max(1 px, 5 %) of its own (a surface, not a scattered noise
+  /// match), 0..8.
+  int stereo_min_support = 5;
+  /// The planning grid covers the start and the goal with this margin around them, metres
+  /// (>= 0): a goal in unseen space can be planned to (PlanningMap::require_region).
+  double region_margin_m = 2.0;
+  /// With a run log: the planning grid is written as a "map.snapshot" event
+  /// (encode_map_snapshot) every this many seconds of session time and when the session stops,
+  /// so the log holds the map as it grew; 0 = never. >= 0.
+  double map_snapshot_period_s = 10.0;
+
+  /// Throws svnav::Error naming the first field that breaks its rule (nested structs included).
+  void validate() const;
+};
+
 /// Parameters of DriveSession.
 struct DriveSessionParams {
   PerceptionParams perception;  ///< matcher, segmenter, policy
@@ -180,6 +245,7 @@ struct DriveSessionParams {
   /// Log every n-th frame's images (disparity and left); the other frame records carry pose,
   /// decision and sensors only. >= 1.
   int log_images_every = 1;
+  DrivePlanningParams planning;  ///< online map and goal navigation (off by default)
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -205,8 +271,22 @@ struct DriveStats {
   int64_t unknown_view_frames = 0;   ///< frames with an image half below min_confident_fraction
   int64_t reduced_speed_frames = 0;  ///< FORWARD decisions at reduced speed (VisionUnknown)
   int64_t escapes = 0;               ///< escape turns started after a stall
-  /// Decision latency (Perception total) of every frame, ms, in order.
+  int64_t operator_stops = 0;        ///< operator holds started (DriveSession::set_hold)
+  int64_t operator_hold_frames = 0;  ///< frames commanded STOP by an operator hold
+  int64_t goals_set = 0;             ///< goals started (set_goal with a goal)
+  int64_t path_frames = 0;           ///< frames whose command came from the path follower
+  int64_t recovery_frames = 0;       ///< frames whose command came from a recovery behaviour
+  int64_t reactive_override_frames = 0;  ///< frames with a goal where the reactive layer won
+  int64_t replans = 0;                   ///< plans after each goal's first, all goals summed
+  RecoveryCounts recoveries;             ///< recoveries started, all goals summed
+  int64_t frontier_goals = 0;            ///< exploration goals chosen (frontiers)
+  int64_t frontiers_abandoned = 0;       ///< exploration goals that ended unreachable or failed
+  /// Decision latency (Perception total, planning included) of every frame, ms, in order.
   std::vector<double> latency_ms;
+  /// Planning's part of it (StageTimings::plan_ms) per frame while planning is on, ms, and
+  /// whether the frame (re)planned (1) or not (0); both empty while planning is off.
+  std::vector<double> plan_ms;
+  std::vector<uint8_t> replanned;
 };
 
 /// Link error counters summed over all ports (CRC and format errors, overruns, sequence gaps,
@@ -218,14 +298,25 @@ std::string link_state(const RobotLink* link);
 
 /// The per-frame result of DriveSession::process_frame.
 struct FrameResult {
-  int64_t stamp_ns = 0;    ///< frame stamp
-  int64_t sequence = 0;    ///< frame sequence
-  Decision decision;       ///< what the policy decided
+  int64_t stamp_ns = 0;  ///< frame stamp
+  int64_t sequence = 0;  ///< frame sequence
+  /// The decision the command was made from: the policy's, the path follower's or a
+  /// recovery's with a goal, STOP during an operator hold (see source).
+  Decision decision;
+  Decision reactive;  ///< what the navigation policy (the reactive layer) decided this frame
+  /// Who chose `decision`: Reactive (the policy; always without a goal), Path, Recovery, Goal
+  /// (stopped at or without a reachable goal) or Operator (a hold).
+  CommandSource source = CommandSource::Reactive;
+  /// The decision as one line for logs and views: describe(decision), prefixed by the source
+  /// when it is not the policy's, e.g. "operator_stop (viewer: pause) STOP ...".
+  std::string reason;
   DriveCommand command;    ///< the command now set on the link
   SensorSnapshot sensors;  ///< the snapshot the decision used
   StageTimings timings;    ///< decision latency by stage
   ViewCoverage view;       ///< confident share of each image half (also in decision.view)
   Pose2D T_world_robot;    ///< odometry pose at the frame
+  NavStatus nav_status = NavStatus::Idle;  ///< the goal navigator's state after this frame
+  bool replanned = false;                  ///< the navigator planned during this frame
 };
 
 /// One robot's run: Perception + Odometry + the command mapping on an (optional) RobotLink, and
@@ -256,6 +347,66 @@ class DriveSession {
   /// Appends an event record to the log (if any).
   void log_event(int64_t stamp_ns, int32_t code, const std::string& name, const std::string& text);
 
+  // ---- operator and goals (call from the loop's thread between frames, e.g. from DriveLoop's
+  // frame callback; nothing here is thread-safe) ----
+
+  /// Operator hold: while held, perception and the policy keep running (their state stays
+  /// current, the map keeps growing) but every frame commands STOP, with source Operator and
+  /// the reason "operator_stop (why)". A hold that starts is counted (DriveStats::
+  /// operator_stops) and logged (event "operator.hold", text `why`); releasing logs
+  /// "operator.release" and normal driving resumes with the next frame (the goal navigator's
+  /// progress timer restarts, so the hold does not count as being stuck). Setting the state it
+  /// already has changes nothing.
+  void set_hold(bool held, const std::string& why = "operator");
+  bool held() const { return held_; }
+  const std::string& hold_reason() const { return hold_reason_; }  ///< `why` of the last hold
+
+  /// Starts goal navigation to `goal_world_m` (world frame, metres), replacing any current goal;
+  /// nullopt cancels it (the reactive policy drives again). Turns planning on when it is off:
+  /// the online map then starts from the next frame. Logged as "goal.set" / "goal.cancel".
+  /// Throws svnav::Error for a non-finite goal.
+  void set_goal(const std::optional<Eigen::Vector2d>& goal_world_m);
+  /// The current goal (nullopt: none, or cancelled); during exploration the frontier driven to.
+  const std::optional<Eigen::Vector2d>& goal() const { return goal_; }
+  /// Frontier exploration (on: turns planning on; off: stops choosing frontiers and cancels the
+  /// frontier goal). Whenever there is no goal or the current one has ended, the session picks
+  /// the nearest reachable frontier (ranked_frontiers on the planning grid) as the next goal;
+  /// frontiers whose goal ended unreachable or failed are not chosen again (within
+  /// region_margin_m / 4). When no reachable frontier is left, exploration ends
+  /// (navigation_end() "exploration_done"). Logged as "explore.start" / "explore.goal" /
+  /// "explore.done".
+  void set_explore(bool on);
+  bool exploring() const { return exploring_; }
+  /// How goal navigation or exploration ended: "" while running or when neither was asked for;
+  /// "goal_reached", "goal_unreachable" (the planner proved it: plan_status() says why),
+  /// "goal_failed" (recoveries exhausted), "exploration_done" (no reachable frontier left).
+  const std::string& navigation_end() const { return navigation_end_; }
+  /// navigation_end() is set.
+  bool navigation_done() const { return !navigation_end_.empty(); }
+  /// Session time (process_frame's now_ns) from the first frame with the current user goal
+  /// to the frame it was reached, s; nullopt while not reached.
+  std::optional<double> time_to_goal_s() const { return time_to_goal_s_; }
+  /// The planned path of the current goal, world metres (the follower's waypoints, start to
+  /// goal); empty without a goal or a plan.
+  std::vector<Eigen::Vector2d> planned_path_m() const;
+  /// The navigator's last plan (cells and waypoints on planning_grid()); empty without one.
+  const Path& planned_path() const;
+  /// The goal navigator's state (Idle without a goal).
+  NavStatus nav_status() const;
+  /// Why the last plan failed or succeeded (PlanStatus::Ok without a plan).
+  PlanStatus plan_status() const;
+  /// Recoveries started for the current goal.
+  RecoveryCounts recoveries() const;
+  /// Plans after the first one for the current goal.
+  int replans() const;
+  /// The online planning map (nullptr while planning is off): its occupancy grid and the
+  /// inflated PlanningGrid the planner searches.
+  const PlanningMap* planning_map() const { return map_ ? &*map_ : nullptr; }
+  /// The inflated planning grid (nullptr while planning is off).
+  const PlanningGrid* planning_grid() const { return map_ ? &map_->grid() : nullptr; }
+  /// The online occupancy grid (nullptr while planning is off).
+  const OccupancyGrid* occupancy_grid() const { return map_ ? &map_->occupancy() : nullptr; }
+
   const FrameResult& last() const { return last_; }
   const DriveStats& stats() const { return stats_; }
   const Odometry& odometry() const { return odometry_; }
@@ -266,6 +417,11 @@ class DriveSession {
 
  private:
   void on_message(const BoardMessage& m);
+  void enable_planning();
+  void update_map(const Pose2D& pose);
+  void require_goal_region(const Pose2D& pose);
+  void next_frontier(const Pose2D& pose, int64_t now_ns);
+  void account_goal(int64_t now_ns);
 
   DriveSessionParams params_;
   Perception perception_;
@@ -281,6 +437,28 @@ class DriveSession {
   FrameResult last_;
   DriveStats stats_;
   FrameRecord record_;  ///< reused frame record
+  bool held_ = false;
+  std::string hold_reason_;
+  std::optional<Eigen::Vector2d> goal_;
+  bool goal_started_ = false;  ///< the navigator got the current goal (on the next frame)
+  std::optional<PlanningMap> map_;
+  std::optional<GoalNavigator> navigator_;
+  std::vector<Eigen::Vector3f> stereo_points_;  ///< scratch: this frame's world points
+  cv::Mat samples_;                             ///< scratch: disparities on the stride lattice
+  std::optional<Pose2D> last_sonar_pose_;       ///< pose of the last integrated sonar set
+  std::array<int, 3> last_sonar_mm_{};          ///< its readings (policy mm)
+  Path no_path_;                                ///< planned_path() without a goal
+  bool exploring_ = false;
+  bool frontier_goal_ = false;  ///< the current goal is a frontier (exploration)
+  std::vector<Eigen::Vector2d> abandoned_frontiers_;
+  std::optional<GridPlanner> frontier_planner_;  ///< Dijkstra for ranking frontiers
+  std::string navigation_end_;
+  int64_t goal_start_ns_ = -1;  ///< first frame with the current goal
+  std::optional<double> time_to_goal_s_;
+  int last_replans_ = 0;  ///< navigator counts already added to stats_
+  RecoveryCounts last_recoveries_;
+  bool goal_ended_ = false;  ///< the current goal's end was accounted
+  int64_t last_snapshot_ns_ = INT64_MIN;
 };
 
 /// Event codes DriveSession writes to the run log (EventRecord::code).
@@ -289,8 +467,30 @@ enum DriveEventCode : int32_t {
   kEventCodePort = 2,     ///< a link port changed state (name "link.<state>")
   kEventCodeHello = 3,    ///< a board said HELLO (name "hello.<board>")
   kEventCodeSession = 4,  ///< the session started or stopped (name "session.start"/"session.stop")
+  /// An operator hold or release (name "operator.hold" / "operator.release", text: why).
+  kEventCodeOperator = 5,
+  /// A snapshot of the online planning grid (name "map.snapshot", text encode_map_snapshot).
+  kEventCodeMap = 7,
+  /// Goal navigation: "goal.set" / "goal.cancel" (text: the goal), "goal.end" (text: the
+  /// navigator's status and plan status), "nav.plan" (text: plan status, path length and
+  /// waypoints of each plan), "explore.start" / "explore.goal" (text: the frontier goal) /
+  /// "explore.done" / "explore.stop".
+  kEventCodeGoal = 6,
   kEventCodeSimTruth = 1000,  ///< simulated ground truth after each frame (name "sim.truth")
 };
+
+/// Version of the map snapshot text encode_map_snapshot writes.
+inline constexpr int kMapSnapshotVersion = 1;
+
+/// A planning grid as the text of a "map.snapshot" event: one JSON object {"format":
+/// "svnav.map_snapshot", "version": kMapSnapshotVersion, "stamp_ns", "resolution_m",
+/// "origin_m": [x, y], "rows", "cols", "cells"} where "cells" run-length encodes the cell
+/// classes row by row from row 0 (lowest y) as "<count><class>" with class f (free),
+/// u (unknown), i (inflated) or o (occupied), e.g. "120u3f2o".
+std::string encode_map_snapshot(const PlanningGrid& grid, int64_t stamp_ns);
+/// Parses encode_map_snapshot's text (and its stamp into `stamp_ns` when not null). Throws
+/// svnav::Error for another format or version, or malformed or inconsistent cells.
+PlanningGrid decode_map_snapshot(const std::string& text, int64_t* stamp_ns = nullptr);
 
 // ---- loop ---------------------------------------------------------------------------------------
 
@@ -366,6 +566,10 @@ struct DriveLoopParams {
   /// kMeasured: the floor of the latency, ns; < 0 = one frame period (the USB webcam delivers a
   /// frame about one frame period after its exposure).
   int64_t min_latency_ns = -1;
+  /// End the run (LoopEnd::NavigationEnded) once the session's goal navigation or exploration
+  /// has ended (DriveSession::navigation_done()): svnav-drive --goal / --explore. false: keep
+  /// going (e.g. a viewer that sets goals at runtime).
+  bool end_on_navigation = false;
 
   /// Throws svnav::Error naming the field and the rule.
   void validate() const;
@@ -377,8 +581,11 @@ enum class LoopEnd : uint8_t {
   SourceEnded,    ///< the camera source has no more frames
   StopRequested,  ///< the stop flag was set (SIGINT / SIGTERM)
   ConnectFailed,  ///< the boards did not come up within connect_timeout_ns
+  /// DriveLoopParams::end_on_navigation and the session's goal navigation or exploration
+  /// ended (DriveSession::navigation_end() says how).
+  NavigationEnded,
 };
-/// "duration", "source_ended", "stop_requested", "connect_failed".
+/// "duration", "source_ended", "stop_requested", "connect_failed", "navigation_ended".
 const char* to_string(LoopEnd end);
 
 /// Runs a DriveSession: polls the link, hands its messages to the session, reads frames from
@@ -430,5 +637,32 @@ class DriveLoop {
 void annotate_frame(const cv::Mat& disparity_px16, const cv::Mat& band_mask,
                     const std::vector<Blob>& blobs, double split_column_px,
                     const Decision& decision, int num_disparities, cv::Mat& out_bgr);
+
+/// Replaces annotate_frame's banner with the frame's reason line (FrameResult::reason: who
+/// chose the command, e.g. "path", "recovery", "operator_stop (why)", and the decision).
+void annotate_source(const FrameResult& frame, cv::Mat& out_bgr);
+
+/// Draws a plan inset into the lower-right corner of `out_bgr` (CV_8UC3): the planning grid
+/// around the rover (3 m each way, rover at the centre, heading up), free white, unknown grey,
+/// inflated light red, occupied black, the planned path in blue and the goal as a magenta disc
+/// (an arrow on the inset's edge when it lies farther). Nothing is drawn for an image smaller
+/// than 200 x 200 px.
+void annotate_plan_inset(const PlanningGrid& grid, const Pose2D& T_world_robot,
+                         const std::vector<Eigen::Vector2d>& path_m,
+                         const std::optional<Eigen::Vector2d>& goal_m, cv::Mat& out_bgr);
+
+/// The online map as a picture: render_map of the occupancy grid (fused sonar + stereo layer,
+/// map2d.hpp; the whole grid) with the inflated cells tinted, the trajectory, the planned
+/// path (blue) and the goal (magenta disc with a ring of the goal tolerance when > 0).
+cv::Mat render_plan_map(const PlanningMap& map, const std::vector<Pose2D>& trajectory,
+                        const std::vector<Eigen::Vector2d>& path_m,
+                        const std::optional<Eigen::Vector2d>& goal_m, double goal_tolerance_m,
+                        int pixels_per_cell = 4);
+
+/// render_plan_map of a session's online map (with its path, goal and tolerance) written as a
+/// PNG (temporary name, then rename). Throws Error when the session does not plan or the file
+/// cannot be written.
+void save_plan_png(const DriveSession& session, const std::vector<Pose2D>& trajectory,
+                   const std::string& png_path);
 
 }  // namespace svnav

@@ -2,6 +2,7 @@
 // simulated boards and its run log.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <variant>
@@ -9,6 +10,7 @@
 #include "drive_test_util.hpp"
 #include "svnav/drive.hpp"
 #include "svnav/error.hpp"
+#include "svnav/sim/closed_loop.hpp"
 #include "svnav/sim/sim.hpp"
 
 using namespace svnav;
@@ -231,4 +233,172 @@ TEST_CASE("drive session: without a link it decides from vision alone", "[drive]
   CHECK(session.sensors().link_up);
   // Startup: stopped until clear_frames clear frames, then forward (nothing near the start).
   CHECK(session.stats().decisions[static_cast<int>(Action::Forward)] >= 1);
+}
+
+TEST_CASE("drive session: an operator hold stops the rover, a release resumes, both logged",
+          "[drive][hold]") {
+  const std::string dir = temp_dir("session_hold");
+  Manifest m;
+  RunLogWriterParams lp;
+  lp.block_when_full = true;
+  RunLogWriter log(dir, m, lp);
+  test::SimRobot robot("corridor", test::simulated_boards(), &log);
+  int frame = 0, held_frames = 0, stop_commands_held = 0;
+  double moved_while_held = 0.0, moved_after = 0.0;
+  Pose2D at_hold, at_release;
+  robot.drive(9.0, [&](const FrameResult& r, const StereoFrame&) {
+    ++frame;
+    if (robot.session.held()) {
+      ++held_frames;
+      stop_commands_held += r.command.action == proto::kActionStop;
+      CHECK(r.source == CommandSource::Operator);
+      CHECK(r.reason.rfind("operator_stop (test pause)", 0) == 0);
+      CHECK(r.decision.action == Action::Stop);
+    }
+    if (frame == 30) {
+      robot.session.set_hold(true, "test pause");
+      at_hold = robot.sim.true_pose();
+    }
+    if (frame == 55) {  // 2.5 s held: anything it was doing has stopped by now
+      moved_while_held = std::hypot(robot.sim.true_pose().x_m - at_hold.x_m,
+                                    robot.sim.true_pose().y_m - at_hold.y_m);
+      robot.session.set_hold(false, "test resume");
+      at_release = robot.sim.true_pose();
+    }
+  });
+  moved_after = std::hypot(robot.sim.true_pose().x_m - at_release.x_m,
+                           robot.sim.true_pose().y_m - at_release.y_m);
+  log.close();
+  CHECK(held_frames == 25);
+  CHECK(stop_commands_held == 25);
+  CHECK(robot.session.stats().operator_stops == 1);
+  CHECK(robot.session.stats().operator_hold_frames == 25);
+  // The rover coasts a little after the STOP reaches it (one frame of latency), then stands.
+  CHECK(moved_while_held < 0.15);
+  CHECK(moved_after > 0.3);  // driving again after the release
+  RunLogReader reader(dir);
+  RunLogRecord rec;
+  int holds = 0, releases = 0, operator_frames = 0;
+  while (reader.next(rec)) {
+    if (const auto* e = std::get_if<EventRecord>(&rec)) {
+      holds += e->name == "operator.hold" && e->text == "test pause";
+      releases += e->name == "operator.release";
+      CHECK(e->code != 0);
+    }
+    if (const auto* f = std::get_if<FrameRecord>(&rec)) {
+      operator_frames += f->decision_reason.rfind("operator_stop", 0) == 0;
+    }
+  }
+  CHECK(holds == 1);
+  CHECK(releases == 1);
+  CHECK(operator_frames == 25);
+}
+
+TEST_CASE(
+    "drive session: a goal set at runtime plans on the online map; cancel returns to "
+    "the reactive drive",
+    "[drive][goal]") {
+  test::SimRobot robot("corridor", test::simulated_boards());
+  CHECK(robot.session.planning_map() == nullptr);  // planning is off by default
+  CHECK(robot.session.nav_status() == NavStatus::Idle);
+  CHECK(robot.session.planned_path_m().empty());
+  CHECK_THROWS_AS(robot.session.set_goal(Eigen::Vector2d(std::nan(""), 0.0)), Error);
+  int frame = 0;
+  std::size_t path_points = 0;
+  int path_frames = 0, reactive_after_cancel = 0, after_cancel = 0;
+  bool cancelled = false;
+  const Eigen::Vector2d goal(2.0, 0.9);  // 1.2 m east along the corridor's axis
+  robot.drive(16.0, [&](const FrameResult& r, const StereoFrame&) {
+    ++frame;
+    if (frame == 5) robot.session.set_goal(goal);
+    if (frame > 5 && robot.session.goal()) {
+      path_frames += r.source == CommandSource::Path;
+      path_points = std::max(path_points, robot.session.planned_path_m().size());
+    }
+    if (cancelled) {
+      ++after_cancel;
+      reactive_after_cancel += r.source == CommandSource::Reactive;
+    }
+    if (frame > 5 && robot.session.nav_status() == NavStatus::Reached && robot.session.goal()) {
+      robot.session.set_goal(std::nullopt);
+      cancelled = true;
+    }
+  });
+  REQUIRE(robot.session.planning_map() != nullptr);
+  const PlanningGrid* grid = robot.session.planning_grid();
+  REQUIRE(grid != nullptr);
+  CHECK(grid->cell_at(goal).has_value());                 // the region covers the goal
+  CHECK(robot.session.occupancy_grid()->readings() > 0);  // sonar went into the online map
+  CHECK(path_points >= 2);
+  CHECK(path_frames > 20);
+  // It reached the goal, then the cancel handed the rover back to the reactive policy.
+  CHECK(after_cancel > 0);
+  CHECK(reactive_after_cancel == after_cancel);
+  CHECK(robot.session.stats().goals_set == 1);
+  const Pose2D p = robot.sim.true_pose();
+  CHECK(robot.session.nav_status() == NavStatus::Idle);
+  CHECK(robot.session.planned_path_m().empty());
+  CHECK(std::abs(p.y_m - 0.9) < 0.5);
+}
+
+TEST_CASE("map snapshots: encode and decode give the same planning grid; bad text is refused",
+          "[drive][snapshot]") {
+  PlanningGrid g;
+  g.resolution_m = 0.05;
+  g.origin_m = {-1.25, 0.5};
+  g.cells.create(7, 9, CV_8UC1);
+  for (int r = 0; r < 7; ++r)
+    for (int c = 0; c < 9; ++c)
+      g.cells.at<uint8_t>(r, c) = static_cast<uint8_t>((r * 3 + c / 2) % 4);
+  const std::string text = encode_map_snapshot(g, 123456789);
+  int64_t stamp = 0;
+  const PlanningGrid back = decode_map_snapshot(text, &stamp);
+  CHECK(stamp == 123456789);
+  CHECK(back.resolution_m == g.resolution_m);
+  CHECK(back.origin_m == g.origin_m);
+  REQUIRE(back.cells.size() == g.cells.size());
+  CHECK(cv::countNonZero(back.cells != g.cells) == 0);
+  CHECK_THROWS_WITH(decode_map_snapshot("{\"format\": \"other\"}"), Catch::Contains("format"));
+  std::string short_text = text;
+  short_text.replace(short_text.find("\"rows\":7"), 8, "\"rows\":8");
+  CHECK_THROWS_WITH(decode_map_snapshot(short_text), Catch::Contains("fewer cells"));
+  std::string bad_class = text;
+  bad_class[bad_class.rfind('"') - 1] = 'x';
+  CHECK_THROWS_AS(decode_map_snapshot(bad_class), Error);
+}
+
+TEST_CASE(
+    "goal benchmark truth: optimal path on the floor plan, goals picked by path distance, "
+    "coverage of an online map",
+    "[drive][goal_truth]") {
+  const sim::World corridor = sim::builtin_world("corridor");
+  const sim::RoverParams rover;
+  const DrivePlanningParams planning;
+  const Eigen::Vector2d start(corridor.start.x_m, corridor.start.y_m);
+  // Along the L: (0.8, 0.9) to the inflated inner corner (8.42, 1.58), 7.65 m, then to the
+  // goal, 3.49 m, ending within half the 0.3 m tolerance: 10.99 m (grid: a few cm less).
+  const sim::OptimalPathLength l =
+      sim::optimal_path_length(corridor, rover, start, {9.1, 5.0}, planning);
+  REQUIRE(l.status == PlanStatus::Ok);
+  CHECK(l.length_m > 10.8);
+  CHECK(l.length_m < 11.2);
+  // Outside the room: blocked (the outside is not free space).
+  CHECK(sim::optimal_path_length(corridor, rover, start, {5.0, 4.0}, planning).status !=
+        PlanStatus::Ok);
+  // Picked goals lie 5..6.5 m along the optimal path, and the same seed picks the same goal.
+  const auto g1 = sim::pick_goal(corridor, rover, start, planning, 5.0, 7);
+  REQUIRE(g1.has_value());
+  CHECK(*g1 == *sim::pick_goal(corridor, rover, start, planning, 5.0, 7));
+  const double d = sim::optimal_path_length(corridor, rover, start, *g1, planning).length_m;
+  CHECK(d > 4.6);  // the waypoint length is a little shorter than the 8-connected cost
+  CHECK(d < 6.6);
+  CHECK_FALSE(sim::pick_goal(corridor, rover, start, planning, 50.0, 7).has_value());
+  // Coverage: nothing observed scores 0; a map that has seen the whole corridor scores 1.
+  OccupancyGrid online;
+  CHECK(sim::exploration_coverage(corridor, rover, start, online, 0.22) == 0.0);
+  std::vector<Eigen::Vector3f> floor;
+  for (double x = -0.5; x <= 10.5; x += 0.02)
+    for (double y = -0.5; y <= 6.5; y += 0.02) floor.emplace_back(x, y, 0.0f);
+  online.integrate_points(floor);
+  CHECK(sim::exploration_coverage(corridor, rover, start, online, 0.22) == Approx(1.0));
 }
