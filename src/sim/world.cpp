@@ -586,8 +586,11 @@ class YamlWriter {
     return "[" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) +
            "]";
   }
+  // `base:` carries the material (the built-in surface the look derives from, which chooses
+  // its real-materials look and its acoustics); the fields after it override the base's.
   static std::string surface(const Surface& s) {
-    return std::string("{texture: ") + texture_kind_name(s.texture) +
+    const std::string base = s.material.empty() ? std::string() : "base: " + s.material + ", ";
+    return "{" + base + "texture: " + texture_kind_name(s.texture) +
            ", color: " + rgb(s.color_rgb) + ", color2: " + rgb(s.color2_rgb) +
            ", scale: " + num(s.scale) + ", gloss: " + num(s.gloss) + "}";
   }

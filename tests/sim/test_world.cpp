@@ -264,6 +264,59 @@ TEST_CASE("simulator: a start pose that collides is refused with the obstacle's 
   CHECK_THROWS_WITH(sim.teleport({0.05, 1.0, 0.0}), Contains("outside the room"));
 }
 
+namespace {
+
+// Every surface of a world, in a fixed order (room, boxes, cylinders, ledges, people).
+std::vector<Surface> all_surfaces(const World& w) {
+  std::vector<Surface> s = {w.room.wall, w.room.floor, w.room.ceiling};
+  s.insert(s.end(), w.room.walls.begin(), w.room.walls.end());
+  for (const Box& b : w.boxes) s.push_back(b.surface);
+  for (const Cylinder& c : w.cylinders) s.push_back(c.surface);
+  for (const Ledge& l : w.ledges) s.push_back(l.surface);
+  for (const Person& p : w.people) {
+    s.push_back(p.shirt);
+    s.push_back(p.trousers);
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("world file: world_to_yaml keeps every surface's material", "[world]") {
+  // The material chooses a surface's look under the real cameras and whether it reflects
+  // ultrasound specularly; a world written into a run log must keep it.
+  std::vector<World> worlds;
+  for (const std::string& name : builtin_world_names()) worlds.push_back(builtin_world(name));
+  World custom = test::square_room(4.0);
+  custom.room.wall = surface_preset("brick");
+  custom.room.wall.color_rgb = cv::Vec3b(10, 20, 30);  // a brick recoloured: still brick
+  custom.room.floor = surface_preset("plaster");
+  custom.room.floor.material.clear();  // a surface from a texture family alone: no material
+  worlds.push_back(custom);
+  int with_material = 0;
+  for (const World& a : worlds) {
+    INFO(a.name);
+    const std::vector<Surface> before = all_surfaces(a);
+    const std::vector<Surface> after = all_surfaces(parse_world(world_to_yaml(a), "round trip"));
+    REQUIRE(after.size() == before.size());
+    for (std::size_t i = 0; i < before.size(); ++i) {
+      INFO("surface " << i << " (" << before[i].name << ")");
+      CHECK(after[i].material == before[i].material);
+      CHECK(after[i].texture == before[i].texture);
+      CHECK(after[i].color_rgb == before[i].color_rgb);
+      CHECK(after[i].color2_rgb == before[i].color2_rgb);
+      CHECK(after[i].scale == before[i].scale);
+      CHECK(after[i].gloss == before[i].gloss);
+      with_material += !before[i].material.empty();
+    }
+  }
+  CHECK(with_material > 20);  // the shipped worlds use built-in surfaces throughout
+  const World back = parse_world(world_to_yaml(custom));
+  CHECK(back.room.wall.material == "brick");
+  CHECK(back.room.wall.color_rgb == cv::Vec3b(10, 20, 30));
+  CHECK(back.room.floor.material.empty());
+}
+
 TEST_CASE("world file: world_to_yaml writes a file that reads back to the same world", "[world]") {
   for (const std::string& name : builtin_world_names()) {
     INFO(name);
