@@ -102,6 +102,10 @@ int reconstruct(const Options& opt) {
   std::cout << "map: " << r.grid.readings() << " sonar readings; 2D median "
             << svnav::summarize(r.timing_ms.map2d_per_frame_of_3_readings).median
             << " ms per update of 3 readings\n";
+  if (params.build_topology && !r.grid.empty()) {
+    std::cout << "topology: " << r.topology.places.size() << " places, " << r.topology.links.size()
+              << " links (" << files.paths.at("topology") << ")\n";
+  }
   std::cout << "wrote " << files.paths.at("report") << "\n";
   return 0;
 }
@@ -260,10 +264,19 @@ int main(int argc, char** argv) {
   cli.add_option("--match-map-min-frames", pc.map_min_frames,
                  "Pose correction: frames a map cell needs before frames are matched to it")
       ->capture_default_str();
+  bool no_topology = false;
+  cli.add_flag("--no-topology", no_topology,
+               "No topology.json and no places drawn on map.png (the topological map of the 2D "
+               "map: rooms, junctions, corners, corridor ends and the links between them)");
+  cli.add_option("--topology-robot-radius", params.topology.graph.robot_radius_m,
+                 "Topology: the rover's radius; places and links keep this far from anything not "
+                 "free, m")
+      ->capture_default_str();
   cli.add_flag("--no-progress", opt.no_progress,
                "No progress bar (it is shown only when stdout is a terminal anyway)");
   return svnav::app::run(cli, argc, argv, [&] {
     params.build_cloud = !no_cloud;
+    params.build_topology = !no_topology;
     params.pose_source = pose == "truth" ? svnav::PoseSource::kTruth : svnav::PoseSource::kOdometry;
     params.sonar_source = sonar_source == "status"   ? svnav::SonarSource::kStatus
                           : sonar_source == "frames" ? svnav::SonarSource::kFrames

@@ -297,6 +297,10 @@ struct MapServerFiles {
   std::string pgm_path;
 };
 
+/// The cell classes save_map_server writes, for the grid's full extent in grid layout (row 0 =
+/// lowest y; CV_8UC1): 0 occupied, 254 free, 205 unknown. Throws Error for an empty grid.
+cv::Mat map_server_cells(const OccupancyGrid& grid, const MapServerParams& params = {});
+
 /// Writes the grid in ROS map_server format: an 8-bit binary PGM (P5, trinary like map_saver:
 /// 0 occupied, 254 free, 205 unknown; top image row = highest y) next to `yaml_path` with the
 /// same stem, and the YAML with the keys image (relative), resolution, origin [x, y, yaw] (the
@@ -324,6 +328,21 @@ struct MapRenderParams {
   /// Throws Error naming the first field out of range.
   void validate() const;
 };
+
+/// Where render_map draws the world: u = (x - top_left_m.x) * pixels_per_m to the right,
+/// v = (top_left_m.y - y) * pixels_per_m down (pixel centres at +0.5).
+struct MapImageFrame {
+  Eigen::Vector2d top_left_m = Eigen::Vector2d::Zero();  ///< world point at the image's corner, m
+  double pixels_per_m = 1.0;                             ///< image pixels per metre
+  /// Image position of a world point (x, y), pixels.
+  cv::Point2d pixel(const Eigen::Vector2d& p_m) const {
+    return {(p_m.x() - top_left_m.x()) * pixels_per_m, (top_left_m.y() - p_m.y()) * pixels_per_m};
+  }
+};
+
+/// The frame of render_map's image for the same arguments. Throws Error as render_map does.
+MapImageFrame render_map_frame(const OccupancyGrid& grid, const std::vector<Pose2D>& trajectory,
+                               const MapRenderParams& params = {});
 
 /// Renders the grid as a BGR image: observed cells in grey by occupancy probability (white free,
 /// black occupied), unknown cells in unknown_colour, overlay cells in overlay_colour, the

@@ -511,7 +511,10 @@ const char* to_string(PlaceKind kind);
 
 /// A place of the topological map.
 struct Place {
-  int id = 0;
+  int id = 0;  ///< 0, 1, ... in the order of `places`
+  /// "<kind>_<n>" with n = 1, 2, ... per kind in id order ("room_1", "junction_2", "end_1"):
+  /// the handle a user names a place by (TopologicalMap::find).
+  std::string name;
   PlaceKind kind = PlaceKind::End;
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();  ///< world, metres
   double free_radius_m = 0.0;  ///< distance to the nearest non-free cell, metres
@@ -523,16 +526,22 @@ struct Link {
   int to = 0;                      ///< Place::id
   double length_m = 0.0;           ///< skeleton length, metres
   double min_free_radius_m = 0.0;  ///< narrowest free radius along it (a door's half width), m
+  /// The skeleton from `from`'s position to `to`'s (both included), simplified to within one
+  /// cell: world metres, every point and segment inside the free space the rover fits.
+  std::vector<Eigen::Vector2d> path_m;
 };
 
 /// Places and links.
 struct TopologicalMap {
   std::vector<Place> places;
   std::vector<Link> links;
-  double resolution_m = 0.05;  ///< of the map it was built from
+  double resolution_m = 0.05;    ///< of the map it was built from
+  double robot_radius_m = 0.15;  ///< TopologyParams::robot_radius_m it was built with
 
   /// The place with this id, or nullptr.
   const Place* find(int id) const;
+  /// The place named `name_or_id` (Place::name, or its id in decimal), or nullptr.
+  const Place* find(const std::string& name_or_id) const;
   /// Links touching place `id`.
   int degree(int id) const;
 };
@@ -546,10 +555,13 @@ TopologicalMap build_topology(const cv::Mat& free_mask, double resolution_m,
 /// build_topology on a PlanningGrid's kFree cells.
 TopologicalMap build_topology(const PlanningGrid& grid, const TopologyParams& params = {});
 
-/// JSON text of the map: {"resolution_m", "places": [{"id", "kind", "x_m", "y_m",
-/// "free_radius_m"}], "links": [{"from", "to", "length_m", "min_free_radius_m"}]}.
+/// JSON text of the map: {"format": "svnav.topology", "version": 1, "frame": "world",
+/// "resolution_m", "robot_radius_m", "places": [{"id", "name", "kind", "x_m", "y_m",
+/// "free_radius_m", "degree"}], "links": [{"from", "to", "length_m", "min_free_radius_m",
+/// "path_m": [[x, y], ...]}]} (docs/reconstruction.md, "topology.json").
 std::string topology_to_json(const TopologicalMap& map);
-/// Parses topology_to_json's text. Throws Error on malformed input.
+/// Parses topology_to_json's text (name, path_m, robot_radius_m optional: files of before
+/// get names made from kind and id order and a straight path). Throws Error on malformed input.
 TopologicalMap topology_from_json(const std::string& text);
 /// Writes topology_to_json to `path` (temporary name, then rename). Throws Error.
 void save_topology_json(const TopologicalMap& map, const std::string& path);

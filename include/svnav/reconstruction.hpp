@@ -31,6 +31,7 @@
 
 #include "svnav/geometry.hpp"
 #include "svnav/map2d.hpp"
+#include "svnav/planning.hpp"
 #include "svnav/runlog.hpp"
 #include "svnav/stereo_rig.hpp"
 
@@ -321,6 +322,21 @@ enum class SonarSource {
   kStatus,  ///< every STATUS record, at the pose interpolated between the frames around it
 };
 
+/// How map_topology turns the 2D map into the free space of build_topology.
+struct MapTopologyParams {
+  TopologyParams graph;  ///< build_topology's parameters (robot_radius_m: the rover's)
+  /// The rover was there: cells within this of a pose of the trajectory count as free unless
+  /// the map holds them occupied, metres (>= 0; 0 = off). Joins the places along the route
+  /// where the sonar never looked (under and behind the rover).
+  double footprint_radius_m = 0.15;
+  /// Unknown gaps in the free space up to this wide (between neighbouring sonar cones) are
+  /// filled (morphological closing) unless occupied, metres (>= 0; 0 = off).
+  double fill_gaps_m = 0.1;
+
+  /// Throws Error naming the first field out of range (graph's included).
+  void validate() const;
+};
+
 /// Parameters of reconstruct_run: the existing components' parameters plus the rules that
 /// join them. Defaults are svnav-reconstruct's (docs/reconstruction.md says why).
 struct RunReconstructionParams {
@@ -352,6 +368,11 @@ struct RunReconstructionParams {
   /// otherwise). The sonar layer then uses the corrected poses too.
   bool correct_poses = false;
   PoseCorrectionParams correction;  ///< the pose corrector's parameters
+  /// Build the topological map of the 2D map (map_topology: the fused map with build_cloud,
+  /// else the sonar map); save_reconstruction writes it as topology.json and draws it on
+  /// map.png.
+  bool build_topology = true;
+  MapTopologyParams topology;  ///< map_topology's parameters
 
   /// Throws Error naming the first field that breaks its rule (nested structs included).
   void validate() const;
@@ -378,6 +399,7 @@ struct ReconstructionTimings {
   std::vector<double> map2d_per_frame_of_3_readings;  ///< one set of three readings
   std::vector<double> map2d_per_stereo_frame;         ///< OccupancyGrid::integrate_points
   std::vector<double> pose_correction_per_frame;      ///< PoseCorrector::correct
+  std::vector<double> topology;                       ///< map_topology, once
 };
 
 /// Order statistics of a list of measurements (e.g. ReconstructionTimings' entries).
@@ -434,6 +456,8 @@ struct ReconstructionResult {
   int64_t sonar_updates_without_pose = 0;  ///< STATUS records with no pose (max_pose_gap_s)
   int64_t sonar_repeats_skipped = 0;       ///< readings skipped by the update rule
   PoseCorrectionSummary pose_correction;
+  /// Places and links of the 2D map (params.build_topology; empty without, or without a grid).
+  TopologicalMap topology;
   ReconstructionTimings timing_ms;
   /// Notes about the input a user should see: damaged or truncated records, the STATUS
   /// fallback of kAuto, a run without sonar readings. One sentence each, no prefix.
@@ -462,8 +486,27 @@ ReconstructionResult reconstruct_run(const std::filesystem::path& run_dir,
                                      const ReconstructionProgress& progress = {},
                                      const std::atomic<bool>* cancel = nullptr);
 
+/// The topological map of the map svnav-reconstruct writes: build_topology on the cells
+/// map_server_cells marks free (the fused map when `fused`, the sonar layer's otherwise), plus
+/// the trajectory's footprint and the filled gaps (MapTopologyParams), never an occupied cell;
+/// unknown cells are not places. Throws Error for an empty grid or bad params.
+TopologicalMap map_topology(const OccupancyGrid& grid, bool fused,
+                            const std::vector<Pose2D>& trajectory,
+                            const MapTopologyParams& params = {});
+/// The free space map_topology builds on (CV_8UC1 in grid layout, the grid's full extent,
+/// nonzero = free). Throws Error as map_topology does.
+cv::Mat map_topology_free_mask(const OccupancyGrid& grid, bool fused,
+                               const std::vector<Pose2D>& trajectory,
+                               const MapTopologyParams& params = {});
+
+/// Draws `map` on a render_map image whose frame is `frame`: each link's path, each place as a
+/// dot inside a thin circle of its free radius, labelled R1, J2, C3, E4 ... (room_1,
+/// junction_2, corner_3, end_4: the kind's initial and the number of its name).
+void draw_topology(cv::Mat& image_bgr, const TopologicalMap& map, const MapImageFrame& frame);
+
 /// Files written by save_reconstruction: key -> path, keys cloud_ply, cloud_pcd, cloud_png,
-/// map_yaml, map_pgm, map_fused_yaml, map_fused_pgm, map_png, report (those that were written).
+/// map_yaml, map_pgm, map_fused_yaml, map_fused_pgm, map_png, topology, report (those that
+/// were written).
 struct ReconstructionFiles {
   std::map<std::string, std::string> paths;
   /// false when *cancel stopped the writing: the files listed are complete, the others (and
@@ -474,11 +517,12 @@ struct ReconstructionFiles {
 /// Writes svnav-reconstruct's outputs of `result` into `out_dir` (created if missing; existing
 /// files replaced): cloud.ply, cloud.pcd, cloud.png (with a cloud), map.yaml + map.pgm (sonar
 /// layer), map_fused.yaml + .pgm (sonar + stereo layer, with a cloud), map.png (when the grid
-/// is not empty), and last report.json (statistics, parameters, timing summaries, the files;
-/// docs/reconstruction.md lists its keys). Each file goes to a temporary name and is renamed,
-/// so a file is complete or absent; `cancel` is polled between files. Throws Error for a
-/// cancelled `result`, an out_dir that is not a directory or cannot be created, and files
-/// that cannot be written.
+/// is not empty; with the topological map drawn when params.build_topology), topology.json
+/// (topology_to_json, with params.build_topology and a grid), and last report.json (statistics,
+/// parameters, timing summaries, the files; docs/reconstruction.md lists its keys). Each file goes
+/// to a temporary name and is renamed, so a file is complete or absent; `cancel` is polled between
+/// files. Throws Error for a cancelled `result`, an out_dir that is not a directory or cannot be
+/// created, and files that cannot be written.
 ReconstructionFiles save_reconstruction(const ReconstructionResult& result,
                                         const std::filesystem::path& out_dir,
                                         const std::atomic<bool>* cancel = nullptr);

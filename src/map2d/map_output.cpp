@@ -85,6 +85,37 @@ void MapServerParams::validate() const {
                                        std::to_string(overlay_min_points));
 }
 
+cv::Mat map_server_cells(const OccupancyGrid& grid, const MapServerParams& params) {
+  params.validate();
+  require(!grid.empty(), "map_server_cells: the grid is empty (no reading integrated)");
+  const double occupied = logit(params.occupied_thresh) * OccupancyGrid::kLogOddsScale;
+  const double free = logit(params.free_thresh) * OccupancyGrid::kLogOddsScale;
+  // The log-odds classified: the sonar layer, or the sum of both layers (known where either is).
+  cv::Mat log_odds, observed;
+  if (params.fuse_point_layer) {
+    grid.fused_log_odds(log_odds);
+    observed = grid.observed() | grid.point_observed();
+  } else {
+    grid.log_odds().convertTo(log_odds, CV_32S);
+    observed = grid.observed();
+  }
+  cv::Mat cells(grid.rows(), grid.cols(), CV_8UC1);
+  for (int row = 0; row < grid.rows(); ++row) {
+    const int32_t* L = log_odds.ptr<int32_t>(row);
+    const uint8_t* O = observed.ptr<uint8_t>(row);
+    const uint16_t* V = grid.overlay_counts().ptr<uint16_t>(row);
+    uint8_t* out = cells.ptr<uint8_t>(row);
+    for (int col = 0; col < grid.cols(); ++col) {
+      uint8_t v = 205;  // unknown, as map_saver writes it
+      if (O[col] && L[col] > occupied) v = 0;
+      if (O[col] && L[col] < free) v = 254;
+      if (params.overlay_min_points > 0 && V[col] >= params.overlay_min_points) v = 0;
+      out[col] = v;
+    }
+  }
+  return cells;
+}
+
 MapServerFiles save_map_server(const OccupancyGrid& grid, const std::string& yaml_path,
                                const MapServerParams& params) {
   params.validate();
@@ -95,36 +126,17 @@ MapServerFiles save_map_server(const OccupancyGrid& grid, const std::string& yam
   require(files.pgm_path != yaml_path, "save_map_server: " + yaml_path + " must not end in .pgm");
 
   const cv::Rect rect = output_rect(grid, params.margin_cells);
-  const double occupied = logit(params.occupied_thresh) * OccupancyGrid::kLogOddsScale;
-  const double free = logit(params.free_thresh) * OccupancyGrid::kLogOddsScale;
   std::string pgm = "P5\n# CREATOR: svnav " + std::string(kVersion) + " " +
                     fixed(grid.resolution_m(), 3) + " m/pix\n" + std::to_string(rect.width) + " " +
                     std::to_string(rect.height) + "\n255\n";
   const std::size_t header = pgm.size();
   pgm.resize(header + static_cast<std::size_t>(rect.area()));
   char* pixel = pgm.data() + header;
-  // The log-odds written: the sonar layer, or the sum of both layers (known where either is).
-  cv::Mat log_odds, observed;
-  if (params.fuse_point_layer) {
-    grid.fused_log_odds(log_odds);
-    observed = grid.observed() | grid.point_observed();
-  } else {
-    grid.log_odds().convertTo(log_odds, CV_32S);
-    observed = grid.observed();
-  }
+  const cv::Mat cells = map_server_cells(grid, params);
   // Image rows run from the highest y down (map_server's convention).
   for (int i = 0; i < rect.height; ++i) {
-    const int row = rect.y + rect.height - 1 - i;
-    const int32_t* L = log_odds.ptr<int32_t>(row);
-    const uint8_t* O = observed.ptr<uint8_t>(row);
-    const uint16_t* V = grid.overlay_counts().ptr<uint16_t>(row);
-    for (int col = rect.x; col < rect.x + rect.width; ++col) {
-      uint8_t v = 205;  // unknown, as map_saver writes it
-      if (O[col] && L[col] > occupied) v = 0;
-      if (O[col] && L[col] < free) v = 254;
-      if (params.overlay_min_points > 0 && V[col] >= params.overlay_min_points) v = 0;
-      *pixel++ = static_cast<char>(v);
-    }
+    const uint8_t* row = cells.ptr<uint8_t>(rect.y + rect.height - 1 - i);
+    for (int col = rect.x; col < rect.x + rect.width; ++col) *pixel++ = static_cast<char>(row[col]);
   }
   const Eigen::Vector2d origin =
       grid.origin_m() + grid.resolution_m() * Eigen::Vector2d(rect.x, rect.y);
@@ -150,8 +162,11 @@ void MapRenderParams::validate() const {
                                        std::to_string(overlay_min_points));
 }
 
-cv::Mat render_map(const OccupancyGrid& grid, const std::vector<Pose2D>& trajectory,
-                   const MapRenderParams& params) {
+namespace {
+
+// The grid rectangle render_map draws: the observed cells and the trajectory's, plus a margin.
+cv::Rect render_rect(const OccupancyGrid& grid, const std::vector<Pose2D>& trajectory,
+                     const MapRenderParams& params) {
   params.validate();
   require(!grid.empty(), "render_map: the grid is empty (no reading integrated)");
   cv::Rect path_cells;
@@ -161,7 +176,27 @@ cv::Mat render_map(const OccupancyGrid& grid, const std::vector<Pose2D>& traject
       path_cells = path_cells.area() > 0 ? (path_cells | one) : one;
     }
   }
-  const cv::Rect rect = output_rect(grid, params.margin_cells, path_cells);
+  return output_rect(grid, params.margin_cells, path_cells);
+}
+
+MapImageFrame frame_of(const OccupancyGrid& grid, const cv::Rect& rect, int pixels_per_cell) {
+  const double res = grid.resolution_m();
+  MapImageFrame f;
+  f.top_left_m = grid.origin_m() + res * Eigen::Vector2d(rect.x, rect.y + rect.height);
+  f.pixels_per_m = pixels_per_cell / res;
+  return f;
+}
+
+}  // namespace
+
+MapImageFrame render_map_frame(const OccupancyGrid& grid, const std::vector<Pose2D>& trajectory,
+                               const MapRenderParams& params) {
+  return frame_of(grid, render_rect(grid, trajectory, params), params.pixels_per_cell);
+}
+
+cv::Mat render_map(const OccupancyGrid& grid, const std::vector<Pose2D>& trajectory,
+                   const MapRenderParams& params) {
+  const cv::Rect rect = render_rect(grid, trajectory, params);
 
   // Grey levels span the clamped log-odds: a cell as free as the model allows is white, one as
   // occupied as it allows is black.

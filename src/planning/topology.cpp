@@ -35,7 +35,24 @@ struct GEdge {
   double length_px = 0.0;
   double min_radius_px = 0.0;
   bool alive = true;
+  std::vector<Eigen::Vector2d> via;  // skeleton pixels from a's place to b's (places excluded)
 };
+
+// e's skeleton pixels in the direction away from its end `from`.
+std::vector<Eigen::Vector2d> via_from(const GEdge& e, int from) {
+  std::vector<Eigen::Vector2d> v = e.via;
+  if (e.a != from) std::reverse(v.begin(), v.end());
+  return v;
+}
+
+// first, then `middle`, then second: one path through a removed place.
+std::vector<Eigen::Vector2d> joined(std::vector<Eigen::Vector2d> first,
+                                    const Eigen::Vector2d& middle,
+                                    const std::vector<Eigen::Vector2d>& second) {
+  first.push_back(middle);
+  first.insert(first.end(), second.begin(), second.end());
+  return first;
+}
 
 struct Graph {
   std::vector<GNode> nodes;
@@ -72,6 +89,22 @@ Graph trace_skeleton(const cv::Mat& skel, const cv::Mat& dist) {
       count.at<uint8_t>(y, x) = static_cast<uint8_t>(n);
       if (n != 2) node_px.at<uint8_t>(y, x) = 1;
     }
+  // A skeleton component without ends or branch points (a ring round an obstacle): its widest
+  // pixel is a place, else the component would have none.
+  cv::Mat skel_labels;
+  const int n_skel = cv::connectedComponents(skel != 0, skel_labels, 8, CV_32S);
+  std::vector<uint8_t> has_node(static_cast<std::size_t>(n_skel), 0);
+  std::vector<cv::Point> widest(static_cast<std::size_t>(n_skel), cv::Point(-1, -1));
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) {
+      const int l = skel_labels.at<int32_t>(y, x);
+      if (l <= 0) continue;
+      has_node[l] |= node_px.at<uint8_t>(y, x);
+      cv::Point& w = widest[l];
+      if (w.x < 0 || dist.at<float>(y, x) > dist.at<float>(w)) w = cv::Point(x, y);
+    }
+  for (int l = 1; l < n_skel; ++l)
+    if (!has_node[l]) node_px.at<uint8_t>(widest[l]) = 1;
   Graph g;
   cv::Mat labels;
   const int n_labels = cv::connectedComponents(node_px, labels, 8, CV_32S);
@@ -101,8 +134,12 @@ Graph trace_skeleton(const cv::Mat& skel, const cv::Mat& dist) {
           for (const GEdge& e : g.edges) dup = dup || (e.a == a && e.b == b0 && e.length_px < 2.0);
           if (!dup) {
             const double len = (g.nodes[a].pos_px - g.nodes[b0].pos_px).norm();
-            g.edges.push_back({a, b0, std::max(len, 1.0),
-                               std::min(g.nodes[a].radius_px, g.nodes[b0].radius_px), true});
+            g.edges.push_back({a,
+                               b0,
+                               std::max(len, 1.0),
+                               std::min(g.nodes[a].radius_px, g.nodes[b0].radius_px),
+                               true,
+                               {}});
           }
         }
         continue;
@@ -112,6 +149,7 @@ Graph trace_skeleton(const cv::Mat& skel, const cv::Mat& dist) {
       double len = std::hypot(cx - px, cy - py);
       double min_r = dist.at<float>(cy, cx);
       int end = -1, ex = cx, ey = cy;
+      std::vector<Eigen::Vector2d> via = {Eigen::Vector2d(qx, qy), Eigen::Vector2d(cx, cy)};
       visited.at<uint8_t>(cy, cx) = 1;
       while (true) {
         int nx = -1, ny = -1;
@@ -142,12 +180,14 @@ Graph trace_skeleton(const cv::Mat& skel, const cv::Mat& dist) {
           break;
         }
         visited.at<uint8_t>(cy, cx) = 1;
+        via.emplace_back(cx, cy);
         min_r = std::min(min_r, static_cast<double>(dist.at<float>(cy, cx)));
       }
       if (end < 0 || end == a) continue;  // a dead chain or a loop back to the same place
       len += (g.nodes[a].pos_px - Eigen::Vector2d(qx, qy)).norm() +
              (g.nodes[end].pos_px - Eigen::Vector2d(ex, ey)).norm();
-      g.edges.push_back({a, end, len, min_r, true});
+      via.emplace_back(ex, ey);
+      g.edges.push_back({a, end, len, min_r, true, std::move(via)});
     }
   };
   for (int y = 0; y < rows; ++y)
@@ -204,13 +244,19 @@ bool merge(Graph& g, const TopologyParams& p) {
   if (std::abs(g.nodes[m.a].radius_px - g.nodes[m.b].radius_px) <= 1.5)
     g.nodes[keep].pos_px = 0.5 * (g.nodes[m.a].pos_px + g.nodes[m.b].pos_px);
   g.nodes[gone].alive = false;
+  const std::vector<Eigen::Vector2d> keep_to_gone = via_from(m, keep);
   for (GEdge& e : g.edges) {
     if (!e.alive || (e.a != gone && e.b != gone)) continue;
-    if (e.a == gone) e.a = keep;
-    if (e.b == gone) e.b = keep;
+    const int other = e.a == gone ? e.b : e.a;
+    if (other == gone || other == keep) {  // a loop once merged
+      e.alive = false;
+      continue;
+    }
+    e.via = joined(keep_to_gone, g.nodes[gone].pos_px, via_from(e, gone));
+    e.a = keep;
+    e.b = other;
     e.length_px += via;
     e.min_radius_px = std::min(e.min_radius_px, m.min_radius_px);
-    if (e.a == e.b) e.alive = false;
   }
   return true;
 }
@@ -238,7 +284,9 @@ bool contract(Graph& g, const TopologyParams& p, double res) {
     g.edges[e1].alive = g.edges[e2].alive = false;
     g.nodes[n].alive = false;
     g.edges.push_back({a, b, g.edges[e1].length_px + g.edges[e2].length_px,
-                       std::min(g.edges[e1].min_radius_px, g.edges[e2].min_radius_px), true});
+                       std::min(g.edges[e1].min_radius_px, g.edges[e2].min_radius_px), true,
+                       joined(via_from(g.edges[e1], a), g.nodes[n].pos_px,
+                              via_from(g.edges[e2], static_cast<int>(n)))});
     return true;
   }
   return false;
@@ -259,6 +307,21 @@ const char* to_string(PlaceKind kind) {
   }
   return "unknown";
 }
+
+namespace {
+
+constexpr PlaceKind kAllKinds[] = {PlaceKind::Room, PlaceKind::Junction, PlaceKind::Corner,
+                                   PlaceKind::End};
+
+// Place::name: "<kind>_<n>", n counting the places of a kind in id order from 1.
+void name_places(TopologicalMap& map) {
+  int count[std::size(kAllKinds)] = {};
+  for (Place& p : map.places)
+    p.name = std::string(to_string(p.kind)) + "_" +
+             std::to_string(++count[static_cast<std::size_t>(p.kind)]);
+}
+
+}  // namespace
 
 void TopologyParams::validate() const {
   auto n = [](double v) { return std::to_string(v); };
@@ -285,6 +348,15 @@ const Place* TopologicalMap::find(int id) const {
   return nullptr;
 }
 
+const Place* TopologicalMap::find(const std::string& name_or_id) const {
+  for (const Place& p : places)
+    if (p.name == name_or_id) return &p;
+  if (name_or_id.empty() || name_or_id.size() > 9 ||
+      name_or_id.find_first_not_of("0123456789") != std::string::npos)
+    return nullptr;
+  return find(std::stoi(name_or_id));
+}
+
 int TopologicalMap::degree(int id) const {
   int d = 0;
   for (const Link& l : links) d += (l.from == id) + (l.to == id);
@@ -307,6 +379,10 @@ TopologicalMap build_topology(const cv::Mat& free_mask, double resolution_m,
   cv::Mat skel;
   cv::ximgproc::thinning(fits, skel, cv::ximgproc::THINNING_ZHANGSUEN);
   Graph g = trace_skeleton(skel, dist);
+  // Padded pixel (x, y) is cell (x - 1, y - 1), whose centre is at cell + 0.5.
+  auto to_world = [&](const Eigen::Vector2d& q_px) -> Eigen::Vector2d {
+    return origin_m + resolution_m * (q_px - Eigen::Vector2d(0.5, 0.5));
+  };
   for (int iter = 0; iter < 1000; ++iter) {
     bool changed = false;
     while (prune(g, params, resolution_m)) changed = true;
@@ -316,6 +392,7 @@ TopologicalMap build_topology(const cv::Mat& free_mask, double resolution_m,
   }
   TopologicalMap map;
   map.resolution_m = resolution_m;
+  map.robot_radius_m = params.robot_radius_m;
   std::vector<int> id(g.nodes.size(), -1);
   const std::vector<int> deg = g.degrees();
   for (std::size_t i = 0; i < g.nodes.size(); ++i) {
@@ -324,8 +401,7 @@ TopologicalMap build_topology(const cv::Mat& free_mask, double resolution_m,
     Place p;
     p.id = static_cast<int>(map.places.size());
     id[i] = p.id;
-    // Padded pixel (x, y) is cell (x - 1, y - 1).
-    p.position_m = origin_m + resolution_m * (g.nodes[i].pos_px - Eigen::Vector2d(0.5, 0.5));
+    p.position_m = to_world(g.nodes[i].pos_px);
     p.free_radius_m = g.nodes[i].radius_px * resolution_m;
     p.kind = p.free_radius_m >= params.room_radius_m ? PlaceKind::Room
              : deg[i] >= 3                           ? PlaceKind::Junction
@@ -333,10 +409,35 @@ TopologicalMap build_topology(const cv::Mat& free_mask, double resolution_m,
                                                      : PlaceKind::End;
     map.places.push_back(p);
   }
+  name_places(map);
   for (const GEdge& e : g.edges) {
     if (!e.alive || id[e.a] < 0 || id[e.b] < 0) continue;
-    map.links.push_back({std::min(id[e.a], id[e.b]), std::max(id[e.a], id[e.b]),
-                         e.length_px * resolution_m, e.min_radius_px * resolution_m});
+    // The skeleton from place to place without detours, simplified to within one pixel.
+    std::vector<Eigen::Vector2d> full = {g.nodes[e.a].pos_px};
+    full.insert(full.end(), e.via.begin(), e.via.end());
+    full.push_back(g.nodes[e.b].pos_px);
+    std::vector<cv::Point2f> px;
+    double length_px = 0.0;
+    for (std::size_t i = 0; i < full.size();) {
+      px.emplace_back(static_cast<float>(full[i].x()), static_cast<float>(full[i].y()));
+      std::size_t next = i + 1;
+      for (std::size_t j = full.size(); j-- > i + 1;)
+        if ((full[j] - full[i]).norm() <= 1.5) {
+          next = j;
+          break;
+        }
+      if (next < full.size()) length_px += (full[next] - full[i]).norm();
+      i = next;
+    }
+    std::vector<cv::Point2f> simple;
+    cv::approxPolyDP(px, simple, 1.0, false);
+    Link link{id[e.a], id[e.b], length_px * resolution_m, e.min_radius_px * resolution_m, {}};
+    for (const cv::Point2f& q : simple) link.path_m.push_back(to_world(Eigen::Vector2d(q.x, q.y)));
+    if (link.from > link.to) {
+      std::swap(link.from, link.to);
+      std::reverse(link.path_m.begin(), link.path_m.end());
+    }
+    map.links.push_back(std::move(link));
   }
   return map;
 }
@@ -350,23 +451,32 @@ TopologicalMap build_topology(const PlanningGrid& grid, const TopologyParams& pa
 
 std::string topology_to_json(const TopologicalMap& map) {
   nlohmann::json j;
+  j["format"] = "svnav.topology";
+  j["version"] = 1;
+  j["frame"] = "world";
   j["resolution_m"] = map.resolution_m;
+  j["robot_radius_m"] = map.robot_radius_m;
   j["places"] = nlohmann::json::array();
   for (const Place& p : map.places) {
     j["places"].push_back({{"id", p.id},
+                           {"name", p.name},
                            {"kind", to_string(p.kind)},
                            {"x_m", p.position_m.x()},
                            {"y_m", p.position_m.y()},
-                           {"free_radius_m", p.free_radius_m}});
+                           {"free_radius_m", p.free_radius_m},
+                           {"degree", map.degree(p.id)}});
   }
   j["links"] = nlohmann::json::array();
   for (const Link& l : map.links) {
+    nlohmann::json path = nlohmann::json::array();
+    for (const Eigen::Vector2d& q : l.path_m) path.push_back({q.x(), q.y()});
     j["links"].push_back({{"from", l.from},
                           {"to", l.to},
                           {"length_m", l.length_m},
-                          {"min_free_radius_m", l.min_free_radius_m}});
+                          {"min_free_radius_m", l.min_free_radius_m},
+                          {"path_m", path}});
   }
-  return j.dump(2);
+  return j.dump(1);
 }
 
 TopologicalMap topology_from_json(const std::string& text) {
@@ -374,12 +484,13 @@ TopologicalMap topology_from_json(const std::string& text) {
   try {
     const nlohmann::json j = nlohmann::json::parse(text);
     map.resolution_m = j.at("resolution_m").get<double>();
+    map.robot_radius_m = j.value("robot_radius_m", map.robot_radius_m);
     for (const auto& p : j.at("places")) {
       Place place;
       place.id = p.at("id").get<int>();
       const std::string kind = p.at("kind").get<std::string>();
       bool known = false;
-      for (PlaceKind k : {PlaceKind::Room, PlaceKind::Junction, PlaceKind::Corner, PlaceKind::End})
+      for (PlaceKind k : kAllKinds)
         if (kind == to_string(k)) {
           place.kind = k;
           known = true;
@@ -387,19 +498,32 @@ TopologicalMap topology_from_json(const std::string& text) {
       require(known, "unknown place kind '" + kind + "'");
       place.position_m = Eigen::Vector2d(p.at("x_m").get<double>(), p.at("y_m").get<double>());
       place.free_radius_m = p.at("free_radius_m").get<double>();
+      place.name = p.value("name", std::string());
       map.places.push_back(place);
     }
     for (const auto& l : j.at("links")) {
-      map.links.push_back({l.at("from").get<int>(), l.at("to").get<int>(),
-                           l.at("length_m").get<double>(),
-                           l.at("min_free_radius_m").get<double>()});
+      Link link{l.at("from").get<int>(),
+                l.at("to").get<int>(),
+                l.at("length_m").get<double>(),
+                l.at("min_free_radius_m").get<double>(),
+                {}};
+      if (l.contains("path_m"))
+        for (const auto& q : l.at("path_m"))
+          link.path_m.emplace_back(q.at(0).get<double>(), q.at(1).get<double>());
+      map.links.push_back(std::move(link));
     }
   } catch (const nlohmann::json::exception& e) {
     throw Error(std::string("topology_from_json: malformed topology: ") + e.what());
   }
-  for (const Link& l : map.links)
-    require(map.find(l.from) && map.find(l.to),
-            "topology_from_json: a link names a place that does not exist");
+  bool named = true;
+  for (const Place& p : map.places) named = named && !p.name.empty();
+  if (!named) name_places(map);  // a file of before names
+  for (Link& l : map.links) {
+    const Place* a = map.find(l.from);
+    const Place* b = map.find(l.to);
+    require(a && b, "topology_from_json: a link names a place that does not exist");
+    if (l.path_m.empty()) l.path_m = {a->position_m, b->position_m};
+  }
   return map;
 }
 

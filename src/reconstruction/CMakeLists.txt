@@ -16,7 +16,8 @@ svnav_add_library(svnav_reconstruction STATIC EXPORT_NAME reconstruction SOURCES
   pose_corrector.cpp
   reconstruct_run.cpp
   reconstruction_report.cpp
-  run_summary.cpp)
+  run_summary.cpp
+  topology_render.cpp)
 # PCL's include directories as SYSTEM: its headers are not warning-clean under -Wpedantic.
 target_include_directories(svnav_reconstruction SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(svnav_reconstruction PRIVATE ${PCL_DEFINITIONS})

@@ -3,6 +3,8 @@
 // Pass 1 reads poses and sonar (no images); pass 2 decodes the frames and builds the cloud, the
 // grid's stereo layer and the corrected poses; the sonar readings are integrated last, at the
 // poses pass 2 settled on, so the stereo layer blocks the cones.
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -150,6 +152,50 @@ void RunReconstructionParams::validate() const {
           "RunReconstructionParams.sonar_update_angle_rad must be >= 0, got " +
               num(sonar_update_angle_rad));
   correction.validate();
+  topology.validate();
+}
+
+void MapTopologyParams::validate() const {
+  graph.validate();
+  require(footprint_radius_m >= 0.0 && footprint_radius_m <= 2.0,
+          "MapTopologyParams.footprint_radius_m must be in [0, 2], got " + num(footprint_radius_m));
+  require(fill_gaps_m >= 0.0 && fill_gaps_m <= 2.0,
+          "MapTopologyParams.fill_gaps_m must be in [0, 2], got " + num(fill_gaps_m));
+}
+
+cv::Mat map_topology_free_mask(const OccupancyGrid& grid, bool fused,
+                               const std::vector<Pose2D>& trajectory,
+                               const MapTopologyParams& params) {
+  params.validate();
+  require(!grid.empty(), "map_topology: the grid is empty (no reading integrated)");
+  MapServerParams classes;
+  classes.fuse_point_layer = fused;
+  const cv::Mat cells = map_server_cells(grid, classes);
+  constexpr uint8_t kFreeCell = 254, kOccupiedCell = 0;  // map_server_cells' classes
+  cv::Mat free_mask = cells == kFreeCell;
+  const double res = grid.resolution_m();
+  const int footprint_px = static_cast<int>(std::lround(params.footprint_radius_m / res));
+  if (params.footprint_radius_m > 0.0) {
+    for (const Pose2D& pose : trajectory)
+      if (const auto cell = grid.cell_at({pose.x_m, pose.y_m}))
+        cv::circle(free_mask, *cell, footprint_px, cv::Scalar(255), cv::FILLED);
+  }
+  const int gap_px = static_cast<int>(std::lround(0.5 * params.fill_gaps_m / res));
+  if (gap_px > 0) {
+    const cv::Mat kernel = cv::getStructuringElement(
+        cv::MORPH_ELLIPSE, cv::Size(2 * gap_px + 1, 2 * gap_px + 1), cv::Point(gap_px, gap_px));
+    cv::morphologyEx(free_mask, free_mask, cv::MORPH_CLOSE, kernel, cv::Point(-1, -1), 1,
+                     cv::BORDER_CONSTANT, cv::Scalar(0));
+  }
+  free_mask.setTo(0, cells == kOccupiedCell);
+  return free_mask;
+}
+
+TopologicalMap map_topology(const OccupancyGrid& grid, bool fused,
+                            const std::vector<Pose2D>& trajectory,
+                            const MapTopologyParams& params) {
+  return build_topology(map_topology_free_mask(grid, fused, trajectory, params),
+                        grid.resolution_m(), grid.origin_m(), params.graph);
 }
 
 ReconstructionResult reconstruct_run(const std::filesystem::path& run_dir,
@@ -302,6 +348,10 @@ ReconstructionResult reconstruct_run(const std::filesystem::path& run_dir,
   }
   if (r.grid.empty()) {
     r.warnings.push_back("the run has no frames with sonar readings; no 2D map");
+  } else if (params.build_topology) {
+    const Clock::time_point t0 = Clock::now();
+    r.topology = map_topology(r.grid, params.build_cloud, r.poses, params.topology);
+    r.timing_ms.topology.push_back(ms_since(t0));
   }
   return r;
 }

@@ -9,6 +9,8 @@
 #include <system_error>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "publish_file.hpp"
 #include "svnav/error.hpp"
 #include "svnav/reconstruction.hpp"
@@ -139,6 +141,34 @@ json pose_correction_json(const ReconstructionResult& r) {
   return out;
 }
 
+json topology_json(const ReconstructionResult& r) {
+  if (!r.params.build_topology || r.grid.empty()) return nullptr;
+  const TopologicalMap& t = r.topology;
+  json kinds = json::object();
+  for (PlaceKind k : {PlaceKind::Room, PlaceKind::Junction, PlaceKind::Corner, PlaceKind::End}) {
+    kinds[to_string(k)] = std::count_if(t.places.begin(), t.places.end(),
+                                        [k](const Place& p) { return p.kind == k; });
+  }
+  double length_m = 0.0;
+  for (const Link& l : t.links) length_m += l.length_m;
+  const TopologyParams& p = r.params.topology.graph;
+  return {{"places", t.places.size()},
+          {"links", t.links.size()},
+          {"kinds", kinds},
+          {"links_length_m", round4(length_m)},
+          {"map", r.params.build_cloud ? "fused" : "sonar"},
+          {"params",
+           {{"robot_radius_m", p.robot_radius_m},
+            {"prune_ratio", p.prune_ratio},
+            {"min_branch_m", p.min_branch_m},
+            {"merge_ratio", p.merge_ratio},
+            {"corner_angle_deg", p.corner_angle_deg},
+            {"room_radius_m", p.room_radius_m},
+            {"min_isolated_radius_m", p.min_isolated_radius_m},
+            {"footprint_radius_m", r.params.topology.footprint_radius_m},
+            {"fill_gaps_m", r.params.topology.fill_gaps_m}}}};
+}
+
 json map2d_json(const ReconstructionResult& r) {
   const OccupancyGrid& grid = r.grid;
   json map2d = {{"resolution_m", r.params.grid.resolution_m},
@@ -229,8 +259,10 @@ std::string reconstruction_report_json(const ReconstructionResult& r, const fs::
         {"map2d_per_sonar_reading", summary_json(t.map2d_per_sonar_reading)},
         {"map2d_per_frame_of_3_readings", summary_json(t.map2d_per_frame_of_3_readings)},
         {"map2d_per_stereo_frame", summary_json(t.map2d_per_stereo_frame)},
-        {"pose_correction_per_frame", summary_json(t.pose_correction_per_frame)}}},
+        {"pose_correction_per_frame", summary_json(t.pose_correction_per_frame)},
+        {"topology", summary_json(t.topology)}}},
       {"map2d", map2d_json(r)},
+      {"topology", topology_json(r)},
       {"outputs", outputs}};
   return report.dump(2) + "\n";
 }
@@ -277,8 +309,25 @@ ReconstructionFiles save_reconstruction(const ReconstructionResult& r, const fs:
         files.paths["map_fused_pgm"] = save_map_server(r.grid, p, fused).pgm_path;
       });
     }
-    publish("map_png", out_dir / "map.png",
-            [&](const std::string& p) { save_map_png(r.grid, r.poses, p, render); });
+    if (!r.params.build_topology) {
+      publish("map_png", out_dir / "map.png",
+              [&](const std::string& p) { save_map_png(r.grid, r.poses, p, render); });
+    } else {
+      publish("map_png", out_dir / "map.png", [&](const std::string& p) {
+        cv::Mat image = render_map(r.grid, r.poses, render);
+        draw_topology(image, r.topology, render_map_frame(r.grid, r.poses, render));
+        std::vector<uint8_t> png;
+        require(cv::imencode(".png", image, png), p + ": PNG encoding failed");
+        publish_file(p, [&](const std::string& tmp) {
+          std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+          out.write(reinterpret_cast<const char*>(png.data()),
+                    static_cast<std::streamsize>(png.size()));
+          return static_cast<bool>(out.flush());
+        });
+      });
+      publish("topology", out_dir / "topology.json",
+              [&](const std::string& p) { save_topology_json(r.topology, p); });
+    }
   }
   if (!files.complete || (cancel && cancel->load())) {
     files.complete = false;

@@ -61,7 +61,7 @@ def case_reconstruct(t):
     check(p.returncode == 0, "svnav-reconstruct exits 0")
     check("\r" not in p.stdout and "[#" not in p.stdout, "no progress bar when stdout is a pipe")
     for name in ["cloud.ply", "cloud.pcd", "cloud.png", "map.pgm", "map.yaml", "map.png",
-                 "map_fused.pgm", "map_fused.yaml", "report.json"]:
+                 "map_fused.pgm", "map_fused.yaml", "topology.json", "report.json"]:
         check(os.path.getsize(os.path.join(out_dir, name)) > 0, name + " written")
     check(not [f for f in os.listdir(out_dir) if f.endswith(".tmp")], "no temporary files left")
     r = json.load(open(os.path.join(out_dir, "report.json")))
@@ -80,8 +80,27 @@ def case_reconstruct(t):
                 "map2d_per_stereo_frame"]:
         s = r["timing_ms"][key]
         check(s["count"] > 0 and 0 < s["median"] <= s["p95"], key + " timing has median <= p95")
-    for key in ["cloud_ply", "cloud_pcd", "cloud_png", "map_yaml", "map_pgm", "map_png", "report"]:
+    for key in ["cloud_ply", "cloud_pcd", "cloud_png", "map_yaml", "map_pgm", "map_png", "topology",
+                "report"]:
         check(os.path.exists(r["outputs"][key]), "report lists " + key)
+    # The topological map (docs/reconstruction.md, topology.json): places with names, links with
+    # their skeleton paths; report and stdout count the same.
+    topo = json.load(open(os.path.join(out_dir, "topology.json")))
+    check(topo["format"] == "svnav.topology" and topo["version"] == 1, "topology.json format 1")
+    names = [p["name"] for p in topo["places"]]
+    check(len(names) == len(set(names)) == r["topology"]["places"] >= 2,
+          "topology: %d places with unique names, as the report says" % len(names))
+    ids = {p["id"] for p in topo["places"]}
+    check(all(l["from"] in ids and l["to"] in ids and len(l["path_m"]) >= 2
+              and l["length_m"] > 0 for l in topo["links"]), "topology links join places")
+    check(len(topo["links"]) == r["topology"]["links"], "report counts the links")
+    check("topology: %d places" % len(names) in p.stdout, "stdout counts the places")
+    without = os.path.join(t["work"], "out-no-topology")
+    shutil.rmtree(without, ignore_errors=True)
+    q = reconstruct(t, run_dir, without, "--no-cloud", "--no-topology")
+    check(q.returncode == 0 and not os.path.exists(os.path.join(without, "topology.json"))
+          and os.path.exists(os.path.join(without, "map.png")),
+          "--no-topology: map.png without topology.json")
     check(r["map2d"]["stereo_obstacle_cells"] > 0, "stereo obstacle layer has cells")
     pc = r["pose_correction"]
     err = pc["error_vs_truth"]

@@ -17,3 +17,5 @@ svnav_add_test(reconstruction SOURCES test_reconstruction.cpp
                LIBS svnav::reconstruction svnav_test_simrun LABELS unit sim)
 svnav_add_test(reconstruct_run SOURCES test_reconstruct_run.cpp
                LIBS svnav::reconstruction svnav_test_simrun LABELS unit sim)
+svnav_add_test(topology SOURCES test_topology.cpp
+               LIBS svnav::reconstruction svnav_test_simrun LABELS unit sim)

@@ -111,7 +111,7 @@ TEST_CASE("reconstruct_run builds the cloud and both grid layers of a run", "[re
     const svnav::ReconstructionFiles files = svnav::save_reconstruction(r, out.path / "o");
     CHECK(files.complete);
     for (const char* key : {"cloud_ply", "cloud_pcd", "cloud_png", "map_yaml", "map_pgm",
-                            "map_fused_yaml", "map_fused_pgm", "map_png", "report"}) {
+                            "map_fused_yaml", "map_fused_pgm", "map_png", "topology", "report"}) {
       INFO(key);
       REQUIRE(files.paths.count(key) == 1);
       CHECK(fs::file_size(files.paths.at(key)) > 0);
