@@ -173,7 +173,7 @@ TEST_CASE("topology: free space round an obstacle is a loop of places", "[topolo
   CHECK(ring.links.empty());
 }
 
-TEST_CASE("topology: JSON keeps names and paths; files without them still read", "[topology]") {
+TEST_CASE("topology: JSON keeps names and paths, and files without them still read", "[topology]") {
   cv::Mat free_mask(120, 120, CV_8UC1, cv::Scalar(0));  // an L corridor
   free_mask(cv::Rect(0, 0, 120, 20)).setTo(1);
   free_mask(cv::Rect(100, 0, 20, 120)).setTo(1);
