@@ -2,6 +2,7 @@
 // every scenario of the firmware specification, each asserting measured values.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -111,7 +112,7 @@ TEST_CASE("DRIVE forward sets PWM on both motors and the heading PID steers the 
   CHECK(st.state == proto::kStateForward);
 }
 
-TEST_CASE("obstacle at 15 cm on the centre sonar stops the motors within one sonar cycle",
+TEST_CASE("obstacle at 15 cm on the centre sonar stops the motors within two sonar cycles",
           "[firmware]") {
   MotionBench b("motion_board");
   const std::int64_t cycle = 3 * 25 * kMs;  // default slot 25 ms, three sensors
@@ -129,10 +130,13 @@ TEST_CASE("obstacle at 15 cm on the centre sonar stops the motors within one son
     const std::int64_t t0 = b.now();
     b.board.set_sonar_range_mm(1, 150.0);
     const std::int64_t stopped = wait_for(
-        b, [&] { return motors_off(b.board); }, t0 + 2 * cycle);
+        b, [&] { return motors_off(b.board); }, t0 + 3 * cycle);
     REQUIRE(stopped > 0);
     latency_ms.push_back((stopped - t0) / 1e6);
-    CHECK(stopped - t0 <= cycle + 2 * kMs);  // one cycle + echo (0.9 ms) + trigger delay
+    // Two readings (fw::MotionController::kStopReadings): up to one cycle until the first
+    // ping that sees it, one more for the confirming ping, + echo (0.9 ms) + trigger delay.
+    CHECK(stopped - t0 <= 2 * cycle + 2 * kMs);
+    CHECK(stopped - t0 >= cycle - 2 * kMs);  // never on the first short reading
     b.run_for(5 * kMs);
     const auto estops = b.events(proto::kEventEStopSonar);
     REQUIRE(estops.size() == static_cast<std::size_t>(phase + 1));
@@ -147,7 +151,58 @@ TEST_CASE("obstacle at 15 cm on the centre sonar stops the motors within one son
   const double best = *std::min_element(latency_ms.begin(), latency_ms.end());
   WARN("e-stop latency, obstacle appearing to both PWM 0, simulated ms: best "
        << best << ", worst " << worst << " (sonar cycle " << cycle / 1e6 << " ms)");
-  CHECK(worst <= cycle / 1e6 + 2.0);
+  CHECK(worst <= 2 * cycle / 1e6 + 2.0);
+}
+
+TEST_CASE("a single false short sonar reading does not e-stop, two in a row do", "[firmware]") {
+  MotionBench b("motion_board");
+  const std::int64_t cycle = 3 * 25 * kMs;
+  start_forward(b, 1);
+  // The centre sonar answers 150 mm to the pings listed in `short_pings` (counted from 0 after
+  // the script starts), 1 m to every other one; pings in `missed` get no echo at all.
+  std::vector<int> short_pings, missed;
+  int centre_pings = 0;
+  b.board.set_echo_source([&](int index, std::int64_t) {
+    if (index != 1) return 1000 * 5.8;
+    const int k = centre_pings++;
+    if (std::find(missed.begin(), missed.end(), k) != missed.end()) return 38000.0;
+    const bool short_one =
+        std::find(short_pings.begin(), short_pings.end(), k) != short_pings.end();
+    return (short_one ? 150.0 : 1000.0) * 5.8;
+  });
+  const auto drive_for = [&](int pings) {
+    const int until = centre_pings + pings;
+    wait_for(
+        b, [&] { return centre_pings >= until; }, b.now() + (pings + 1) * cycle, 20 * kUs);
+    b.run_for(5 * kMs);  // the last echo ends and is evaluated
+  };
+  // One false short reading, then clear readings: the rover keeps driving.
+  short_pings = {centre_pings + 1};
+  drive_for(4);
+  CHECK_FALSE(motors_off(b.board));
+  CHECK(b.events(proto::kEventEStopSonar).empty());
+  // Short, far, short: each one alone, still driving.
+  short_pings = {centre_pings + 1, centre_pings + 3};
+  drive_for(5);
+  CHECK_FALSE(motors_off(b.board));
+  CHECK(b.events(proto::kEventEStopSonar).empty());
+  // Short, a missed ping (no echo), short: a missed ping does not clear a short reading.
+  short_pings = {centre_pings + 1, centre_pings + 3};
+  missed = {centre_pings + 2};
+  drive_for(5);
+  CHECK(motors_off(b.board));
+  REQUIRE(b.events(proto::kEventEStopSonar).size() == 1);
+  CHECK(b.events(proto::kEventEStopSonar)[0].detail == proto::kSonarCentre);
+  // A new command with a clear path; then two short readings in a row stop it.
+  missed.clear();
+  b.send(drive(proto::kActionForward, 150, 2, 9000));
+  b.run_for(30 * kMs);
+  REQUIRE_FALSE(motors_off(b.board));
+  short_pings = {centre_pings + 1, centre_pings + 2};
+  drive_for(4);
+  CHECK(motors_off(b.board));
+  CHECK(b.events(proto::kEventEStopSonar).size() == 2);
+  b.board.set_echo_source({});
 }
 
 TEST_CASE("after an e-stop forward is refused until a new command and a clear path", "[firmware]") {

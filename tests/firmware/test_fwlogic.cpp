@@ -215,7 +215,9 @@ TEST_CASE("MotionController: sonar e-stop, EVENT, refused until a new command an
   while (b.now < 400 && b.c.outputs().left.pwm != 0) b.run_to(b.now + 1);
   stopped = b.now;
   CHECK(b.c.state() == proto::kStateEStop);
-  CHECK(stopped - 150 <= 3 * 25 + 1);  // within one sonar cycle
+  // Two readings in a row (kStopReadings): within two sonar cycles, never on the first.
+  CHECK(stopped - 150 <= 2 * 3 * 25 + 1);
+  CHECK(stopped - 150 > 25);
   const auto estops = b.events(proto::kEventEStopSonar);
   REQUIRE(estops.size() == 1);
   CHECK(estops[0].detail == proto::kSonarCentre);
@@ -245,6 +247,62 @@ TEST_CASE("MotionController: sonar e-stop, EVENT, refused until a new command an
   CHECK(b.c.state() == proto::kStateForward);
   CHECK(b.c.outputs().left.pwm == 150);
   CHECK(b.events(proto::kEventEStopCleared).size() == 1);
+}
+
+TEST_CASE("MotionController: one short sonar reading does not e-stop; two in a row do",
+          "[fwlogic]") {
+  Bench b;
+  b.run_to(100);
+  b.send(drive(proto::kActionForward, 150, 7, 9000));
+  b.run_to(120);
+  REQUIRE(b.c.state() == proto::kStateForward);
+  const auto echo = [&](std::uint8_t i, std::uint16_t mm) {
+    b.c.sonar_echo(i, static_cast<std::uint16_t>(mm * 58 / 10), b.now);
+  };
+  echo(1, 150);  // a false short reading
+  CHECK(b.c.state() == proto::kStateForward);
+  CHECK(b.c.outputs().left.pwm == 150);
+  CHECK(b.c.sonar_mm(1) == 150);  // still reported as measured
+  echo(1, 1000);                  // the next reading of that sensor is far: cleared
+  echo(1, 150);
+  CHECK(b.c.state() == proto::kStateForward);
+  echo(0, 150);  // short readings of different sensors do not add up
+  CHECK(b.c.state() == proto::kStateForward);
+  echo(0, 1000);
+  echo(1, 1000);
+  // Short, no echo (a missed ping), short: stops.
+  echo(2, 150);
+  b.c.sonar_echo(2, fw::MotionController::kEchoNone, b.now);
+  CHECK(b.c.state() == proto::kStateForward);
+  echo(2, 160);
+  CHECK(b.c.state() == proto::kStateEStop);
+  CHECK(b.c.outputs().left.pwm == 0);
+  b.run_for(1);  // collects the EVENT frame
+  REQUIRE(b.events(proto::kEventEStopSonar).size() == 1);
+  CHECK(b.events(proto::kEventEStopSonar)[0].detail == proto::kSonarRight);
+  CHECK(b.events(proto::kEventEStopSonar)[0].value == 160);
+  // Short, two missed pings, short: the misses clear it (nothing confirmed the first reading).
+  echo(2, 1000);
+  b.send(drive(proto::kActionForward, 150, 8, 9000));
+  REQUIRE(b.c.state() == proto::kStateForward);
+  echo(1, 150);
+  b.c.sonar_echo(1, fw::MotionController::kEchoNone, b.now);
+  b.c.sonar_echo(1, fw::MotionController::kEchoNone, b.now);
+  echo(1, 150);
+  CHECK(b.c.state() == proto::kStateForward);
+  echo(1, 150);  // confirmed
+  CHECK(b.c.state() == proto::kStateEStop);
+  // A new FORWARD is refused while the latest reading of a sensor is short (starting is not
+  // debounced), and accepted on the repeat after a far reading.
+  b.send(drive(proto::kActionForward, 150, 9, 9000));
+  CHECK(b.c.outputs().left.pwm == 0);
+  echo(1, 1000);
+  echo(0, 150);
+  b.send(drive(proto::kActionForward, 150, 9, 9000));
+  CHECK(b.c.outputs().left.pwm == 0);
+  echo(0, 1000);
+  b.send(drive(proto::kActionForward, 150, 9, 9000));
+  CHECK(b.c.outputs().left.pwm == 150);
 }
 
 TEST_CASE("MotionController: turning in place is allowed next to an obstacle", "[fwlogic]") {

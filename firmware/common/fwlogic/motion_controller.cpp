@@ -70,7 +70,11 @@ void MotionController::begin(uint32_t now_ms, uint8_t reset_flags) {
   heading_ = proto::kHeadingInvalid;
   cliff_raw_ = cliff_ = 0;
   cliff_seen_ms_ = now_ms;
-  for (uint8_t i = 0; i < proto::kSonarCount; ++i) sonar_mm_[i] = proto::kRangeNone;
+  for (uint8_t i = 0; i < proto::kSonarCount; ++i) {
+    sonar_mm_[i] = proto::kRangeNone;
+    sonar_short_[i] = 0;
+    sonar_miss_[i] = 0;
+  }
   sonar_fault_ = 0;
   sonar_next_ = 0;
   sonar_trigger_ = -1;
@@ -229,6 +233,8 @@ void MotionController::on_config(const proto::Config& c) {
 
 bool MotionController::path_blocked() const {
   if (cliff_) return true;
+  // Starting is refused on the latest reading alone (a refused command is re-checked when the
+  // host repeats it); only stopping a running drive waits for kStopReadings.
   for (uint8_t i = 0; i < proto::kSonarCount; ++i) {
     const uint16_t r = sonar_mm_[i];
     if (r != proto::kRangeNone && r != proto::kRangeNoEcho && r < cfg_.stop_distance_mm) {
@@ -251,8 +257,17 @@ void MotionController::sonar_echo(uint8_t index, uint16_t echo_us, uint32_t now_
     mm = (echo_us == kEchoNone || v > kMaxRangeMm) ? proto::kRangeNoEcho : static_cast<uint16_t>(v);
   }
   sonar_mm_[index] = mm;
-  if (state_ == proto::kStateForward && mm != proto::kRangeNone && mm != proto::kRangeNoEcho &&
-      mm < cfg_.stop_distance_mm) {
+  // Debounce (kStopReadings): count consecutive short readings of this sensor.
+  uint8_t& n = sonar_short_[index];
+  if (mm == proto::kRangeNone || mm == proto::kRangeNoEcho) {
+    if (n > 0 && ++sonar_miss_[index] > 1) n = 0;  // one missed ping is tolerated
+  } else if (mm < cfg_.stop_distance_mm) {
+    if (n < 255) ++n;
+    sonar_miss_[index] = 0;
+  } else {
+    n = 0;
+  }
+  if (state_ == proto::kStateForward && n >= kStopReadings) {
     estop(proto::kEventEStopSonar, index, mm, now_ms);
   }
 }

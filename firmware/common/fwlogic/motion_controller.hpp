@@ -47,6 +47,13 @@ class MotionController {
   static constexpr uint16_t kMaxRangeMm = 4000;
   /// A cliff must be gone this long before the cliff flag clears (debounce).
   static constexpr uint16_t kCliffClearMs = 50;
+  /// Consecutive readings of one sonar below stop_distance_mm that e-stop forward motion (a new
+  /// FORWARD is refused on the latest reading alone). Two: a single false short reading (electrical
+  /// noise, a spurious early echo) does not stop the rover; a real obstacle stops it one sonar
+  /// cycle (3 x sonar_slot_ms) later than on its first reading. A reading with no echo between two
+  /// short ones (a missed ping) neither confirms nor clears; a second one in a row, or any range at
+  /// or above the stop distance, clears.
+  static constexpr uint8_t kStopReadings = 2;
 
   MotionController();
 
@@ -62,8 +69,9 @@ class MotionController {
   void receive(uint8_t byte, uint32_t now_ms);
 
   /// Result of the measurement started by the last trigger of sonar `index`: echo pulse length
-  /// in microseconds (range_mm = echo_us * 10 / 58), or kEchoNone / kEchoAbsent. An e-stop it
-  /// causes takes effect in outputs() immediately.
+  /// in microseconds (range_mm = echo_us * 10 / 58), or kEchoNone / kEchoAbsent. The
+  /// kStopReadings-th consecutive reading below the stop distance while driving forward
+  /// e-stops; the e-stop takes effect in outputs() immediately.
   void sonar_echo(uint8_t index, uint16_t echo_us, uint32_t now_ms);
 
   /// Current cliff sensor states (proto::CliffBit mask, 1 = no floor).
@@ -136,6 +144,8 @@ class MotionController {
   uint32_t cliff_seen_ms_;
 
   uint16_t sonar_mm_[proto::kSonarCount];
+  uint8_t sonar_short_[proto::kSonarCount];  ///< consecutive readings below the stop distance
+  uint8_t sonar_miss_[proto::kSonarCount];   ///< no-echo readings since the last short one
   uint8_t sonar_fault_;  ///< bit per sensor that did not answer its last trigger
   uint8_t sonar_next_;
   int8_t sonar_trigger_;
