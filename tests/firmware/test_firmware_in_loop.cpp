@@ -93,14 +93,20 @@ TEST_CASE("firmware in the loop: ports are ptys with optional stable symlinks", 
   std::uint8_t buf[256];
   FrameStreamDecoder decoder;
   std::vector<proto::Frame> frames;
-  for (int i = 0; i < 50 && frames.empty(); ++i) {
+  // Read until a STATUS (every 50 ms) has arrived. The pty hands the bytes to the reader
+  // asynchronously (a kernel worker), so under load a read may return only the HELLO the board
+  // sent at reset: the first frame decoded is not necessarily a STATUS.
+  proto::Status status;
+  bool got_status = false;
+  for (int i = 0; i < 200 && !got_status; ++i) {
     fil.advance_to(fil.time_ns() + 10 * kMs);
     const IoResult r = port.read(buf, sizeof buf, 5);
     decoder.feed(buf, r.bytes, frames);
+    for (const proto::Frame& f : frames) got_status = got_status || f.as(status);
   }
-  REQUIRE_FALSE(frames.empty());  // STATUS every 50 ms
-  proto::Status status;
-  CHECK(frames.back().as(status));
+  REQUIRE_FALSE(frames.empty());
+  CHECK(got_status);
+  CHECK(status.state == proto::kStateIdle);
 }
 
 TEST_CASE("firmware in the loop: bad parameters and missing firmware are errors",
