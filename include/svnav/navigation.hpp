@@ -51,6 +51,12 @@ enum class Reason : uint8_t {
   VisionUnknown,
   /// No progress for stall_timeout_ms: turn towards the most open sonar direction.
   Escape,
+  /// Blind: a remembered sonar echo (SonarMemory) lies in the corridor the footprint would sweep
+  /// driving on: turn away from it.
+  MemoryBlocked,
+  /// Blind: a look turn after blind_leg_m of sonar-only driving, so the side sonars sweep the
+  /// walls a straight drive meets at glancing angles (where they give no echo).
+  BlindScan,
 };
 
 /// A sensor a decision refers to.
@@ -92,6 +98,13 @@ struct SensorSnapshot {
   double y_m = 0.0;
 };
 
+/// Where one sonar sits on the robot (robot frame: x forward, y left; angles counter-clockwise).
+struct SonarMountGeometry {
+  double x_m = 0.16;     ///< forward of the robot origin, m
+  double y_m = 0.0;      ///< left of the robot origin, m
+  double yaw_deg = 0.0;  ///< pointing direction from the robot's x axis, deg
+};
+
 /// Parameters of the NavigationPolicy.
 struct NavigationParams {
   int stop_distance_mm = 200;  ///< sonar range below which forward motion stops, mm; > 0
@@ -126,6 +139,41 @@ struct NavigationParams {
   int stall_timeout_ms = 20000;
   double stall_distance_m = 0.5;   ///< progress that resets the stall timer, m; > 0
   double escape_turn_deg = 135.0;  ///< size of an escape turn, deg; in [90, 180]
+  /// A turn that has not changed the heading by turn_blocked_deg after this long is blocked
+  /// (a corner of the footprint against something): it is turned the other way round instead,
+  /// once per manoeuvre, ms; 0 disables. >= 0.
+  int turn_blocked_ms = 1500;
+  double turn_blocked_deg = 4.0;  ///< see turn_blocked_ms, deg; > 0
+
+  // ---- sonar memory (used while blind: see docs/navigation.md, "Driving blind") ----
+  /// Mounts of the left, centre and right sonar (SensorSnapshot::sonar_mm order); the defaults
+  /// are the paper's rover (and the simulator's SonarParams).
+  std::array<SonarMountGeometry, 3> sonar_mounts{
+      {{0.15, 0.07, 30.0}, {0.16, 0.0, 0.0}, {0.15, -0.07, -30.0}}};
+  double sonar_cone_deg = 15.0;          ///< full opening angle of a sonar beam, deg; in (0, 90)
+  double footprint_front_m = 0.16;       ///< robot outline: front edge ahead of the origin, m; > 0
+  double footprint_half_width_m = 0.14;  ///< robot outline: half its width, m; > 0
+  /// How long an echo stays in the memory, ms; 0 disables the memory (and the corridor check
+  /// and blind scans that use it). >= 0.
+  int memory_ms = 20000;
+  double memory_range_m = 1.5;  ///< echoes farther than this are not remembered, m; > 0
+  /// An echo is remembered as a wall piece perpendicular to the beam (a smooth surface echoes
+  /// only near normal incidence), this long either side of the beam axis plus the beam's
+  /// half-width at that range, m; >= 0.
+  double memory_segment_half_m = 0.2;
+  /// An echo is remembered only when the same sonar's previous reading was within this of it
+  /// (a single false short reading is not), mm; > 0.
+  int memory_confirm_mm = 80;
+  /// While blind, the path counts as blocked when a remembered echo lies in the corridor the
+  /// footprint sweeps over the next blind_corridor_m (beyond its front edge), widened by
+  /// corridor_margin_m each side, m; > 0.
+  double blind_corridor_m = 0.35;
+  double corridor_margin_m = 0.04;  ///< see blind_corridor_m, m; >= 0
+  /// Sonar-only driving goes in legs: after this distance without a turn the robot makes a look
+  /// turn (Reason::BlindScan) of blind_scan_deg to alternate sides (twice that after the first),
+  /// m; 0 disables look turns. >= 0.
+  double blind_leg_m = 0.6;
+  double blind_scan_deg = 30.0;  ///< size of a look turn, deg; in (0, 90)
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -225,6 +273,20 @@ class NavigationPolicy {
   bool turn90_left(const VisionVerdict& vision, const SensorSnapshot& s) const;
   bool side_blocked(int sonar_mm, int avoid_mm) const;  ///< an echo nearer than avoid_mm
   int free_range_mm(int sonar_mm) const;
+  void remember_echoes(const SensorSnapshot& s);
+  void start_leg(const SensorSnapshot& s);
+  /// A remembered echo in the corridor ahead of a robot at s's position turned by offset_rad;
+  /// *side gets +1 (left) / -1 (right) / 0 (centre) of the nearest one when given.
+  bool corridor_blocked(const SensorSnapshot& s, double offset_rad, int* side = nullptr) const;
+  /// Whether to turn left, from the remembered echoes: the side whose corridor frees first at
+  /// 45, 90 or 135 degrees; 0 when the memory cannot tell.
+  int memory_turn_side(const SensorSnapshot& s) const;
+
+  /// One remembered echo: a wall piece in the frame of SensorSnapshot::x_m/y_m.
+  struct Echo {
+    double ax_m = 0.0, ay_m = 0.0, bx_m = 0.0, by_m = 0.0;  ///< end points, m
+    int64_t stamp_ns = 0;                                   ///< when it was heard
+  };
 
   NavigationParams params_;
   Mode mode_ = Mode::Stopped;
@@ -247,6 +309,16 @@ class NavigationPolicy {
   bool blind_ = false;  ///< the current forward run is on the sonars (VisionUnknown)
   double progress_x_m_ = 0.0, progress_y_m_ = 0.0;  ///< where the stall timer last restarted
   int64_t progress_ns_ = 0;                         ///< when it did
+  std::vector<Echo> echoes_;    ///< ring buffer of remembered echoes (capacity fixed at start)
+  std::size_t echo_next_ = 0;   ///< ring position of the next echo
+  std::size_t echo_count_ = 0;  ///< filled entries of echoes_
+  bool blind_now_ = false;      ///< this frame is blind (set by decide)
+  std::array<int, 3> prev_sonar_mm_{kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  double leg_x_m_ = 0.0, leg_y_m_ = 0.0;  ///< where the current blind leg began
+  bool leg_started_ = false;              ///< a blind leg is being measured
+  int scan_side_ = 0;  ///< direction of the last look turn (+1 left, -1 right), 0 none yet
+  double turn_start_heading_rad_ = 0.0;  ///< heading when the current turn began
+  bool turn_reversed_ = false;           ///< the current turn was blocked and reversed
 };
 
 }  // namespace svnav

@@ -84,6 +84,38 @@ void NavigationParams::validate() const {
   require(std::isfinite(escape_turn_deg) && escape_turn_deg >= 90.0 && escape_turn_deg <= 180.0,
           "NavigationParams.escape_turn_deg must be in [90, 180], got " +
               std::to_string(escape_turn_deg));
+  for (std::size_t i = 0; i < sonar_mounts.size(); ++i) {
+    const SonarMountGeometry& m = sonar_mounts[i];
+    require(std::isfinite(m.x_m) && std::isfinite(m.y_m) && std::isfinite(m.yaw_deg),
+            "NavigationParams.sonar_mounts[" + std::to_string(i) + "] must be finite");
+  }
+  const auto real_rule = [](const char* field, const char* rule, double got) {
+    return std::string("NavigationParams.") + field + " must be " + rule + ", got " +
+           std::to_string(got);
+  };
+  require(std::isfinite(sonar_cone_deg) && sonar_cone_deg > 0.0 && sonar_cone_deg < 90.0,
+          real_rule("sonar_cone_deg", "in (0, 90)", sonar_cone_deg));
+  require(std::isfinite(footprint_front_m) && footprint_front_m > 0.0,
+          real_rule("footprint_front_m", "> 0", footprint_front_m));
+  require(std::isfinite(footprint_half_width_m) && footprint_half_width_m > 0.0,
+          real_rule("footprint_half_width_m", "> 0", footprint_half_width_m));
+  require(memory_ms >= 0, int_rule("memory_ms", ">= 0 (0 disables)", memory_ms));
+  require(std::isfinite(memory_range_m) && memory_range_m > 0.0,
+          real_rule("memory_range_m", "> 0", memory_range_m));
+  require(std::isfinite(memory_segment_half_m) && memory_segment_half_m >= 0.0,
+          real_rule("memory_segment_half_m", ">= 0", memory_segment_half_m));
+  require(memory_confirm_mm > 0, int_rule("memory_confirm_mm", "> 0", memory_confirm_mm));
+  require(std::isfinite(blind_corridor_m) && blind_corridor_m > 0.0,
+          real_rule("blind_corridor_m", "> 0", blind_corridor_m));
+  require(std::isfinite(corridor_margin_m) && corridor_margin_m >= 0.0,
+          real_rule("corridor_margin_m", ">= 0", corridor_margin_m));
+  require(std::isfinite(blind_leg_m) && blind_leg_m >= 0.0,
+          real_rule("blind_leg_m", ">= 0 (0 disables)", blind_leg_m));
+  require(std::isfinite(blind_scan_deg) && blind_scan_deg > 0.0 && blind_scan_deg < 90.0,
+          real_rule("blind_scan_deg", "in (0, 90)", blind_scan_deg));
+  require(turn_blocked_ms >= 0, int_rule("turn_blocked_ms", ">= 0 (0 disables)", turn_blocked_ms));
+  require(std::isfinite(turn_blocked_deg) && turn_blocked_deg > 0.0,
+          real_rule("turn_blocked_deg", "> 0", turn_blocked_deg));
 }
 
 const char* to_string(Action action) {
@@ -150,6 +182,10 @@ const char* to_string(Reason reason) {
       return "vision_unknown";
     case Reason::Escape:
       return "escape";
+    case Reason::MemoryBlocked:
+      return "memory_blocked";
+    case Reason::BlindScan:
+      return "blind_scan";
   }
   return "?";
 }
@@ -207,6 +243,8 @@ std::string describe(const Decision& d) {
 
 NavigationPolicy::NavigationPolicy(const NavigationParams& params) : params_(params) {
   params_.validate();
+  // Three sonars at up to 20 Hz each for memory_ms, allocated once.
+  if (params_.memory_ms > 0) echoes_.resize(3 * (params_.memory_ms / 50 + 1));
 }
 
 void NavigationPolicy::reset() {
@@ -267,7 +305,10 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   const int avoid_mm = blind ? params_.blind_avoid_distance_mm : params_.avoid_distance_mm;
   const NearestSonar sonar = nearest_sonar(s);
   const bool sonar_blocked = sonar.index >= 0 && sonar.range_mm < avoid_mm;
-  if (vision.action != VisionAction::Forward || sonar_blocked) {
+  remember_echoes(s);
+  blind_now_ = blind;
+  const bool memory_blocked = blind && corridor_blocked(s, 0.0);
+  if (vision.action != VisionAction::Forward || sonar_blocked || memory_blocked) {
     ++obstacle_frames_;
     clear_frames_ = 0;
   } else {
@@ -307,17 +348,48 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     const double timeout_scale = std::max(1.0, std::abs(turn_angle_rad_) / deg_to_rad(90.0));
     const bool timed_out = s.stamp_ns - mode_since_ns_ >=
                            static_cast<int64_t>(params_.turn_timeout_ms * timeout_scale * 1e6);
-    d = reached || timed_out ? choose(vision, s, true, blind)
-                             : make(turn_action_, reason_, true, s);
+    const bool blocked =
+        params_.turn_blocked_ms > 0 && !turn_reversed_ &&
+        s.stamp_ns - mode_since_ns_ >= static_cast<int64_t>(params_.turn_blocked_ms) * 1000000 &&
+        std::abs(wrap_angle(s.heading_rad - turn_start_heading_rad_)) <
+            deg_to_rad(params_.turn_blocked_deg);
+    if (reached || timed_out) {
+      d = choose(vision, s, true, blind);
+    } else if (blocked) {
+      // Pushing a corner against what it hit: the other way round swings it clear (no reverse
+      // in the protocol). Once: if that is blocked too, the turn times out.
+      const Action other = turn_action_ == Action::TurnLeft     ? Action::TurnRight
+                           : turn_action_ == Action::TurnRight  ? Action::TurnLeft
+                           : turn_action_ == Action::Turn90Left ? Action::Turn90Right
+                                                                : Action::Turn90Left;
+      const int scan = scan_side_;
+      d = start_turn(other, reason_, sensor_, sensor_value_mm_, s, std::abs(turn_angle_rad_));
+      scan_side_ = scan;
+      turn_reversed_ = true;
+    } else {
+      d = make(turn_action_, reason_, true, s);
+    }
   } else if (obstacle_frames_ >= params_.confirm_frames) {  // Mode::Forward
     d = choose(vision, s, false, blind);
   } else if (obstacle_frames_ > 0) {
     d = make(Action::Forward, Reason::ObstacleUnconfirmed, true, s);
+  } else if (blind && leg_started_ && params_.blind_leg_m > 0.0 && params_.memory_ms > 0 &&
+             std::hypot(s.x_m - leg_x_m_, s.y_m - leg_y_m_) >= params_.blind_leg_m) {
+    // A look turn: the side sonars sweep the walls a straight blind drive meets at glancing
+    // angles; the memory then holds them for the corridor check. Alternate sides (a zigzag
+    // around the mean direction): the first turn blind_scan_deg, later ones twice that.
+    const int side = scan_side_ == 0 ? 1 : -scan_side_;
+    const double size = deg_to_rad(params_.blind_scan_deg) * (scan_side_ == 0 ? 1.0 : 2.0);
+    d = start_turn(side > 0 ? Action::TurnLeft : Action::TurnRight, Reason::BlindScan, Sensor::None,
+                   0, s, size);
+    scan_side_ = side;
   } else {
     // A forward run switches between full speed and sonar-only driving as the view changes.
     const Reason now = blind ? Reason::VisionUnknown : Reason::PathClear;
     const bool same = reason_ == now;
     reason_ = now;
+    if (blind && !leg_started_) start_leg(s);
+    if (!blind) leg_started_ = false;
     d = make(Action::Forward, now, same, s);
   }
   d.vision = vision;
@@ -374,6 +446,21 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
   if (vision.action == VisionAction::TurnLeft) {
     return start_step(Action::TurnLeft, Reason::BlobRight, Sensor::None, 0, s, after_turn);
   }
+  int memory_side = 0;
+  if (blind && corridor_blocked(s, 0.0, &memory_side)) {
+    // Turn to where the memory's corridor frees first; without a free direction, away from
+    // the nearest remembered echo (90 degrees when it is straight ahead).
+    const int side = memory_turn_side(s);
+    if (side != 0) {
+      return start_turn(side > 0 ? Action::TurnLeft : Action::TurnRight, Reason::MemoryBlocked,
+                        Sensor::None, 0, s, deg_to_rad(45.0 * std::abs(side)));
+    }
+    if (memory_side == 0) {
+      return start_turn90(Reason::MemoryBlocked, Sensor::None, 0, vision, s, after_turn);
+    }
+    return start_step(memory_side > 0 ? Action::TurnRight : Action::TurnLeft, Reason::MemoryBlocked,
+                      Sensor::None, 0, s, after_turn);
+  }
   const NearestSonar sonar = nearest_sonar(s);
   const int avoid_mm = blind ? params_.blind_avoid_distance_mm : params_.avoid_distance_mm;
   if (sonar.index >= 0 && sonar.range_mm < avoid_mm) {
@@ -401,6 +488,8 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     const Reason reason = blind ? Reason::VisionUnknown : Reason::PathClear;
     mode_ = Mode::Forward;
     reason_ = reason;
+    if (blind) start_leg(s);
+    leg_started_ = blind;
     sensor_ = Sensor::None;
     sensor_value_mm_ = 0;
     target_heading_rad_ = wrap_angle(s.heading_rad);
@@ -450,6 +539,10 @@ Decision NavigationPolicy::start_turn(Action action, Reason reason, Sensor senso
     size_rad = is_step(action) ? deg_to_rad(params_.turn_step_deg) : deg_to_rad(90.0);
   }
   const bool left = turns_left(action);
+  if (reason != Reason::BlindScan) scan_side_ = 0;  // the next look turn starts a new zigzag
+  leg_started_ = false;
+  turn_start_heading_rad_ = s.heading_rad;
+  turn_reversed_ = false;
   mode_ = Mode::Turning;
   reason_ = reason;
   sensor_ = sensor;
@@ -499,9 +592,112 @@ int NavigationPolicy::free_range_mm(int sonar_mm) const {
   return std::min(sonar_mm, params_.sonar_max_range_mm);
 }
 
+void NavigationPolicy::start_leg(const SensorSnapshot& s) {
+  leg_x_m_ = s.x_m;
+  leg_y_m_ = s.y_m;
+  leg_started_ = true;
+}
+
+void NavigationPolicy::remember_echoes(const SensorSnapshot& s) {
+  if (echoes_.empty()) return;
+  const double c = std::cos(s.heading_rad), sn = std::sin(s.heading_rad);
+  const double tan_half = std::tan(deg_to_rad(0.5 * params_.sonar_cone_deg));
+  for (int i = 0; i < 3; ++i) {
+    const int r = s.sonar_mm[i];
+    const int prev = prev_sonar_mm_[i];
+    prev_sonar_mm_[i] = r;
+    const bool echo = r != kSonarNoEcho && r > 0;
+    if (!echo || prev == kSonarNoEcho || prev <= 0 ||
+        std::abs(r - prev) > params_.memory_confirm_mm || r > params_.memory_range_m * 1000.0) {
+      continue;
+    }
+    const SonarMountGeometry& m = params_.sonar_mounts[static_cast<std::size_t>(i)];
+    const double range_m = r * 1e-3;
+    const double yaw = s.heading_rad + deg_to_rad(m.yaw_deg);
+    const double px = s.x_m + c * m.x_m - sn * m.y_m + range_m * std::cos(yaw);
+    const double py = s.y_m + sn * m.x_m + c * m.y_m + range_m * std::sin(yaw);
+    const double half = params_.memory_segment_half_m + range_m * tan_half;
+    Echo& e = echoes_[echo_next_];
+    e.ax_m = px - half * std::sin(yaw);
+    e.ay_m = py + half * std::cos(yaw);
+    e.bx_m = px + half * std::sin(yaw);
+    e.by_m = py - half * std::cos(yaw);
+    e.stamp_ns = s.stamp_ns;
+    echo_next_ = (echo_next_ + 1) % echoes_.size();
+    echo_count_ = std::min(echo_count_ + 1, echoes_.size());
+  }
+}
+
+bool NavigationPolicy::corridor_blocked(const SensorSnapshot& s, double offset_rad,
+                                        int* side) const {
+  if (echoes_.empty()) return false;
+  const double h = s.heading_rad + offset_rad;
+  const double c = std::cos(h), sn = std::sin(h);
+  // The corridor in the robot frame (x forward, y left): from just behind the front edge (the
+  // footprint itself is not checked: an echo there is one already touching, or a phantom) to
+  // blind_corridor_m beyond it, footprint width plus margins.
+  const double x0 = params_.footprint_front_m - 0.05;
+  const double x1 = params_.footprint_front_m + params_.blind_corridor_m;
+  const double y1 = params_.footprint_half_width_m + params_.corridor_margin_m;
+  const int64_t max_age_ns = static_cast<int64_t>(params_.memory_ms) * 1000000;
+  bool blocked = false;
+  double nearest_x = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < echo_count_; ++k) {
+    const Echo& e = echoes_[k];
+    if (s.stamp_ns - e.stamp_ns > max_age_ns) continue;
+    // End points in the (rotated) robot frame, then Liang-Barsky clipping to the rectangle.
+    const double ax = c * (e.ax_m - s.x_m) + sn * (e.ay_m - s.y_m);
+    const double ay = -sn * (e.ax_m - s.x_m) + c * (e.ay_m - s.y_m);
+    const double dx = c * (e.bx_m - s.x_m) + sn * (e.by_m - s.y_m) - ax;
+    const double dy = -sn * (e.bx_m - s.x_m) + c * (e.by_m - s.y_m) - ay;
+    double t0 = 0.0, t1 = 1.0;
+    const double p[4] = {-dx, dx, -dy, dy};
+    const double q[4] = {ax - x0, x1 - ax, ay + y1, y1 - ay};
+    bool inside = true;
+    for (int j = 0; j < 4 && inside; ++j) {
+      if (p[j] == 0.0) {
+        inside = q[j] >= 0.0;
+      } else {
+        const double t = q[j] / p[j];
+        if (p[j] < 0.0) {
+          t0 = std::max(t0, t);
+        } else {
+          t1 = std::min(t1, t);
+        }
+        inside = t0 <= t1;
+      }
+    }
+    if (!inside) continue;
+    blocked = true;
+    if (!side) return true;
+    const double tm = 0.5 * (t0 + t1);
+    const double xm = ax + tm * dx, ym = ay + tm * dy;
+    if (xm < nearest_x) {
+      nearest_x = xm;
+      *side = std::abs(ym) < 0.5 * params_.footprint_half_width_m ? 0 : (ym > 0.0 ? 1 : -1);
+    }
+  }
+  return blocked;
+}
+
+int NavigationPolicy::memory_turn_side(const SensorSnapshot& s) const {
+  for (int k = 1; k <= 3; ++k) {
+    const double a = deg_to_rad(45.0 * k);
+    const bool left = !corridor_blocked(s, a), right = !corridor_blocked(s, -a);
+    if (left != right) return left ? k : -k;
+    if (left && right) return 0;  // both free: the memory cannot tell
+  }
+  return 0;
+}
+
 bool NavigationPolicy::turn90_left(const VisionVerdict& vision, const SensorSnapshot& s) const {
-  // 1) the side sonar with clearly more free range; 2) the image half with less blob area;
-  // 3) the previous turn direction (keeps exploring one way, avoids ping-pong in corners).
+  // 0) blind: the side the remembered echoes leave open; 1) the side sonar with clearly more
+  // free range; 2) the image half with less blob area; 3) the previous turn direction (keeps
+  // exploring one way, avoids ping-pong in corners).
+  if (blind_now_) {
+    const int side = memory_turn_side(s);
+    if (side != 0) return side > 0;
+  }
   const int left = free_range_mm(s.sonar_mm[kSonarLeft]);
   const int right = free_range_mm(s.sonar_mm[kSonarRight]);
   if (std::abs(left - right) > params_.side_margin_mm) return left > right;

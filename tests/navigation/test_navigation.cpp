@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -707,4 +708,224 @@ TEST_CASE("navigation: stall escape is disabled with stall_timeout_ms 0", "[navi
   p.stall_timeout_ms = 0;
   Driver drv(p);
   for (int i = 0; i < 2000; ++i) REQUIRE(drv.step(kLeft).reason != Reason::Escape);
+}
+
+// ---- driving blind: sonar memory, corridor, look turns, blocked turns ----------------------
+
+namespace {
+
+// A policy driving blind (both halves below min_confident_fraction) whose position follows its
+// decisions: FORWARD moves `speed_mps` along the heading, turns reach their target heading
+// after `turn_frames` frames.
+struct BlindDriver : Driver {
+  double speed_mps = 0.11;
+  int turn_frames = 4;
+  int turning_for = 0;
+  explicit BlindDriver(const NavigationParams& p = {}) : Driver(p) { view = {0.0, 0.0}; }
+  Decision move(const std::vector<Blob>& blobs = kNone) {
+    const Decision d = step(blobs);
+    if (d.action == Action::Forward) {
+      s.x_m += speed_mps * kFrameNs * 1e-9 * std::cos(s.heading_rad);
+      s.y_m += speed_mps * kFrameNs * 1e-9 * std::sin(s.heading_rad);
+      turning_for = 0;
+    } else if (d.action != Action::Stop && ++turning_for >= turn_frames) {
+      s.heading_rad = d.target_heading_rad;
+      turning_for = 0;
+    }
+    return d;
+  }
+};
+
+NavigationParams blind_params() {
+  NavigationParams p;
+  p.confirm_frames = 1;
+  p.clear_frames = 1;
+  p.stall_timeout_ms = 0;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("navigation: blind, a remembered echo in the corridor blocks although the sonars miss it",
+          "[navigation][blind]") {
+  NavigationParams p = blind_params();
+  p.blind_leg_m = 0.0;  // no look turns: only the memory
+  BlindDriver drv(p);
+  // The centre sonar sees a wall 0.6 m ahead (beyond blind_avoid_distance_mm) for two frames,
+  // then nothing: the wall is smooth and the robot's heading drifts into a glancing angle.
+  drv.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  drv.move();  // the first reading; the second confirms it
+  Decision d = drv.move();
+  REQUIRE(d.action == Action::Forward);
+  CHECK(d.reason == Reason::VisionUnknown);
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  // Wall at x = 0.16 + 0.6 = 0.76 m; the corridor reaches 0.16 + 0.35 = 0.51 m ahead of the
+  // origin: blocked once the robot has driven about 0.25 m.
+  int frames = 0;
+  do {
+    d = drv.move();
+    ++frames;
+  } while (d.action == Action::Forward && frames < 200);
+  CHECK(d.reason == Reason::MemoryBlocked);
+  CHECK(drv.s.x_m == Approx(0.76 - 0.51).margin(0.02));
+  CHECK(d.action != Action::Forward);
+  CHECK_THAT(describe(d), Catch::Contains("memory_blocked"));
+
+  // Without the memory the same run drives on into the wall.
+  p.memory_ms = 0;
+  BlindDriver forgetful(p);
+  forgetful.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  forgetful.move();
+  forgetful.move();
+  forgetful.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  for (int i = 0; i < 200; ++i) REQUIRE(forgetful.move().action == Action::Forward);
+  CHECK(forgetful.s.x_m > 1.0);
+}
+
+TEST_CASE("navigation: blind, a single (unconfirmed) short echo is not remembered",
+          "[navigation][blind]") {
+  NavigationParams p = blind_params();
+  p.blind_leg_m = 0.0;
+  BlindDriver drv(p);
+  drv.move();
+  REQUIRE(drv.move().action == Action::Forward);
+  // One reading of 600 mm between readings without echo (a false short, or a moving person):
+  // never confirmed by the same sonar's next reading.
+  drv.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  drv.move();
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  for (int i = 0; i < 200; ++i) REQUIRE(drv.move().action == Action::Forward);
+  // Two readings 100 mm apart (more than memory_confirm_mm) are not one echo either.
+  drv.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  drv.move();
+  drv.s.sonar_mm = {kSonarNoEcho, 700, kSonarNoEcho};
+  drv.move();
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  for (int i = 0; i < 200; ++i) REQUIRE(drv.move().action == Action::Forward);
+}
+
+TEST_CASE("navigation: blind, echoes are forgotten after memory_ms", "[navigation][blind]") {
+  NavigationParams p = blind_params();
+  p.blind_leg_m = 0.0;
+  p.memory_ms = 2000;
+  BlindDriver drv(p);
+  drv.speed_mps = 0.0;  // e.g. waiting: the robot does not move, time passes
+  drv.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  drv.move();
+  drv.move();
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  for (int i = 0; i < 2000 / 50 + 1; ++i) drv.move();
+  // Now it moves up to where the wall was remembered: nothing blocks.
+  drv.speed_mps = 0.11;
+  for (int i = 0; i < 120; ++i) REQUIRE(drv.move().action == Action::Forward);
+}
+
+TEST_CASE(
+    "navigation: blind, the turn goes to the side the memory leaves open, not to a silent one",
+    "[navigation][blind]") {
+  NavigationParams p = blind_params();
+  p.blind_leg_m = 0.0;
+  p.avoid_distance_mm = 200;
+  p.blind_avoid_distance_mm = 200;
+  BlindDriver drv(p);
+  // Facing +y (90 deg) the centre sonar measured a wall 0.25 m away (0.41 m from the origin):
+  // on the robot's left once it faces 0 deg.
+  drv.s.heading_rad = deg(90.0);
+  drv.s.sonar_mm = {kSonarNoEcho, 250, kSonarNoEcho};
+  drv.step(kNone);
+  drv.step(kNone);  // confirmed: the policy turns away from it (memory_blocked)
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  drv.speed_mps = 0.0;
+  for (int i = 0; i < 40 && drv.move().action != Action::Forward; ++i) {
+  }
+  drv.s.heading_rad = 0.0;  // back to 0 deg (turned in place)
+  REQUIRE(drv.step(kNone).action == Action::Forward);
+  // Ahead an obstacle at 0.19 m that only the centre sonar hears; both side sonars silent (the
+  // smooth wall on the left is at a glancing angle to the left sonar).
+  drv.s.sonar_mm = {kSonarNoEcho, 190, kSonarNoEcho};
+  Decision d = drv.step(kNone);
+  REQUIRE(d.reason == Reason::SonarStop);
+  for (int i = 0; i < 20 && d.action == Action::Stop; ++i) d = drv.step(kNone);
+  // Without memory the silent left side counts as 4 m free and the previous turn direction
+  // (left) breaks the tie; the memory knows the left is a wall: turn right.
+  // (The obstacle ahead is remembered too by now: the reason may be either.)
+  CHECK((d.reason == Reason::SonarAvoid || d.reason == Reason::MemoryBlocked));
+  CHECK((d.action == Action::Turn90Right || d.action == Action::TurnRight));
+  p.memory_ms = 0;
+  BlindDriver forgetful(p);
+  forgetful.s.heading_rad = deg(90.0);
+  forgetful.s.sonar_mm = {kSonarNoEcho, 250, kSonarNoEcho};
+  forgetful.step(kNone);
+  forgetful.step(kNone);
+  forgetful.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  forgetful.speed_mps = 0.0;
+  for (int i = 0; i < 40 && forgetful.move().action != Action::Forward; ++i) {
+  }
+  forgetful.s.heading_rad = 0.0;  // back to 0 deg (turned in place)
+  REQUIRE(forgetful.step(kNone).action == Action::Forward);
+  forgetful.s.sonar_mm = {kSonarNoEcho, 190, kSonarNoEcho};
+  d = forgetful.step(kNone);
+  for (int i = 0; i < 20 && d.action == Action::Stop; ++i) d = forgetful.step(kNone);
+  CHECK(d.action == Action::Turn90Left);
+}
+
+TEST_CASE("navigation: blind legs end in look turns to alternate sides; seeing drives straight",
+          "[navigation][blind]") {
+  NavigationParams p = blind_params();
+  p.blind_leg_m = 0.3;
+  p.blind_scan_deg = 30.0;
+  BlindDriver drv(p);
+  std::vector<double> scans;
+  double last_x = 0.0, last_y = 0.0;
+  std::vector<double> legs;
+  for (int i = 0; i < 600 && scans.size() < 4; ++i) {
+    const Decision d = drv.move();
+    if (d.reason == Reason::BlindScan && !d.continuing) {
+      scans.push_back(d.turn_angle_rad);
+      legs.push_back(std::hypot(drv.s.x_m - last_x, drv.s.y_m - last_y));
+      last_x = drv.s.x_m;
+      last_y = drv.s.y_m;
+    }
+  }
+  REQUIRE(scans.size() == 4);
+  CHECK(scans[0] == Approx(deg(30.0)));
+  CHECK(scans[1] == Approx(deg(-60.0)));
+  CHECK(scans[2] == Approx(deg(60.0)));
+  CHECK(scans[3] == Approx(deg(-60.0)));
+  for (double leg : legs) CHECK(leg == Approx(0.3).margin(0.01));
+  // The zigzag keeps the mean direction: +30 -60 +60 (the fourth just begun) is +30.
+  CHECK(wrap_angle(drv.s.heading_rad) == Approx(deg(30.0)).margin(1e-9));
+
+  // With vision the same drive never makes a look turn.
+  BlindDriver seeing(p);
+  seeing.view = {0.5, 0.5};
+  for (int i = 0; i < 600; ++i) REQUIRE(seeing.move().reason != Reason::BlindScan);
+  CHECK(seeing.s.x_m > 2.0);
+}
+
+TEST_CASE("navigation: a turn that does not move the heading is reversed once", "[navigation]") {
+  NavigationParams p = blind_params();
+  p.turn_blocked_ms = 1500;
+  Driver drv(p);
+  REQUIRE(drv.start_forward() > 0);
+  Decision d = drv.step(kLeft);
+  REQUIRE(d.action == Action::TurnRight);
+  const int frames = 1500 / 50;
+  for (int i = 1; i < frames; ++i) REQUIRE(drv.step(kLeft).action == Action::TurnRight);
+  d = drv.step(kLeft);  // 1.5 s without a heading change: a corner is against something
+  CHECK(d.action == Action::TurnLeft);
+  CHECK_FALSE(d.continuing);
+  CHECK(d.turn_angle_rad == Approx(deg(20.0)));
+  // Once only: blocked again, it keeps turning left until the turn times out.
+  for (int i = 0; i < frames + 5; ++i) REQUIRE(drv.step(kLeft).action == Action::TurnLeft);
+  // A turn that moves is not reversed.
+  Driver moving(p);
+  REQUIRE(moving.start_forward() > 0);
+  d = moving.step(kLeft);
+  for (int i = 0; i < 2 * frames; ++i) {
+    moving.s.heading_rad -= deg(0.2);  // slow, but turning
+    d = moving.step(kLeft);
+    if (d.action != Action::TurnRight) break;
+  }
+  CHECK(d.reason != Reason::BlobRight);
 }
