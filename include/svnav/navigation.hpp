@@ -57,6 +57,9 @@ enum class Reason : uint8_t {
   /// Blind: a look turn after blind_leg_m of sonar-only driving, so the side sonars sweep the
   /// walls a straight drive meets at glancing angles (where they give no echo).
   BlindScan,
+  /// FORWARD for NavigationParams::forward_blocked_ms without moving: against something no
+  /// sensor sees; remembered across the front edge, turn 90 degrees away.
+  Bumped,
 };
 
 /// A sensor a decision refers to.
@@ -144,6 +147,11 @@ struct NavigationParams {
   /// once per manoeuvre, ms; 0 disables. >= 0.
   int turn_blocked_ms = 1500;
   double turn_blocked_deg = 4.0;  ///< see turn_blocked_ms, deg; > 0
+  /// FORWARD that has not moved the robot forward_blocked_m in this long is blocked by
+  /// something no sensor sees (a box corner, a low step): the robot remembers it across its
+  /// front edge and turns away (Reason::Bumped), ms; 0 disables. >= 0.
+  int forward_blocked_ms = 1200;
+  double forward_blocked_m = 0.03;  ///< see forward_blocked_ms, m; > 0
 
   // ---- sonar memory (used while blind: see docs/navigation.md, "Driving blind") ----
   /// Mounts of the left, centre and right sonar (SensorSnapshot::sonar_mm order); the defaults
@@ -275,6 +283,9 @@ class NavigationPolicy {
   int free_range_mm(int sonar_mm) const;
   void remember_echoes(const SensorSnapshot& s);
   void start_leg(const SensorSnapshot& s);
+  void add_echo(double ax_m, double ay_m, double bx_m, double by_m, int64_t stamp_ns);
+  Decision bumped(const VisionVerdict& vision, const SensorSnapshot& s);
+  bool forward_stuck(const SensorSnapshot& s);  ///< FORWARD for forward_blocked_ms, no motion
   /// A remembered echo in the corridor ahead of a robot at s's position turned by offset_rad;
   /// *side gets +1 (left) / -1 (right) / 0 (centre) of the nearest one when given.
   bool corridor_blocked(const SensorSnapshot& s, double offset_rad, int* side = nullptr) const;
@@ -317,8 +328,11 @@ class NavigationPolicy {
   double leg_x_m_ = 0.0, leg_y_m_ = 0.0;  ///< where the current blind leg began
   bool leg_started_ = false;              ///< a blind leg is being measured
   int scan_side_ = 0;  ///< direction of the last look turn (+1 left, -1 right), 0 none yet
-  double turn_start_heading_rad_ = 0.0;  ///< heading when the current turn began
-  bool turn_reversed_ = false;           ///< the current turn was blocked and reversed
+  double turn_start_heading_rad_ = 0.0;   ///< heading at the turn's last progress
+  int64_t turn_progress_ns_ = 0;          ///< when the turn last made turn_blocked_deg
+  double fwd_x_m_ = 0.0, fwd_y_m_ = 0.0;  ///< where forward progress was last measured
+  int64_t fwd_ns_ = 0;                    ///< when
+  bool turn_reversed_ = false;            ///< the current turn was blocked and reversed
 };
 
 }  // namespace svnav

@@ -116,6 +116,10 @@ void NavigationParams::validate() const {
   require(turn_blocked_ms >= 0, int_rule("turn_blocked_ms", ">= 0 (0 disables)", turn_blocked_ms));
   require(std::isfinite(turn_blocked_deg) && turn_blocked_deg > 0.0,
           real_rule("turn_blocked_deg", "> 0", turn_blocked_deg));
+  require(forward_blocked_ms >= 0,
+          int_rule("forward_blocked_ms", ">= 0 (0 disables)", forward_blocked_ms));
+  require(std::isfinite(forward_blocked_m) && forward_blocked_m > 0.0,
+          real_rule("forward_blocked_m", "> 0", forward_blocked_m));
 }
 
 const char* to_string(Action action) {
@@ -186,6 +190,8 @@ const char* to_string(Reason reason) {
       return "memory_blocked";
     case Reason::BlindScan:
       return "blind_scan";
+    case Reason::Bumped:
+      return "bumped";
   }
   return "?";
 }
@@ -348,11 +354,14 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     const double timeout_scale = std::max(1.0, std::abs(turn_angle_rad_) / deg_to_rad(90.0));
     const bool timed_out = s.stamp_ns - mode_since_ns_ >=
                            static_cast<int64_t>(params_.turn_timeout_ms * timeout_scale * 1e6);
+    if (std::abs(wrap_angle(s.heading_rad - turn_start_heading_rad_)) >=
+        deg_to_rad(params_.turn_blocked_deg)) {
+      turn_start_heading_rad_ = s.heading_rad;
+      turn_progress_ns_ = s.stamp_ns;
+    }
     const bool blocked =
         params_.turn_blocked_ms > 0 && !turn_reversed_ &&
-        s.stamp_ns - mode_since_ns_ >= static_cast<int64_t>(params_.turn_blocked_ms) * 1000000 &&
-        std::abs(wrap_angle(s.heading_rad - turn_start_heading_rad_)) <
-            deg_to_rad(params_.turn_blocked_deg);
+        s.stamp_ns - turn_progress_ns_ >= static_cast<int64_t>(params_.turn_blocked_ms) * 1000000;
     if (reached || timed_out) {
       d = choose(vision, s, true, blind);
     } else if (blocked) {
@@ -369,7 +378,9 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     } else {
       d = make(turn_action_, reason_, true, s);
     }
-  } else if (obstacle_frames_ >= params_.confirm_frames) {  // Mode::Forward
+  } else if (forward_stuck(s)) {  // Mode::Forward from here on
+    d = bumped(vision, s);
+  } else if (obstacle_frames_ >= params_.confirm_frames) {
     d = choose(vision, s, false, blind);
   } else if (obstacle_frames_ > 0) {
     d = make(Action::Forward, Reason::ObstacleUnconfirmed, true, s);
@@ -488,6 +499,9 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     const Reason reason = blind ? Reason::VisionUnknown : Reason::PathClear;
     mode_ = Mode::Forward;
     reason_ = reason;
+    fwd_x_m_ = s.x_m;
+    fwd_y_m_ = s.y_m;
+    fwd_ns_ = s.stamp_ns;
     if (blind) start_leg(s);
     leg_started_ = blind;
     sensor_ = Sensor::None;
@@ -542,6 +556,7 @@ Decision NavigationPolicy::start_turn(Action action, Reason reason, Sensor senso
   if (reason != Reason::BlindScan) scan_side_ = 0;  // the next look turn starts a new zigzag
   leg_started_ = false;
   turn_start_heading_rad_ = s.heading_rad;
+  turn_progress_ns_ = s.stamp_ns;
   turn_reversed_ = false;
   mode_ = Mode::Turning;
   reason_ = reason;
@@ -617,15 +632,44 @@ void NavigationPolicy::remember_echoes(const SensorSnapshot& s) {
     const double px = s.x_m + c * m.x_m - sn * m.y_m + range_m * std::cos(yaw);
     const double py = s.y_m + sn * m.x_m + c * m.y_m + range_m * std::sin(yaw);
     const double half = params_.memory_segment_half_m + range_m * tan_half;
-    Echo& e = echoes_[echo_next_];
-    e.ax_m = px - half * std::sin(yaw);
-    e.ay_m = py + half * std::cos(yaw);
-    e.bx_m = px + half * std::sin(yaw);
-    e.by_m = py - half * std::cos(yaw);
-    e.stamp_ns = s.stamp_ns;
-    echo_next_ = (echo_next_ + 1) % echoes_.size();
-    echo_count_ = std::min(echo_count_ + 1, echoes_.size());
+    add_echo(px - half * std::sin(yaw), py + half * std::cos(yaw), px + half * std::sin(yaw),
+             py - half * std::cos(yaw), s.stamp_ns);
   }
+}
+
+void NavigationPolicy::add_echo(double ax_m, double ay_m, double bx_m, double by_m,
+                                int64_t stamp_ns) {
+  if (echoes_.empty()) return;
+  echoes_[echo_next_] = {ax_m, ay_m, bx_m, by_m, stamp_ns};
+  echo_next_ = (echo_next_ + 1) % echoes_.size();
+  echo_count_ = std::min(echo_count_ + 1, echoes_.size());
+}
+
+bool NavigationPolicy::forward_stuck(const SensorSnapshot& s) {
+  if (params_.forward_blocked_ms <= 0) return false;
+  if (std::hypot(s.x_m - fwd_x_m_, s.y_m - fwd_y_m_) >= params_.forward_blocked_m) {
+    fwd_x_m_ = s.x_m;
+    fwd_y_m_ = s.y_m;
+    fwd_ns_ = s.stamp_ns;
+    return false;
+  }
+  return s.stamp_ns - fwd_ns_ >= static_cast<int64_t>(params_.forward_blocked_ms) * 1000000;
+}
+
+Decision NavigationPolicy::bumped(const VisionVerdict& vision, const SensorSnapshot& s) {
+  // Driving forward without moving: the front is against something the sensors miss. Remember
+  // it across the front edge (the corridor check then keeps the robot from driving back into
+  // it while blind) and turn 90 degrees to the side the memory leaves open.
+  const double c = std::cos(s.heading_rad), sn = std::sin(s.heading_rad);
+  const double x = params_.footprint_front_m + 0.02, y = params_.footprint_half_width_m;
+  add_echo(s.x_m + c * x + sn * y, s.y_m + sn * x - c * y, s.x_m + c * x - sn * y,
+           s.y_m + sn * x + c * y, s.stamp_ns);
+  fwd_ns_ = s.stamp_ns;
+  const bool saved = blind_now_;
+  blind_now_ = true;  // the memory decides the side
+  Decision d = start_turn90(Reason::Bumped, Sensor::None, 0, vision, s, false);
+  blind_now_ = saved;
+  return d;
 }
 
 bool NavigationPolicy::corridor_blocked(const SensorSnapshot& s, double offset_rad,

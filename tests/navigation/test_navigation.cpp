@@ -929,3 +929,39 @@ TEST_CASE("navigation: a turn that does not move the heading is reversed once", 
   }
   CHECK(d.reason != Reason::BlobRight);
 }
+
+TEST_CASE("navigation: FORWARD without motion is a bump: remembered, turned away from, not retried",
+          "[navigation][blind]") {
+  NavigationParams p = blind_params();
+  p.blind_leg_m = 0.0;
+  p.forward_blocked_ms = 1200;
+  BlindDriver drv(p);
+  for (int i = 0; i < 40; ++i) REQUIRE(drv.move().action == Action::Forward);
+  // A box corner no sensor sees: the robot stands still while it commands FORWARD.
+  drv.speed_mps = 0.0;
+  Decision d;
+  int frames = 0;
+  do {
+    d = drv.move();
+    ++frames;
+  } while (d.action == Action::Forward && frames < 100);
+  // 1.2 s after the last 3 cm of progress (measured every 3 cm: up to 5 frames before the stop).
+  CHECK(frames <= 1200 / 50);
+  CHECK(frames >= 1200 / 50 - 6);
+  CHECK(d.reason == Reason::Bumped);
+  CHECK(std::abs(d.turn_angle_rad) == Approx(deg(90.0)));
+  CHECK_THAT(describe(d), Catch::Contains("bumped"));
+  // Turned back to the old heading, the remembered bump blocks the corridor.
+  drv.speed_mps = 0.11;
+  while (drv.move().action != Action::Forward) {
+  }
+  drv.s.heading_rad = 0.0;
+  d = drv.step(kNone);
+  d = drv.step(kNone);
+  CHECK(d.action != Action::Forward);
+  CHECK(d.reason == Reason::MemoryBlocked);
+  // Moving forward, slowly but steadily, is no bump.
+  BlindDriver slow(p);
+  slow.speed_mps = 0.03;
+  for (int i = 0; i < 400; ++i) REQUIRE(slow.move().reason != Reason::Bumped);
+}
