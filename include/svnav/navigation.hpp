@@ -168,7 +168,7 @@ struct NavigationParams {
   /// An echo is remembered as a wall piece perpendicular to the beam (a smooth surface echoes
   /// only near normal incidence), this long either side of the beam axis plus the beam's
   /// half-width at that range, m; >= 0.
-  double memory_segment_half_m = 0.2;
+  double memory_segment_half_m = 0.4;
   /// An echo is remembered only when the same sonar's previous reading was within this of it
   /// (a single false short reading is not), mm; > 0.
   int memory_confirm_mm = 80;
@@ -180,7 +180,7 @@ struct NavigationParams {
   /// Sonar-only driving goes in legs: after this distance without a turn the robot makes a look
   /// turn (Reason::BlindScan) of blind_scan_deg to alternate sides (twice that after the first),
   /// m; 0 disables look turns. >= 0.
-  double blind_leg_m = 0.6;
+  double blind_leg_m = 0.4;
   double blind_scan_deg = 30.0;  ///< size of a look turn, deg; in (0, 90)
 
   /// Throws svnav::Error naming the first field that breaks its rule.

@@ -502,8 +502,9 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     fwd_x_m_ = s.x_m;
     fwd_y_m_ = s.y_m;
     fwd_ns_ = s.stamp_ns;
-    if (blind) start_leg(s);
-    leg_started_ = blind;
+    // A leg runs from turn to turn: a stop (a false short reading, an e-stop) does not restart it.
+    if (!blind) leg_started_ = false;
+    if (blind && !leg_started_) start_leg(s);
     sensor_ = Sensor::None;
     sensor_value_mm_ = 0;
     target_heading_rad_ = wrap_angle(s.heading_rad);

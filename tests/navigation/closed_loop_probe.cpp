@@ -170,13 +170,15 @@ int main(int argc, char** argv) {
           const Pose2D& t = sim.true_pose();
           const Nearest n = nearest_obstacle(sim.world(), t, rover);
           char line[700];
-          std::snprintf(line, sizeof line,
-                        "t %7.2f true %6.3f %6.3f %7.1f  v %.3f  sonar %5d %5d %5d  near %.3f at "
-                        "(%.3f %.3f) %s | %s",
-                        sim.time_ns() * 1e-9, t.x_m, t.y_m, t.theta_rad * 180 / M_PI,
-                        sim.rover().v_mps, f.sensors.sonar_mm[0], f.sensors.sonar_mm[1],
-                        f.sensors.sonar_mm[2], n.d, n.at_robot.x(), n.at_robot.y(), n.what.c_str(),
-                        svnav::describe(f.decision).c_str());
+          std::snprintf(
+              line, sizeof line,
+              "t %7.2f true %6.3f %6.3f %7.1f odo %6.3f %6.3f  v %.3f  sonar %5d %5d %5d  "
+              "near %.3f at "
+              "(%.3f %.3f) %s | %s",
+              sim.time_ns() * 1e-9, t.x_m, t.y_m, t.theta_rad * 180 / M_PI, f.T_world_robot.x_m,
+              f.T_world_robot.y_m, sim.rover().v_mps, f.sensors.sonar_mm[0], f.sensors.sonar_mm[1],
+              f.sensors.sonar_mm[2], n.d, n.at_robot.x(), n.at_robot.y(), n.what.c_str(),
+              svnav::describe(f.decision).c_str());
           if (trace) std::printf("%s\n", line);
           recent.emplace_back(line);
           if (static_cast<int>(recent.size()) > context) recent.pop_front();
