@@ -368,7 +368,8 @@ class DriveSession {
   const std::optional<Eigen::Vector2d>& goal() const { return goal_; }
   /// Frontier exploration (on: turns planning on; off: stops choosing frontiers and cancels the
   /// frontier goal). Whenever there is no goal or the current one has ended, the session picks
-  /// the nearest reachable frontier (ranked_frontiers on the planning grid) as the next goal;
+  /// the nearest frontier cell by path cost (find_frontiers, GridPlanner::cost_to_all on the
+  /// planning grid) at least max(0.5 m, twice the goal tolerance) away as the next goal;
   /// frontiers whose goal ended unreachable or failed are not chosen again (within
   /// region_margin_m / 4). When no reachable frontier is left, exploration ends
   /// (navigation_end() "exploration_done"). Logged as "explore.start" / "explore.goal" /

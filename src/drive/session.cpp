@@ -276,19 +276,30 @@ void DriveSession::next_frontier(const Pose2D& pose, int64_t now_ns) {
   const double near_m = 0.25 * params_.planning.region_margin_m + 0.25;
   std::optional<Eigen::Vector2d> next;
   if (map_->grid().cell_at(p)) {
-    const std::vector<Frontier> ranked =
-        ranked_frontiers(map_->grid(), p, *frontier_planner_, params_.planning.frontiers);
-    for (const Frontier& f : ranked) {
-      if (!f.reachable()) break;  // sorted: the rest are unreachable too
-      // Already there (the frontier is within the goal tolerance: nothing to drive to).
-      if ((f.goal_m - p).norm() <= params_.planning.navigator.follower.goal_tolerance_m) continue;
-      bool abandoned = false;
-      for (const Eigen::Vector2d& a : abandoned_frontiers_) {
-        abandoned = abandoned || (a - f.goal_m).norm() < near_m;
+    const PlanningGrid& grid = map_->grid();
+    const std::vector<Frontier> frontiers = find_frontiers(grid, params_.planning.frontiers);
+    // The nearest frontier cell (path cost) that is not where the rover already is: a
+    // cluster's cheapest cell is often next to the rover (the fan it just cleared), and
+    // driving there observes nothing new. At least twice the goal tolerance away, and 0.5 m.
+    const double min_cost_m =
+        std::max(0.5, 2.0 * params_.planning.navigator.follower.goal_tolerance_m);
+    if (!frontiers.empty()) {
+      const cv::Mat& cost = frontier_planner_->cost_to_all(grid, p);
+      float best = std::numeric_limits<float>::infinity();
+      for (const Frontier& f : frontiers) {
+        for (const cv::Point& c : f.cells) {
+          const float v = cost.at<float>(c);
+          if (!(v >= min_cost_m) || !(v < best)) continue;
+          const Eigen::Vector2d w = grid.cell_center(c);
+          bool abandoned = false;
+          for (const Eigen::Vector2d& a : abandoned_frontiers_) {
+            abandoned = abandoned || (a - w).norm() < near_m;
+          }
+          if (abandoned) continue;
+          best = v;
+          next = w;
+        }
       }
-      if (abandoned) continue;
-      next = f.goal_m;
-      break;
     }
   }
   if (!next) {
