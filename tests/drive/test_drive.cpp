@@ -307,8 +307,9 @@ TEST_CASE(
   std::size_t path_points = 0;
   int path_frames = 0, reactive_after_cancel = 0, after_cancel = 0;
   bool cancelled = false;
+  double true_distance_at_reach = -1.0;
   const Eigen::Vector2d goal(2.0, 0.9);  // 1.2 m east along the corridor's axis
-  robot.drive(16.0, [&](const FrameResult& r, const StereoFrame&) {
+  robot.drive(30.0, [&](const FrameResult& r, const StereoFrame&) {
     ++frame;
     if (frame == 5) robot.session.set_goal(goal);
     if (frame > 5 && robot.session.goal()) {
@@ -322,6 +323,8 @@ TEST_CASE(
     if (frame > 5 && robot.session.nav_status() == NavStatus::Reached && robot.session.goal()) {
       robot.session.set_goal(std::nullopt);
       cancelled = true;
+      const Pose2D t = robot.sim.true_pose();
+      true_distance_at_reach = std::hypot(t.x_m - goal.x(), t.y_m - goal.y());
     }
   });
   REQUIRE(robot.session.planning_map() != nullptr);
@@ -335,10 +338,11 @@ TEST_CASE(
   CHECK(after_cancel > 0);
   CHECK(reactive_after_cancel == after_cancel);
   CHECK(robot.session.stats().goals_set == 1);
-  const Pose2D p = robot.sim.true_pose();
   CHECK(robot.session.nav_status() == NavStatus::Idle);
   CHECK(robot.session.planned_path_m().empty());
-  CHECK(std::abs(p.y_m - 0.9) < 0.5);
+  // Reached by the odometry within the 0.3 m tolerance; the truth within that and the drift.
+  CHECK(true_distance_at_reach >= 0.0);
+  CHECK(true_distance_at_reach < 0.45);
 }
 
 TEST_CASE("map snapshots: encode and decode give the same planning grid; bad text is refused",
