@@ -99,6 +99,11 @@ struct SensorSnapshot {
   /// stall_timeout_ms.
   double x_m = 0.0;
   double y_m = 0.0;
+  /// The robot did not carry out this policy's previous decision: the host commanded something
+  /// else (an operator hold, a path follower's turn, a recovery). The policy then restarts its
+  /// progress timers (bump, blocked turn, stall), which would otherwise read the robot standing
+  /// still or turning on someone else's command as being blocked.
+  bool host_override = false;
 };
 
 /// Where one sonar sits on the robot (robot frame: x forward, y left; angles counter-clockwise).

@@ -559,6 +559,10 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
   sensors_.estop_event = pending_estop_event_;
   pending_estop_event_ = false;
   if (link_) sensors_.link_up = link_->board_up(proto::kBoardMotion);
+  // The previous command was not the policy's own (hold, path, recovery): its bump, blocked-turn
+  // and stall timers must not count that time (navigation.hpp).
+  sensors_.host_override = stats_.frames > 0 && (last_.source == CommandSource::Operator ||
+                                                 last_.decision.action != last_.reactive.action);
 
   FrameResult& r = last_;
   r.stamp_ns = frame.stamp_ns;

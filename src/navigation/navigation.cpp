@@ -300,6 +300,12 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     progress_y_m_ = s.y_m;
   }
   last_stamp_ns_ = s.stamp_ns;
+  if (s.host_override) {  // progress is measured from here: the robot followed another command
+    progress_ns_ = fwd_ns_ = turn_progress_ns_ = s.stamp_ns;
+    progress_x_m_ = fwd_x_m_ = s.x_m;
+    progress_y_m_ = fwd_y_m_ = s.y_m;
+    turn_start_heading_rad_ = s.heading_rad;
+  }
 
   const VisionVerdict vision = vision_rule(blobs);
   const double min_fraction = params_.min_confident_fraction;

@@ -965,3 +965,26 @@ TEST_CASE("navigation: FORWARD without motion is a bump: remembered, turned away
   slow.speed_mps = 0.03;
   for (int i = 0; i < 400; ++i) REQUIRE(slow.move().reason != Reason::Bumped);
 }
+
+TEST_CASE("navigation: standing still on the host's command (host_override) is no bump",
+          "[navigation][blind]") {
+  NavigationParams p = blind_params();
+  p.blind_leg_m = 0.0;
+  p.forward_blocked_ms = 1200;
+  BlindDriver drv(p);
+  for (int i = 0; i < 40; ++i) REQUIRE(drv.move().action == Action::Forward);
+  // An operator hold (or a path follower's turn) keeps the robot still for 3 s while the
+  // policy itself still decides FORWARD: the host says so and the policy does not call it a bump.
+  drv.speed_mps = 0.0;
+  drv.s.host_override = true;
+  for (int i = 0; i < 60; ++i) REQUIRE(drv.move().reason != Reason::Bumped);
+  // Released: the robot moves again, no bump either.
+  drv.s.host_override = false;
+  drv.speed_mps = 0.11;
+  for (int i = 0; i < 60; ++i) REQUIRE(drv.move().reason != Reason::Bumped);
+  // The same stand-still without the flag is a bump (the rule is still on).
+  drv.speed_mps = 0.0;
+  Decision d;
+  for (int i = 0; i < 60 && d.reason != Reason::Bumped; ++i) d = drv.move();
+  CHECK(d.reason == Reason::Bumped);
+}

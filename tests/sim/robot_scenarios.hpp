@@ -289,10 +289,12 @@ inline EStopResult scenario_estop_wall(const BackendFactory& make) {
                         << " ms after the true gap fell below 0.2 m");
   CHECK(r.sim.collisions() == 0);
   CHECK(out.gap_at_stop_m <= 0.203);  // stop distance 200 mm, 3 mm sonar noise
-  CHECK(out.gap_at_stop_m >= 0.175);  // within one sonar cycle (75 ms = 15 mm) of it
-  CHECK(out.final_gap_m >= 0.14);     // coasting ~2 cm (motor time constant 0.1 s)
+  // The firmware e-stops on the second consecutive short reading (docs/firmware.md): within two
+  // sonar cycles (150 ms = 30 mm at 0.2 m/s) of the true crossing.
+  CHECK(out.gap_at_stop_m >= 0.170);
+  CHECK(out.final_gap_m >= 0.14);  // coasting ~2 cm (motor time constant 0.1 s)
   CHECK(out.final_gap_m < out.gap_at_stop_m);
-  CHECK(out.latency_ms <= 80.0);  // one sonar cycle
+  CHECK(out.latency_ms <= 155.0);  // two sonar cycles plus the echo
   CHECK(r.sim.rover().v_mps == Approx(0.0).margin(1e-4));
   const auto estops = r.events(proto::kEventEStopSonar);
   REQUIRE(estops.size() == 1);
