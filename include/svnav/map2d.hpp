@@ -177,6 +177,21 @@ struct IoUScore {
 IoUScore occupied_iou(const OccupancyRaster& predicted, const OccupancyRaster& truth,
                       int tolerance_cells = 1, const OccupancyRaster* region = nullptr);
 
+/// When a sonar reading is new evidence for an OccupancyGrid: readings repeated from (almost) the
+/// same pose are not independent, and integrating each of them would make one echo's whole arc
+/// look certain. A reading counts when the robot moved `distance_m` (m) or turned `angle_rad`
+/// (rad) since the last integrated reading of that sensor, or its range changed by more than
+/// `range_step_mm` (mm; one grid cell). svnav-reconstruct and the drive's online map share it.
+struct SonarUpdateRule {
+  double distance_m = 0.05;            ///< motion that makes a repeated reading new, m; >= 0
+  double angle_rad = deg_to_rad(5.0);  ///< rotation that makes it new, rad; >= 0
+  double range_step_mm = 50.0;         ///< range change that makes it new, mm; >= 0
+
+  /// true when a reading of `range_mm` at `pose` is new against the last integrated one.
+  bool is_new(const Pose2D& pose, double range_mm, const Pose2D& last_pose,
+              double last_range_mm) const;
+};
+
 /// Log-odds occupancy grid updated from sonar readings.
 class OccupancyGrid {
  public:

@@ -359,19 +359,13 @@ void DriveSession::update_map(const Pose2D& pose) {
   // RunReconstructionParams::sonar_update_distance_m): integrated after 5 cm, 5 deg or a range
   // change of more than a cell.
   if (link_) {
+    const SonarUpdateRule rule{0.05, deg_to_rad(5.0), 1000.0 * map_->params().grid.resolution_m};
     std::array<double, 3> ranges_m{};
     bool changed = !last_sonar_pose_;
     for (int i = 0; i < 3; ++i) {
       const int mm = sensors_.sonar_mm[i];
       ranges_m[i] = mm > 0 ? mm / 1000.0 : 0.0;
-      if (std::abs(mm - last_sonar_mm_[i]) > 1000.0 * map_->params().grid.resolution_m) {
-        changed = true;
-      }
-    }
-    if (last_sonar_pose_) {
-      const Pose2D& q = *last_sonar_pose_;
-      changed = changed || std::hypot(pose.x_m - q.x_m, pose.y_m - q.y_m) >= 0.05 ||
-                std::abs(wrap_angle(pose.theta_rad - q.theta_rad)) >= deg_to_rad(5.0);
+      changed = changed || rule.is_new(pose, mm, *last_sonar_pose_, last_sonar_mm_[i]);
     }
     if (changed) {
       map_->update_sonar(pose, ranges_m);

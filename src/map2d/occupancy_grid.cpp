@@ -21,6 +21,13 @@
 #include "svnav/map2d.hpp"
 
 namespace svnav {
+
+bool SonarUpdateRule::is_new(const Pose2D& pose, double range_mm, const Pose2D& last_pose,
+                             double last_range_mm) const {
+  return std::hypot(pose.x_m - last_pose.x_m, pose.y_m - last_pose.y_m) >= distance_m ||
+         std::abs(wrap_angle(pose.theta_rad - last_pose.theta_rad)) >= angle_rad ||
+         std::abs(range_mm - last_range_mm) > range_step_mm;
+}
 namespace {
 
 std::string num(double v) {

@@ -98,20 +98,14 @@ void add_correction(const PoseCorrection& c, PoseCorrectionSummary& sum, Reconst
 class SonarIntegrator {
  public:
   SonarIntegrator(const RunReconstructionParams& p, ReconstructionResult& r)
-      : distance_m_(p.sonar_update_distance_m),
-        angle_rad_(p.sonar_update_angle_rad),
-        range_step_mm_(r.grid.resolution_m() * 1000.0),
+      : rule_{p.sonar_update_distance_m, p.sonar_update_angle_rad, r.grid.resolution_m() * 1000.0},
         r_(r) {}
 
   void integrate(const Pose2D& pose, const std::array<int32_t, 3>& sonar_mm) {
     const Clock::time_point t_frame = Clock::now();
     for (std::size_t s = 0; s < 3; ++s) {
       if (const auto& last = last_used_[s]) {
-        const Pose2D& q = last->first;
-        const bool moved = std::hypot(pose.x_m - q.x_m, pose.y_m - q.y_m) >= distance_m_ ||
-                           std::abs(wrap_angle(pose.theta_rad - q.theta_rad)) >= angle_rad_ ||
-                           std::abs(sonar_mm[s] - last->second) > range_step_mm_;
-        if (!moved) {
+        if (!rule_.is_new(pose, sonar_mm[s], last->first, last->second)) {
           ++r_.sonar_repeats_skipped;
           continue;
         }
@@ -127,7 +121,7 @@ class SonarIntegrator {
   }
 
  private:
-  double distance_m_, angle_rad_, range_step_mm_;
+  SonarUpdateRule rule_;
   ReconstructionResult& r_;
   // Readings repeated from (almost) the same pose are not independent evidence: integrating
   // each of them would make one echo's whole arc look certain.

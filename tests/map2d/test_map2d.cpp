@@ -621,3 +621,17 @@ TEST_CASE("map2d rejects bad parameters and arguments", "[map2d][badarg]") {
   CHECK_THROWS_AS(OccupancyRaster::covering({0, 0}, {1, 1}, 0.0), Error);
   CHECK_THROWS_AS(OccupancyRaster::covering({1, 0}, {0, 1}, 0.1), Error);
 }
+
+TEST_CASE(
+    "sonar update rule: a repeated reading counts only after motion, rotation or a range change",
+    "[map2d]") {
+  const SonarUpdateRule rule{0.05, deg_to_rad(5.0), 50.0};
+  const Pose2D a{1.0, 2.0, 0.3};
+  CHECK_FALSE(rule.is_new(a, 1000.0, a, 1000.0));
+  CHECK_FALSE(rule.is_new({1.04, 2.0, 0.3}, 1040.0, a, 1000.0));
+  CHECK(rule.is_new({1.05, 2.0, 0.3}, 1000.0, a, 1000.0));
+  CHECK(rule.is_new({1.0, 2.0, 0.3 + deg_to_rad(5.01)}, 1000.0, a, 1000.0));
+  CHECK_FALSE(rule.is_new({1.0, 2.0, 0.3 + deg_to_rad(4.9)}, 1000.0, a, 1000.0));
+  CHECK(rule.is_new(a, 1051.0, a, 1000.0));
+  CHECK(rule.is_new({1.0, 2.0, 3.14}, 1000.0, {1.0, 2.0, -3.14}, 1000.0) == false);
+}
