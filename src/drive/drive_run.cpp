@@ -210,7 +210,10 @@ std::string drive_config_json(const DriveSessionParams& session, const std::stri
 
 std::string end_reason(const DriveRunResult& r) {
   if (!r.error.empty()) return "error";
-  if (!r.navigation_end.empty()) return r.navigation_end;
+  // The navigation's end names the run's end only when it ended the run (--goal / --explore). A
+  // goal set at runtime (the live view) that ends unreachable leaves the run going: the run then
+  // ends for its own reason (e.g. stop_requested), and "navigation_end" keeps the goal's.
+  if (r.end == LoopEnd::NavigationEnded && !r.navigation_end.empty()) return r.navigation_end;
   return to_string(r.end);
 }
 
@@ -232,6 +235,7 @@ std::string drive_summary_json(const DriveRunResult& r, const std::string& extra
   const json summary = {
       {"software_version", kVersion},
       {"end", end_reason(r)},
+      {"navigation_end", r.navigation_end.empty() ? json(nullptr) : json(r.navigation_end)},
       {"error", r.error.empty() ? json(nullptr) : json(r.error)},
       {"elapsed_s", r.elapsed_s},
       {"wall_s", r.wall_s},
