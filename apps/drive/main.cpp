@@ -330,6 +330,11 @@ int main(int argc, char** argv) {
   cli.add_option("--serve-max-clients", o.serve.max_clients,
                  "Live view pages open at once (1..64); more are refused")
       ->capture_default_str();
+  cli.add_option("--serve-priority", o.serve.priority,
+                 "Scheduling of the live view's encoder thread: idle (SCHED_IDLE: only CPU time "
+                 "the loop leaves), nice (niced by 10) or normal")
+      ->check(CLI::IsMember({"idle", "nice", "normal"}))
+      ->capture_default_str();
   cli.add_option("--seed", o.seed, "Simulation seed (noise, slip, camera)")->capture_default_str();
   cli.add_option("--frame-rate", o.sim_frame_rate_hz, "Simulated camera frame rate, Hz")
       ->capture_default_str();

@@ -22,6 +22,7 @@ LiveGlue::LiveGlue(const ServeOptions& options, const sim::Simulator* sim) : sim
   p.address = live::parse_serve_address(options.address);
   p.token = options.token;
   p.max_clients = options.max_clients;
+  p.priority = live::parse_server_priority(options.priority);
   live::LiveControls controls;
   controls.stop = [this](const std::string& why) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -88,6 +89,15 @@ void LiveGlue::on_frame(const FrameResult& r, DriveSession& session) {
     }
   }
   if (goal) session.set_goal(*goal);
+  operator_stops_ = session.stats().operator_stops;
+  operator_hold_frames_ = session.stats().operator_hold_frames;
+  // The rest only while the server's encoder waits for a frame (at most its frame rate): the
+  // other frames cost the loop this test and the latency window's entry in publish().
+  if (!store_.wanted()) {
+    store_.publish(r, session, extras_);
+    record_publish(t0, cpu0);
+    return;
+  }
   extras_.held = session.held();
   extras_.hold_reason = session.hold_reason();
   const auto& g = session.goal();
@@ -107,8 +117,10 @@ void LiveGlue::on_frame(const FrameResult& r, DriveSession& session) {
   if (session.occupancy_grid() && ++frames_ % kGridEveryFrames == 0) {
     store_.publish_grid(*session.occupancy_grid());
   }
-  operator_stops_ = session.stats().operator_stops;
-  operator_hold_frames_ = session.stats().operator_hold_frames;
+  record_publish(t0, cpu0);
+}
+
+void LiveGlue::record_publish(std::chrono::steady_clock::time_point t0, double cpu0) {
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (publish_ms_.size() < publish_ms_.capacity()) {
@@ -140,6 +152,9 @@ nlohmann::json LiveGlue::summary() const {
             {"rejected_clients", s.rejected_clients},
             {"frames_encoded", s.frames_encoded},
             {"frames_rendered", s.frames_rendered},
+            {"encoder_cpu_s", s.encoder_cpu_s},
+            {"encoder_priority", live::to_string(s.encoder_priority)},
+            {"request_priority", live::to_string(s.request_priority)},
             {"publish_ms", {{"p50", pub.p50}, {"p99", pub.p99}, {"max", pub.max}}},
             {"publish_cpu_ms", {{"p50", cpu.p50}, {"p99", cpu.p99}, {"max", cpu.max}}}}}};
 }

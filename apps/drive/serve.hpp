@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -24,6 +25,8 @@ struct ServeOptions {
   std::string address;  ///< --serve [ADDR:]PORT ("" = no live view)
   std::string token;    ///< --serve-token ("" = a random one)
   int max_clients = 4;  ///< --serve-max-clients
+  /// --serve-priority: idle (SCHED_IDLE, default), nice or normal (LiveServerParams::priority)
+  std::string priority = "idle";
 };
 
 /// The live view of one run: owns the snapshot store and the server. The loop thread calls
@@ -47,6 +50,9 @@ class LiveGlue {
   nlohmann::json summary() const;
 
  private:
+  /// Notes the hand-over's wall and CPU time since t0 / cpu0 (ms).
+  void record_publish(std::chrono::steady_clock::time_point t0, double cpu0);
+
   const sim::Simulator* sim_;
   live::SnapshotStore store_;
   live::LiveExtras extras_;

@@ -189,6 +189,7 @@ int view(const Options& o) {
   };
   live::LiveServerParams params;
   params.address = live::parse_serve_address(o.serve);
+  params.priority = live::ServerPriority::Normal;  // no drive loop to yield to
   live::LiveServer server(params, std::move(recording));
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);

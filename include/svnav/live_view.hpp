@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include <array>
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -41,6 +42,26 @@ struct ServeAddress {
 /// outside 0..65535, an empty or malformed address, or trailing garbage.
 ServeAddress parse_serve_address(const std::string& spec);
 
+/// Scheduling of the live view's threads (LiveServerParams::priority).
+enum class ServerPriority {
+  Normal,  ///< as started (the caller's policy and nice value)
+  Nice,    ///< niced by LiveServerParams::nice
+  Idle,    ///< SCHED_IDLE: only CPU time nothing else wants
+};
+
+/// "normal", "nice" or "idle".
+const char* to_string(ServerPriority p);
+/// Parses "normal", "nice" or "idle"; throws svnav::Error for anything else.
+ServerPriority parse_server_priority(const std::string& name);
+
+/// Lowers the calling thread's scheduling as `p` says (Linux: per thread) and returns what it
+/// got: Idle, or Nice where SCHED_IDLE is refused, or Normal where nothing could be changed
+/// (or p is Normal). A thread can lower itself without privilege, not raise itself back.
+ServerPriority lower_this_thread(ServerPriority p, int nice);
+/// The calling thread's scheduling as ServerPriority: Idle under SCHED_IDLE, Nice with a nice
+/// value above the process's, Normal otherwise.
+ServerPriority this_thread_priority();
+
 /// Parameters of LiveServer.
 struct LiveServerParams {
   ServeAddress address;  ///< host and port (see parse_serve_address)
@@ -54,10 +75,15 @@ struct LiveServerParams {
   int max_body_bytes = 4096;   ///< larger request bodies are refused with 413, bytes; >= 64
   double io_timeout_s = 2.0;   ///< a socket read or write that waits longer drops it, s; (0, 60]
   int max_map_points = 20000;  ///< trajectory points kept for the map (then every 2nd); >= 100
-  double map_min_step_m = 0.01;
-  /// Nice value added to the encoder thread (Linux: per thread), so that on a busy machine the
-  /// loop wins the CPU over the rendering and encoding; 0..19.
-  int encoder_nice = 10;  ///< a pose closer than this to the last map point is skipped, m
+  double map_min_step_m = 0.01;  ///< a pose closer than this to the last map point is skipped, m
+  /// How the encoder thread (annotation, JPEG, status JSON: the server's CPU work) yields the
+  /// CPU to the loop: Idle (default) runs it under SCHED_IDLE (Linux; no privilege needed), so it
+  /// only gets CPU time the loop's threads leave and never preempts them; Nice adds `nice` to
+  /// its nice value; Normal leaves it as started. Where SCHED_IDLE is refused, Idle falls back
+  /// to Nice. The listener and request threads keep the caller's scheduling: they only send
+  /// what the encoder made, and a Stop must be served within a loop period.
+  ServerPriority priority = ServerPriority::Idle;
+  int nice = 10;  ///< nice increment for ServerPriority::Nice (and Idle's fallback); 0..19
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -142,26 +168,40 @@ struct LiveSnapshot {
   std::vector<Blob> blobs;           ///< the frame's blobs
   double split_column_px = 0.0;      ///< image split of the segmenter
   int num_disparities = 0;           ///< matcher range end (for the false colours)
-  LiveExtras extras;                 ///< application state
+  /// disparity_px16, band_mask and blobs belong to this frame. SnapshotStore's loop-side
+  /// publish copies them only for a consumer that asked for them (take's `images`); false:
+  /// they are an older frame's (the decision view is not drawn from them).
+  bool images = true;
+  LiveExtras extras;  ///< application state
 };
 
 /// Hands frames from the loop to the server without ever waiting for it: a triple buffer. The
 /// loop fills its own slot (copyTo into buffers of the same size: no allocation after the first
 /// frame) and swaps it with the "latest" slot under a mutex held for a pointer swap; the
 /// consumer swaps the latest slot into its own. Frames the consumer did not take are replaced,
-/// never queued. Thread-safe for one producer and one consumer.
+/// never queued. The loop copies a frame only while the consumer waits for one in take(), and
+/// the images only when it asked for them: a consumer that takes 10 frames a second costs the
+/// loop 10 copies a second, whatever the loop's rate, and one that only wants the status never
+/// costs it the image copies. Thread-safe for one producer and one consumer.
 class SnapshotStore {
  public:
   SnapshotStore();
 
-  /// Loop side: copies the frame `r` that `perception` just processed, the session's counters
-  /// and `extras`, then publishes it (wakes a waiting consumer). Never blocks on the consumer.
-  void publish(const FrameResult& r, DriveSession& session, const LiveExtras& extras);
+  /// Loop side: true when a consumer waits in take() (a publish now reaches it); `images`
+  /// (optional) gets whether it asked for the images. Lock-free: an atomic load.
+  bool wanted(bool* images = nullptr) const;
+  /// Loop side: when a consumer waits (wanted()), copies the frame `r` that the session just
+  /// processed, the session's counters, `extras` and, if the consumer asked for them, the
+  /// disparity map, band mask and blobs, then publishes it (wakes the consumer) and returns
+  /// true. Otherwise copies nothing and returns false. Either way the frame's latency goes into
+  /// the latency window. Never blocks on the consumer.
+  bool publish(const FrameResult& r, DriveSession& session, const LiveExtras& extras);
   /// Loop side: publishes `snapshot` as it is (recorded runs, tests); its buffers are swapped
   /// with the store's slot (the caller gets an unspecified snapshot back).
   void publish(LiveSnapshot& snapshot);
-  /// Loop side: copies `grid` for the map unless the consumer is reading the previous copy
-  /// (then this one is skipped: try_lock, the loop never waits). Call every few frames.
+  /// Loop side: copies `grid` for the map unless the consumer has not taken the previous copy
+  /// yet or is reading it (then this one is skipped: the loop never waits). Call every few
+  /// frames.
   void publish_grid(const OccupancyGrid& grid);
   /// Consumer side: copies the newest grid into `out` when it is newer than out.version.
   bool take_grid(LiveGrid& out);
@@ -169,8 +209,9 @@ class SnapshotStore {
   void mark_ended();
 
   /// Consumer side: waits up to `timeout_ms` for a snapshot newer than `after_version` and
-  /// swaps it into `out`. Returns false on timeout (out unchanged) or after close().
-  bool take(LiveSnapshot& out, int64_t after_version, int timeout_ms);
+  /// swaps it into `out`; `images`: ask the loop side for the images too (else `out.images` is
+  /// false). Returns false on timeout (out unchanged) or after close().
+  bool take(LiveSnapshot& out, int64_t after_version, int timeout_ms, bool images = true);
   /// Wakes the consumer for good (take returns false).
   void close();
 
@@ -188,8 +229,11 @@ class SnapshotStore {
   bool closed_ = false;
   bool ended_ = false;
   int64_t first_stamp_ns_ = -1;
+  /// What a waiting consumer asked for: 0 nothing (no one waits), 1 status, 2 status and images.
+  std::atomic<int> want_{0};
   std::mutex grid_mutex_;  ///< guards grid_ (try_lock on the loop side)
   LiveGrid grid_;
+  std::atomic<bool> grid_taken_{true};  ///< the consumer has the newest grid copy
 };
 
 // ---- server -------------------------------------------------------------------------------------
@@ -224,7 +268,12 @@ struct LiveServerStats {
   int64_t frames_rendered = 0;
   int64_t control_requests = 0;  ///< control requests carried out (2xx)
   int64_t grids_encoded = 0;     ///< occupancy grid copies turned into PNG
+  double encoder_cpu_s = 0.0;    ///< CPU time of the encoder thread so far, s
   int clients = 0;               ///< event streams open now
+  /// The scheduling the encoder thread got (lower_this_thread) and the one the request threads
+  /// run with; Normal until they have started.
+  ServerPriority encoder_priority = ServerPriority::Normal;
+  ServerPriority request_priority = ServerPriority::Normal;
 };
 
 /// The live-view HTTP server. Endpoints (docs/live_view.md):

@@ -1,7 +1,15 @@
-// Live view: the serve address, the token, the goal request and the parameter rules.
+// Live view: the serve address, the token, the goal request, the parameter rules and the
+// scheduling of the server's threads.
 #include <nlohmann/json.hpp>
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <cctype>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -70,8 +78,61 @@ void LiveServerParams::validate() const {
           "LiveServerParams.io_timeout_s must be in (0, 60] s");
   require(max_map_points >= 100, "LiveServerParams.max_map_points must be >= 100");
   require(map_min_step_m >= 0.0, "LiveServerParams.map_min_step_m must be >= 0 m");
-  require(encoder_nice >= 0 && encoder_nice <= 19,
-          "LiveServerParams.encoder_nice must be in 0..19");
+  require(priority == ServerPriority::Normal || priority == ServerPriority::Nice ||
+              priority == ServerPriority::Idle,
+          "LiveServerParams.priority must be Normal, Nice or Idle");
+  require(nice >= 0 && nice <= 19, "LiveServerParams.nice must be in 0..19");
+}
+
+const char* to_string(ServerPriority p) {
+  switch (p) {
+    case ServerPriority::Normal:
+      return "normal";
+    case ServerPriority::Nice:
+      return "nice";
+    case ServerPriority::Idle:
+      return "idle";
+  }
+  return "unknown";
+}
+
+ServerPriority parse_server_priority(const std::string& name) {
+  if (name == "normal") return ServerPriority::Normal;
+  if (name == "nice") return ServerPriority::Nice;
+  if (name == "idle") return ServerPriority::Idle;
+  throw Error("unknown live view priority '" + name + "' (expected idle, nice or normal)");
+}
+
+namespace {
+// On Linux a thread id is a valid PRIO_PROCESS target: the nice value of this thread only.
+id_t this_tid() {
+  return static_cast<id_t>(::syscall(SYS_gettid));
+}
+}  // namespace
+
+ServerPriority lower_this_thread(ServerPriority p, int nice) {
+  if (p == ServerPriority::Idle) {
+    sched_param sp{};
+    sp.sched_priority = 0;
+    if (pthread_setschedparam(pthread_self(), SCHED_IDLE, &sp) == 0) return ServerPriority::Idle;
+  }
+  if (p == ServerPriority::Normal || nice <= 0) return ServerPriority::Normal;
+  const int now = getpriority(PRIO_PROCESS, this_tid());
+  if (now >= 19 || setpriority(PRIO_PROCESS, this_tid(), std::min(19, now + nice)) != 0) {
+    return ServerPriority::Normal;
+  }
+  return ServerPriority::Nice;
+}
+
+ServerPriority this_thread_priority() {
+  int policy = 0;
+  sched_param sp{};
+  if (pthread_getschedparam(pthread_self(), &policy, &sp) == 0 && policy == SCHED_IDLE) {
+    return ServerPriority::Idle;
+  }
+  return getpriority(PRIO_PROCESS, this_tid()) > getpriority(PRIO_PROCESS, getpid())
+             ? ServerPriority::Nice
+             : ServerPriority::Normal;
 }
 
 std::string random_token() {

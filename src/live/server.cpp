@@ -10,12 +10,9 @@
 #include "svnav/live_view.hpp"
 
 #include <httplib.h>
+#include <time.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -94,9 +91,14 @@ struct LiveServer::Impl {
   void seek(const httplib::Request& req, httplib::Response& res);
   std::atomic<int64_t> last_frame_request{INT64_MIN / 2};  ///< steady clock ticks
   int64_t frames_rendered = 0;                             ///< encoder thread only
-  int stats_clients() {
-    std::lock_guard<std::mutex> lock(mutex);
-    return stats.clients;
+  /// A page is open (event stream) or a frame was fetched in the last 2 s.
+  bool watched() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (recording || stats.clients > 0) return true;
+    }
+    return Clock::now().time_since_epoch().count() - last_frame_request.load() <
+           std::chrono::duration_cast<Clock::duration>(std::chrono::seconds(2)).count();
   }
   std::shared_ptr<const Encoded> current() {
     std::lock_guard<std::mutex> lock(mutex);
@@ -108,15 +110,12 @@ void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int
                                        std::vector<uchar>* jpeg) {
   auto e = std::make_shared<Encoded>();
   const std::shared_ptr<const Encoded> previous = current();
-  // Nobody watching (no event stream, no frame fetched for 2 s): keep the last view and spare
-  // the CPU the annotation and the JPEG; status and map go on.
-  const bool watched =
-      recording || stats_clients() > 0 ||
-      Clock::now().time_since_epoch().count() - last_frame_request.load() <
-          std::chrono::duration_cast<Clock::duration>(std::chrono::seconds(2)).count();
+  // Nobody watching (no event stream, no frame fetched for 2 s), or a snapshot without its
+  // images: keep the last view and spare the CPU the annotation and the JPEG; status and map go
+  // on.
   if (jpeg && !jpeg->empty()) {
     e->jpeg = std::make_shared<const std::vector<uchar>>(*jpeg);
-  } else if (!watched && previous && previous->jpeg) {
+  } else if ((!watched() || !s.images) && previous && previous->jpeg) {
     e->jpeg = previous->jpeg;
   } else {
     auto bytes = std::make_shared<std::vector<uchar>>();
@@ -126,7 +125,10 @@ void LiveServer::Impl::publish_encoded(const LiveSnapshot& s, cv::Mat& view, int
     ++frames_rendered;
   }
   e->status = status_json(s, index, recording ? recording->frames : 0);
+  timespec cpu{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu);
   std::lock_guard<std::mutex> lock(mutex);
+  stats.encoder_cpu_s = cpu.tv_sec + 1e-9 * cpu.tv_nsec;
   e->epoch = (encoded ? encoded->epoch : 0) + 1;
   encoded = std::move(e);
   ++stats.frames_encoded;
@@ -164,11 +166,12 @@ void LiveServer::Impl::publish_grid(const LiveGrid& g, cv::Mat& bgra) {
 }
 
 void LiveServer::Impl::encode_loop() {
-  // Lower this thread's priority only (on Linux a tid is a valid PRIO_PROCESS target); failure
-  // (e.g. a sandbox) leaves it as it is.
-  if (params.encoder_nice > 0) {
-    setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)),
-                getpriority(PRIO_PROCESS, 0) + params.encoder_nice);
+  // This thread only yields to the loop (SCHED_IDLE by default); failure (e.g. a sandbox)
+  // leaves it as it is.
+  const ServerPriority got = lower_this_thread(params.priority, params.nice);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    stats.encoder_priority = got;
   }
   LiveSnapshot snap;
   cv::Mat view;
@@ -200,7 +203,8 @@ void LiveServer::Impl::encode_loop() {
         continue;
       }
       std::this_thread::sleep_until(next);
-      if (store->take(snap, snap.version, 200)) {
+      // Ask the loop for the images only while someone watches the decision view.
+      if (store->take(snap, snap.version, 200, watched())) {
         if (store->take_grid(grid)) publish_grid(grid, grid_bgra);
         publish_encoded(snap, view, 0);
         next = std::max(next + period, Clock::now());
@@ -358,9 +362,12 @@ void LiveServer::Impl::routes() {
   http.set_keep_alive_timeout(std::max<time_t>(1, secs));
   http.set_payload_max_length(static_cast<size_t>(params.max_body_bytes));
   http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    // Noted once per request thread (for the stats).
+    thread_local const ServerPriority priority = this_thread_priority();
     {
       std::lock_guard<std::mutex> lock(mutex);
       ++stats.requests;
+      stats.request_priority = priority;
     }
     if (req.method == "POST" && is_control_path(req.path) &&
         !token_matches(req.get_header_value("X-Svnav-Token"), token)) {
@@ -454,7 +461,14 @@ void LiveServer::Impl::start() {
                 " (in use, or not an address of this machine)");
     port = params.address.port;
   }
+  // OpenCV's worker threads (TBB) are made by the first thread that runs a parallel region and
+  // inherit its scheduling: make them here, on the caller's thread, so that the encoder's
+  // lowered priority never reaches the workers the loop's own parallel regions use.
+  cv::parallel_for_(cv::Range(0, 64), [](const cv::Range&) {});
   encoder = std::thread([this] { encode_loop(); });
+  // The listener and the request threads keep the caller's scheduling: they do little work
+  // (they send what the encoder made), and a Stop must be served within a loop period even
+  // while the loop keeps every core busy, where a SCHED_IDLE thread would wait.
   listener = std::thread([this] { http.listen_after_bind(); });
   // stop() only ends a server that is listening: wait for it (a few ms).
   for (int i = 0; i < 500 && !http.is_running(); ++i) {

@@ -38,29 +38,41 @@ void swap_contents(LiveSnapshot& a, LiveSnapshot& b) {
 SnapshotStore::SnapshotStore()
     : writing_(std::make_unique<LiveSnapshot>()), latest_(std::make_unique<LiveSnapshot>()) {}
 
-void SnapshotStore::publish(const FrameResult& r, DriveSession& session, const LiveExtras& extras) {
-  LiveSnapshot& w = *writing_;  // the producer's own slot: no lock needed
-  Perception& p = session.perception();
-  w.frame = r;
-  w.counters = counters_of(session.stats());
+bool SnapshotStore::wanted(bool* images) const {
+  const int want = want_.load(std::memory_order_acquire);
+  if (images) *images = want == 2;
+  return want != 0;
+}
+
+bool SnapshotStore::publish(const FrameResult& r, DriveSession& session, const LiveExtras& extras) {
   latency_ring_[latency_next_] = static_cast<float>(r.timings.total_ms);
   latency_next_ = (latency_next_ + 1) % kLatencyWindow;
   latency_count_ = std::min(latency_count_ + 1, kLatencyWindow);
+  if (first_stamp_ns_ < 0) first_stamp_ns_ = r.stamp_ns;
+  bool images = false;
+  if (!wanted(&images)) return false;  // nobody waits: nothing to copy
+  LiveSnapshot& w = *writing_;         // the producer's own slot: no lock needed
+  Perception& p = session.perception();
+  w.frame = r;
+  w.counters = counters_of(session.stats());
   w.latency_ms = latency_ring_;
   w.latency_count = latency_count_;
-  if (first_stamp_ns_ < 0) first_stamp_ns_ = r.stamp_ns;
   w.t_s = (r.stamp_ns - first_stamp_ns_) * 1e-9;
   w.odometry_distance_m = session.odometry().distance_m();
   const std::string link = link_state(session.link());  // short: fits the small-string buffer
   w.link.fill('\0');
   std::memcpy(w.link.data(), link.data(), std::min(link.size(), w.link.size() - 1));
-  p.disparity_px16().copyTo(w.disparity_px16);  // same size every frame: reuses the buffer
-  p.segmenter().band_mask().copyTo(w.band_mask);
-  w.blobs.assign(p.blobs().begin(), p.blobs().end());  // keeps its capacity
+  w.images = images;
+  if (images) {
+    p.disparity_px16().copyTo(w.disparity_px16);  // same size every frame: reuses the buffer
+    p.segmenter().band_mask().copyTo(w.band_mask);
+    w.blobs.assign(p.blobs().begin(), p.blobs().end());  // keeps its capacity
+  }
   w.split_column_px = p.segmenter().split_column_px();
   w.num_disparities = p.params().matcher.min_disparity + p.params().matcher.num_disparities;
   w.extras = extras;
   publish(w);
+  return true;
 }
 
 void SnapshotStore::publish(LiveSnapshot& snapshot) {
@@ -72,13 +84,16 @@ void SnapshotStore::publish(LiveSnapshot& snapshot) {
     } else {
       swap_contents(snapshot, *latest_);
     }
+    want_.store(0, std::memory_order_release);  // the consumer asks again for the next one
   }
   changed_.notify_one();
 }
 
 void SnapshotStore::publish_grid(const OccupancyGrid& grid) {
+  if (!grid_taken_.load(std::memory_order_acquire)) return;  // the last copy is still waiting
   std::unique_lock<std::mutex> lock(grid_mutex_, std::try_to_lock);
   if (!lock.owns_lock() || grid.empty()) return;  // the server is copying the last one
+  grid_taken_.store(false, std::memory_order_release);
   grid.log_odds().copyTo(grid_.log_odds);
   grid.observed().copyTo(grid_.observed);
   grid_.origin_m = {grid.origin_m().x(), grid.origin_m().y()};
@@ -94,6 +109,7 @@ bool SnapshotStore::take_grid(LiveGrid& out) {
   out.origin_m = grid_.origin_m;
   out.resolution_m = grid_.resolution_m;
   out.version = grid_.version;
+  grid_taken_.store(true, std::memory_order_release);
   return true;
 }
 
@@ -105,10 +121,14 @@ void SnapshotStore::mark_ended() {
   changed_.notify_all();
 }
 
-bool SnapshotStore::take(LiveSnapshot& out, int64_t after_version, int timeout_ms) {
+bool SnapshotStore::take(LiveSnapshot& out, int64_t after_version, int timeout_ms, bool images) {
   std::unique_lock<std::mutex> lock(mutex_);
-  changed_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
-                    [&] { return closed_ || latest_->version > after_version; });
+  if (!closed_ && latest_->version <= after_version) {
+    want_.store(images ? 2 : 1, std::memory_order_release);
+    changed_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
+                      [&] { return closed_ || latest_->version > after_version; });
+    want_.store(0, std::memory_order_release);
+  }
   if (closed_ || latest_->version <= after_version) return false;
   swap_contents(out, *latest_);
   return true;

@@ -179,6 +179,60 @@ TEST_CASE("tokens are random and compared in full, params are validated", "[live
   p = {};
   p.max_fps = 0;
   CHECK_THROWS_WITH(p.validate(), Catch::Contains("max_fps"));
+  p = {};
+  p.nice = 20;
+  CHECK_THROWS_WITH(p.validate(), Catch::Contains("nice"));
+}
+
+TEST_CASE("server threads lower themselves: SCHED_IDLE, or niced", "[live]") {
+  CHECK(parse_server_priority("idle") == ServerPriority::Idle);
+  CHECK(parse_server_priority("nice") == ServerPriority::Nice);
+  CHECK(parse_server_priority("normal") == ServerPriority::Normal);
+  CHECK_THROWS_WITH(parse_server_priority("high"), Catch::Contains("idle, nice or normal"));
+  CHECK(std::string(to_string(ServerPriority::Idle)) == "idle");
+  // Started niced or under SCHED_IDLE (e.g. by a wrapper): nothing left to lower.
+  if (this_thread_priority() != ServerPriority::Normal) return;
+  // Each in a thread of its own: a thread cannot raise itself back.
+  for (const ServerPriority p : {ServerPriority::Normal, ServerPriority::Nice, ServerPriority::Idle}) {
+    ServerPriority got = ServerPriority::Normal, seen = ServerPriority::Normal;
+    std::thread t([&] {
+      got = lower_this_thread(p, 5);
+      seen = this_thread_priority();
+    });
+    t.join();
+    CHECK(got == p);
+    CHECK(seen == p);
+  }
+  CHECK(this_thread_priority() == ServerPriority::Normal);  // the caller is untouched
+}
+
+TEST_CASE("SnapshotStore: the loop side is asked for a frame only while a consumer waits",
+          "[live]") {
+  SnapshotStore store;
+  bool images = true;
+  CHECK_FALSE(store.wanted(&images));  // nobody waits: the loop copies nothing
+  CHECK_FALSE(images);
+  LiveSnapshot out;
+  int64_t sequence = 0;
+  for (const bool want_images : {false, true, true}) {
+    std::atomic<bool> got{false};
+    const int64_t after = out.version;
+    std::thread consumer([&] { got = store.take(out, after, 5000, want_images); });
+    bool asked = false;
+    for (int i = 0; i < 2000 && !(asked = store.wanted(&images)); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    REQUIRE(asked);
+    CHECK(images == want_images);
+    LiveSnapshot s = make_snapshot(++sequence);
+    store.publish(s);
+    consumer.join();
+    CHECK(got);
+    CHECK(out.frame.sequence == sequence);
+    CHECK_FALSE(store.wanted());  // answered: nothing more until the consumer asks again
+  }
+  CHECK_FALSE(store.take(out, out.version, 10));  // a consumer that gave up no longer asks
+  CHECK_FALSE(store.wanted());
 }
 
 TEST_CASE("SnapshotStore hands over the newest snapshot and never queues", "[live]") {
@@ -423,4 +477,42 @@ TEST_CASE("server: no decision view is drawn while nobody watches", "[live]") {
   f.publish_and_wait(6);
   f.publish_and_wait(7);
   CHECK(f.server->stats().frames_rendered == 3);  // a page is open: every frame is drawn
+  LiveSnapshot without = make_snapshot(8);
+  without.images = false;  // the loop side did not copy this frame's images
+  const int64_t before = f.server->stats().frames_encoded;
+  f.store.publish(without);
+  for (int i = 0; i < 500 && f.server->stats().frames_encoded == before; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  CHECK(f.server->stats().frames_encoded == before + 1);  // its status goes out
+  CHECK(f.server->stats().frames_rendered == 3);          // but no view from stale images
+}
+
+TEST_CASE("server: the encoder asks for images only while someone watches, at SCHED_IDLE",
+          "[live]") {
+  Fixture f;
+  const auto wait_wanted = [&](bool& images) {
+    for (int i = 0; i < 1000; ++i) {
+      if (f.store.wanted(&images)) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return false;
+  };
+  bool images = true;
+  REQUIRE(wait_wanted(images));
+  CHECK_FALSE(images);  // nobody watches: status only, the loop never copies the images
+  CHECK(f.server->stats().encoder_priority == ServerPriority::Idle);
+  RawSocket page(f.server->port());
+  page.send("GET /api/events HTTP/1.1\r\nHost: t\r\n\r\n");
+  for (int i = 0; i < 500 && f.server->stats().clients == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  REQUIRE(f.server->stats().clients == 1);
+  f.publish_and_wait(1);  // answers the status-only request; the next one asks for images
+  for (int i = 0; i < 1000 && !(wait_wanted(images) && images); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  CHECK(images);
+  // The request threads keep the caller's scheduling (a Stop is served at once).
+  CHECK(f.server->stats().request_priority == this_thread_priority());
 }
