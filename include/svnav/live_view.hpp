@@ -4,11 +4,12 @@
 // Events, and Stop / Resume / goal controls behind a token. The page (HTML, CSS, JavaScript) is
 // compiled into the library; nothing is fetched from outside.
 //
-// The loop never waits for the server: it hands each frame to a SnapshotStore (a copy of the
-// disparity map, band mask, blobs and a small status struct into preallocated buffers, then a
-// pointer swap under a mutex), and the server's encoder thread annotates, JPEG-encodes and
-// serialises the newest snapshot at most max_fps times a second. Request threads only send what
-// the encoder produced. See docs/live_view.md.
+// The loop never waits for the server: it hands a frame to a SnapshotStore when the server's
+// encoder thread waits for one (a copy of a small status struct and, while someone watches, the
+// disparity map, band mask and blobs into preallocated buffers, then a pointer swap under a
+// mutex); other frames cost it an atomic load. The encoder thread (SCHED_IDLE by default)
+// annotates, JPEG-encodes and serialises the newest snapshot at most max_fps times a second.
+// Request threads only send what the encoder produced. See docs/live_view.md.
 #pragma once
 
 #include <opencv2/core.hpp>

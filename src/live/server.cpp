@@ -1,10 +1,11 @@
 // Live view: the HTTP server (cpp-httplib), its encoder thread and the request handling.
 //
 // Threads: httplib's listener and its pool of max_clients + 4 request threads; one encoder
-// thread that takes the newest snapshot from the store at most max_fps times a second, renders
-// and JPEG-encodes it once for every client and serialises its status. Request threads only copy
-// a shared_ptr to what the encoder produced, so a slow client costs its own thread (until the
-// socket timeout drops it) and never the loop or the other clients.
+// thread (SCHED_IDLE by default: LiveServerParams::priority) that takes the newest snapshot from
+// the store at most max_fps times a second, renders and JPEG-encodes it once for every client
+// and serialises its status. Request threads only copy a shared_ptr to what the encoder
+// produced, so a slow client costs its own thread (until the socket timeout drops it) and never
+// the loop or the other clients.
 // svnav's headers (Eigen) first: httplib.h pulls in system headers whose macros break Eigen.
 #include "svnav/error.hpp"
 #include "svnav/live_view.hpp"
@@ -461,9 +462,10 @@ void LiveServer::Impl::start() {
                 " (in use, or not an address of this machine)");
     port = params.address.port;
   }
-  // OpenCV's worker threads (TBB) are made by the first thread that runs a parallel region and
-  // inherit its scheduling: make them here, on the caller's thread, so that the encoder's
-  // lowered priority never reaches the workers the loop's own parallel regions use.
+  // OpenCV's worker threads (TBB) can be made by the first thread that runs a parallel region,
+  // and a new thread inherits its maker's scheduling: start them here, on the caller's thread,
+  // so that the encoder's lowered priority never reaches the workers the loop's own parallel
+  // regions use.
   cv::parallel_for_(cv::Range(0, 64), [](const cv::Range&) {});
   encoder = std::thread([this] { encode_loop(); });
   // The listener and the request threads keep the caller's scheduling: they do little work
