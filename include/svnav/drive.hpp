@@ -199,6 +199,40 @@ inline PlanningMapParams drive_planning_map_params() {
   return p;
 }
 
+/// How a DriveSession explores (set_explore): frontier goals, their time budget, the turns in
+/// place that sweep the sensors round, and the end. Frontier selection itself is
+/// DrivePlanningParams::frontiers (select_frontier_goal).
+struct ExplorationParams {
+  /// A full turn in place (RecoveryBehaviour's rotate) when exploration starts: the sonars and
+  /// cameras sweep the surroundings into the map before the first frontier is chosen (at the
+  /// start the map may hold no free cell at all, hence no frontier).
+  bool initial_sweep = true;
+  /// When no frontier is left: one more full turn in place, then look again; the exploration
+  /// ends only when a sweep made since the last frontier goal found none either.
+  bool sweep_before_done = true;
+  /// A full turn in place whenever a frontier goal is reached (or its frontier has receded):
+  /// walls are seen head-on from there, which the sonars need (they miss walls beyond ~20 deg
+  /// of incidence) and the cameras' 60 deg view does not give while driving past.
+  bool sweep_at_goal = false;
+  /// A frontier goal not reached after this many seconds plus goal_timeout_per_m_s per metre of
+  /// its path cost when chosen is abandoned (excluded from later choices), s (> 0).
+  double goal_timeout_s = 30.0;
+  double goal_timeout_per_m_s = 10.0;  ///< s per metre (>= 0), see goal_timeout_s
+  /// A frontier goal during which the rover got no farther than stall_distance_m from where it
+  /// was stall_time_s ago is abandoned: the reactive layer and the path can hold the rover in
+  /// place (turning back and forth beside a chair leg) for longer than the recoveries take to
+  /// run out. s (> 0), m (> 0).
+  double stall_time_s = 20.0;
+  double stall_distance_m = 0.2;
+  /// Every this many seconds the current goal is checked: when no frontier cell is left within
+  /// frontier_recede_radius_m of it (the sensors saw past it), the goal counts as done and the
+  /// next one is chosen, s (> 0).
+  double recheck_period_s = 1.0;
+  double frontier_recede_radius_m = 0.15;  ///< metres (>= 0), see recheck_period_s
+  /// Throws svnav::Error naming the first field that breaks its rule.
+  void validate() const;
+};
+
 /// Online planning of a DriveSession: the map it builds while driving and the goal navigator
 /// (planning.hpp). Off by default (the paper's reactive drive); DriveSession::set_goal turns it
 /// on at runtime.
@@ -210,7 +244,8 @@ struct DrivePlanningParams {
   PlanningMapParams map = drive_planning_map_params();
   /// Planner, follower (goal_tolerance_m), recovery (see drive_navigator_params).
   GoalNavigatorParams navigator = drive_navigator_params();
-  FrontierParams frontiers;  ///< exploration's frontier clusters
+  FrontierParams frontiers;  ///< exploration's frontier clusters and goal selection
+  ExplorationParams exploration;  ///< exploration's goals, sweeps and end (set_explore)
   /// Stereo obstacle layer: every n-th pixel of the disparity map in x and y is reprojected
   /// (Q of the rig), 1..16 (4: ~19,000 samples of a 640 x 480 map, a 1.5 cm footprint at 2 m).
   int stereo_pixel_stride = 4;
@@ -280,7 +315,9 @@ struct DriveStats {
   int64_t replans = 0;                   ///< plans after each goal's first, all goals summed
   RecoveryCounts recoveries;             ///< recoveries started, all goals summed
   int64_t frontier_goals = 0;            ///< exploration goals chosen (frontiers)
-  int64_t frontiers_abandoned = 0;       ///< exploration goals that ended unreachable or failed
+  int64_t frontiers_abandoned = 0;  ///< exploration goals that ended unreachable, failed or timed out
+  int64_t frontiers_receded = 0;    ///< exploration goals whose frontier the sensors saw past
+  int64_t exploration_sweeps = 0;   ///< full turns in place of the exploration
   /// Decision latency (Perception total, planning included) of every frame, ms, in order.
   std::vector<double> latency_ms;
   /// Planning's part of it (StageTimings::plan_ms) per frame while planning is on, ms, and
@@ -370,12 +407,15 @@ class DriveSession {
   const std::optional<Eigen::Vector2d>& goal() const { return goal_; }
   /// Frontier exploration (on: turns planning on; off: stops choosing frontiers and cancels the
   /// frontier goal). Whenever there is no goal or the current one has ended, the session picks
-  /// the nearest frontier cell by path cost (find_frontiers, GridPlanner::cost_to_all on the
-  /// planning grid) at least max(0.5 m, twice the goal tolerance) away as the next goal;
-  /// frontiers whose goal ended unreachable or failed are not chosen again (within
-  /// region_margin_m / 4). When no reachable frontier is left, exploration ends
-  /// (navigation_end() "exploration_done"). Logged as "explore.start" / "explore.goal" /
-  /// "explore.done".
+  /// the next frontier cell (select_frontier_goal on find_frontiers and GridPlanner::cost_to_all
+  /// of the planning grid, DrivePlanningParams::frontiers); a goal ends when reached, when its
+  /// frontier receded (no frontier cell left near it), when unreachable or failed, or after its
+  /// time budget (ExplorationParams). Goals reached or abandoned are excluded from later
+  /// choices (within FrontierParams::exclusion_radius_m). Turns in place sweep the sensors at
+  /// the start and before giving up (ExplorationParams). When no frontier is left, exploration
+  /// ends (navigation_end() "exploration_done"). Logged as "explore.start" / "explore.goal" /
+  /// "explore.goal_end" (text: reached, receded, unreachable, failed, timeout or stalled) /
+  /// "explore.sweep" / "explore.done".
   void set_explore(bool on);
   bool exploring() const { return exploring_; }
   /// How goal navigation or exploration ended: "" while running or when neither was asked for;
@@ -422,6 +462,9 @@ class DriveSession {
   void update_map(const Pose2D& pose);
   void require_goal_region(const Pose2D& pose);
   void next_frontier(const Pose2D& pose, int64_t now_ns);
+  void explore_step(const Pose2D& pose, int64_t now_ns);
+  void end_frontier_goal(int64_t now_ns, const char* why, bool exclude);
+  void start_sweep(const Pose2D& pose, int64_t now_ns);
   void account_goal(int64_t now_ns);
 
   DriveSessionParams params_;
@@ -451,8 +494,16 @@ class DriveSession {
   Path no_path_;                                ///< planned_path() without a goal
   bool exploring_ = false;
   bool frontier_goal_ = false;  ///< the current goal is a frontier (exploration)
-  std::vector<Eigen::Vector2d> abandoned_frontiers_;
+  /// Frontier goals reached or abandoned: not chosen again (FrontierParams::exclusion_radius_m).
+  std::vector<Eigen::Vector2d> excluded_frontiers_;
   std::optional<GridPlanner> frontier_planner_;  ///< Dijkstra for ranking frontiers
+  std::optional<RecoveryBehaviour> sweep_;       ///< the exploration's turns in place
+  bool sweep_pending_ = false;        ///< turn in place before choosing the next frontier
+  bool swept_since_goal_ = false;     ///< a sweep ran since the last frontier goal ended
+  int64_t frontier_deadline_ns_ = 0;  ///< the current frontier goal's time budget ends
+  int64_t frontier_check_ns_ = 0;     ///< next check that the goal's frontier is still there
+  Eigen::Vector2d stall_from_m_ = Eigen::Vector2d::Zero();  ///< where the stall window began
+  int64_t stall_since_ns_ = 0;                              ///< when it began
   std::string navigation_end_;
   int64_t goal_start_ns_ = -1;  ///< first frame with the current goal
   std::optional<double> time_to_goal_s_;

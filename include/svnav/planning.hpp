@@ -10,7 +10,7 @@
 //  - PathFollower: turns a path into the navigation policy's Decision (Action + target heading,
 //    navigation.hpp) with the policy's reactive decision as an input that always wins.
 //  - RecoveryBehaviour: back off, rotate, replan, with counts.
-//  - Frontiers (find_frontiers / nearest_frontier) for exploration.
+//  - Frontiers (find_frontiers / ranked_frontiers / select_frontier_goal) for exploration.
 //  - TopologicalMap (build_topology): places (rooms, junctions, corners, corridor ends) and the
 //    corridors between them from the skeleton of the inflated free space, with JSON I/O.
 //  - GoalNavigator: the above composed for one goal (plan, replan on a blocked path, follow,
@@ -452,9 +452,20 @@ class GoalNavigator {
 // ---------------------------------------------------------------------------------------------
 // Frontiers
 
-/// Parameters of find_frontiers.
+/// Parameters of find_frontiers and select_frontier_goal.
 struct FrontierParams {
   int min_cluster_cells = 6;  ///< smaller frontier clusters are ignored (noise), cells (>= 1)
+  /// select_frontier_goal: a goal cell must be at least this path cost from the robot, metres
+  /// (>= 0): a cluster's cheapest cell is often next to the rover (the fan it just cleared),
+  /// and driving there observes nothing new.
+  double min_goal_cost_m = 0.5;
+  /// select_frontier_goal: cells within this distance of an excluded point (a frontier goal
+  /// already reached or abandoned) are not chosen, metres (>= 0).
+  double exclusion_radius_m = 0.75;
+  /// select_frontier_goal: a cell's score is its path cost minus this many metres per metre
+  /// of its cluster's extent (cells × resolution), so a long opening is preferred to a
+  /// slightly nearer speck; 0 = nearest cell first (>= 0).
+  double gain_weight = 0.0;
   /// Throws Error naming the first field out of range.
   void validate() const;
 };
@@ -476,6 +487,27 @@ std::vector<Frontier> find_frontiers(const PlanningGrid& grid, const FrontierPar
 /// unreachable ones last. The first, when reachable, is exploration's next goal.
 std::vector<Frontier> ranked_frontiers(const PlanningGrid& grid, const Eigen::Vector2d& robot_m,
                                        GridPlanner& planner, const FrontierParams& params = {});
+
+/// Exploration's next goal: a frontier cell.
+struct FrontierGoal {
+  Eigen::Vector2d goal_m = Eigen::Vector2d::Zero();  ///< the cell's centre, world metres
+  double path_cost_m = 0.0;                          ///< its path cost from the robot, metres
+  int cluster_cells = 0;                             ///< cells of its frontier cluster
+};
+
+/// The frontier cell of `frontiers` with the lowest score (path cost in `cost`, a
+/// GridPlanner::cost_to_all map of `grid`, minus gain_weight × the cluster's extent) among the
+/// reachable cells at least min_goal_cost_m away and farther than exclusion_radius_m from every
+/// point of `excluded`; nullopt when there is none.
+std::optional<FrontierGoal> select_frontier_goal(const PlanningGrid& grid, const cv::Mat& cost,
+                                                 const std::vector<Frontier>& frontiers,
+                                                 const std::vector<Eigen::Vector2d>& excluded,
+                                                 const FrontierParams& params = {});
+
+/// true when a frontier cell (kFree with a 4-neighbour kUnknown) lies within `radius_m` of
+/// `point_m`: the frontier a goal was chosen on is still there (it recedes as the sensors
+/// see past it).
+bool frontier_near(const PlanningGrid& grid, const Eigen::Vector2d& point_m, double radius_m);
 
 // ---------------------------------------------------------------------------------------------
 // Topological map

@@ -284,6 +284,8 @@ std::string drive_summary_json(const DriveRunResult& r, const std::string& extra
         {"replan", s.recoveries.replan}}},
       {"frontier_goals", s.frontier_goals},
       {"frontiers_abandoned", s.frontiers_abandoned},
+      {"frontiers_receded", s.frontiers_receded},
+      {"exploration_sweeps", s.exploration_sweeps},
       {"path_frames", s.path_frames},
       {"reactive_override_frames", s.reactive_override_frames},
       {"path_length_m", r.odometry_distance_m},

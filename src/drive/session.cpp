@@ -55,10 +55,30 @@ const char* board_name(uint8_t board) {
 
 }  // namespace
 
+void ExplorationParams::validate() const {
+  require(std::isfinite(goal_timeout_s) && goal_timeout_s > 0.0,
+          "ExplorationParams.goal_timeout_s must be > 0 s, got " + std::to_string(goal_timeout_s));
+  require(std::isfinite(goal_timeout_per_m_s) && goal_timeout_per_m_s >= 0.0,
+          "ExplorationParams.goal_timeout_per_m_s must be >= 0 s/m, got " +
+              std::to_string(goal_timeout_per_m_s));
+  require(std::isfinite(stall_time_s) && stall_time_s > 0.0,
+          "ExplorationParams.stall_time_s must be > 0 s, got " + std::to_string(stall_time_s));
+  require(std::isfinite(stall_distance_m) && stall_distance_m > 0.0,
+          "ExplorationParams.stall_distance_m must be > 0 m, got " +
+              std::to_string(stall_distance_m));
+  require(std::isfinite(recheck_period_s) && recheck_period_s > 0.0,
+          "ExplorationParams.recheck_period_s must be > 0 s, got " +
+              std::to_string(recheck_period_s));
+  require(std::isfinite(frontier_recede_radius_m) && frontier_recede_radius_m >= 0.0,
+          "ExplorationParams.frontier_recede_radius_m must be >= 0 m, got " +
+              std::to_string(frontier_recede_radius_m));
+}
+
 void DrivePlanningParams::validate() const {
   map.validate();
   navigator.validate();
   frontiers.validate();
+  exploration.validate();
   require(stereo_pixel_stride >= 1 && stereo_pixel_stride <= 16,
           "DrivePlanningParams.stereo_pixel_stride must be in [1, 16], got " +
               std::to_string(stereo_pixel_stride));
@@ -247,12 +267,19 @@ void DriveSession::set_explore(bool on) {
     enable_planning();
     if (!frontier_planner_) frontier_planner_.emplace(params_.planning.navigator.planner);
     if (goal_ && !frontier_goal_) set_goal(std::nullopt);
+    // A full turn may take longer than a recovery stage: the sweep gets twice the stage time.
+    RecoveryParams rp = params_.planning.navigator.recovery;
+    rp.stage_timeout_s *= 2.0;
+    sweep_.emplace(rp);
+    sweep_pending_ = params_.planning.exploration.initial_sweep;
+    swept_since_goal_ = false;
     exploring_ = true;
     navigation_end_.clear();
     log_event(sensors_.stamp_ns, kEventCodeGoal, "explore.start", "");
   } else {
     exploring_ = false;
     if (frontier_goal_) set_goal(std::nullopt);
+    if (sweep_) sweep_.emplace(sweep_->params());  // idle
     log_event(sensors_.stamp_ns, kEventCodeGoal, "explore.stop", "");
   }
 }
@@ -271,39 +298,91 @@ void DriveSession::account_goal(int64_t now_ns) {
   last_recoveries_ = c;
 }
 
+void DriveSession::start_sweep(const Pose2D& pose, int64_t now_ns) {
+  sweep_->start(pose, now_ns, RecoveryKind::Rotate);
+  sweep_pending_ = false;
+  swept_since_goal_ = true;
+  ++stats_.exploration_sweeps;
+  log_event(now_ns, kEventCodeGoal, "explore.sweep", "");
+}
+
+// Ends the current frontier goal (the navigator's counts go to stats_); `exclude`: its place is
+// not chosen again.
+void DriveSession::end_frontier_goal(int64_t now_ns, const char* why, bool exclude) {
+  account_goal(now_ns);
+  if (exclude) excluded_frontiers_.push_back(*goal_);
+  log_event(now_ns, kEventCodeGoal, "explore.goal_end",
+            std::string(why) + " " + std::to_string(goal_->x()) + " " +
+                std::to_string(goal_->y()));
+  goal_.reset();
+  goal_started_ = false;
+  frontier_goal_ = false;
+  if (params_.planning.exploration.sweep_at_goal) sweep_pending_ = true;
+}
+
+// Once per frame while exploring (not held): ends the frontier goal that is done, turns in place
+// when a sweep is due, and chooses the next frontier when there is no goal.
+void DriveSession::explore_step(const Pose2D& pose, int64_t now_ns) {
+  const ExplorationParams& ep = params_.planning.exploration;
+  if (sweep_->active()) return;  // its command is applied after the navigator
+  const Eigen::Vector2d p(pose.x_m, pose.y_m);
+  if (goal_ && frontier_goal_ && goal_started_) {
+    const NavStatus st = nav_status();
+    if (st == NavStatus::Reached) {
+      end_frontier_goal(now_ns, "reached", true);
+    } else if (st == NavStatus::Unreachable || st == NavStatus::Failed) {
+      ++stats_.frontiers_abandoned;
+      end_frontier_goal(now_ns, st == NavStatus::Unreachable ? "unreachable" : "failed", true);
+    } else if (now_ns >= frontier_deadline_ns_) {
+      ++stats_.frontiers_abandoned;
+      end_frontier_goal(now_ns, "timeout", true);
+    } else if ((p - stall_from_m_).norm() > ep.stall_distance_m) {
+      stall_from_m_ = p;
+      stall_since_ns_ = now_ns;
+    } else if (static_cast<double>(now_ns - stall_since_ns_) * 1e-9 > ep.stall_time_s) {
+      ++stats_.frontiers_abandoned;
+      end_frontier_goal(now_ns, "stalled", true);
+    } else if (now_ns >= frontier_check_ns_) {
+      frontier_check_ns_ = now_ns + static_cast<int64_t>(ep.recheck_period_s * 1e9);
+      if (!frontier_near(map_->grid(), *goal_, ep.frontier_recede_radius_m)) {
+        ++stats_.frontiers_receded;
+        end_frontier_goal(now_ns, "receded", false);
+      }
+    }
+  }
+  if (goal_) return;
+  if (sweep_pending_) {
+    start_sweep(pose, now_ns);
+    return;
+  }
+  next_frontier(pose, now_ns);
+}
+
 void DriveSession::next_frontier(const Pose2D& pose, int64_t now_ns) {
   const Eigen::Vector2d p(pose.x_m, pose.y_m);
-  const double near_m = 0.25 * params_.planning.region_margin_m + 0.25;
-  std::optional<Eigen::Vector2d> next;
-  if (map_->grid().cell_at(p)) {
-    const PlanningGrid& grid = map_->grid();
-    const std::vector<Frontier> frontiers = find_frontiers(grid, params_.planning.frontiers);
-    // The nearest frontier cell (path cost) that is not where the rover already is: a
-    // cluster's cheapest cell is often next to the rover (the fan it just cleared), and
-    // driving there observes nothing new. At least twice the goal tolerance away, and 0.5 m.
-    const double min_cost_m =
-        std::max(0.5, 2.0 * params_.planning.navigator.follower.goal_tolerance_m);
+  FrontierParams fp = params_.planning.frontiers;
+  // Not where the rover already is: at least twice the goal tolerance away.
+  fp.min_goal_cost_m =
+      std::max(fp.min_goal_cost_m, 2.0 * params_.planning.navigator.follower.goal_tolerance_m);
+  std::optional<FrontierGoal> next;
+  const PlanningGrid& grid = map_->grid();
+  if (grid.cell_at(p)) {
+    const std::vector<Frontier> frontiers = find_frontiers(grid, fp);
     if (!frontiers.empty()) {
-      const cv::Mat& cost = frontier_planner_->cost_to_all(grid, p);
-      float best = std::numeric_limits<float>::infinity();
-      for (const Frontier& f : frontiers) {
-        for (const cv::Point& c : f.cells) {
-          const float v = cost.at<float>(c);
-          if (!(v >= min_cost_m) || !(v < best)) continue;
-          const Eigen::Vector2d w = grid.cell_center(c);
-          bool abandoned = false;
-          for (const Eigen::Vector2d& a : abandoned_frontiers_) {
-            abandoned = abandoned || (a - w).norm() < near_m;
-          }
-          if (abandoned) continue;
-          best = v;
-          next = w;
-        }
+      try {
+        const cv::Mat& cost = frontier_planner_->cost_to_all(grid, p);
+        next = select_frontier_goal(grid, cost, frontiers, excluded_frontiers_, fp);
+      } catch (const Error&) {
+        // The rover stands inside the inflated band beyond the planner's start escape: no
+        // path from here to anything; a sweep (or, after one, the end) as for no frontier.
       }
     }
   }
   if (!next) {
-    account_goal(now_ns);
+    if (params_.planning.exploration.sweep_before_done && !swept_since_goal_) {
+      start_sweep(pose, now_ns);
+      return;
+    }
     goal_.reset();
     goal_started_ = false;
     frontier_goal_ = false;
@@ -313,13 +392,22 @@ void DriveSession::next_frontier(const Pose2D& pose, int64_t now_ns) {
               std::to_string(stats_.frontier_goals) + " frontier goals");
     return;
   }
-  account_goal(now_ns);
-  goal_ = next;
+  const ExplorationParams& ep = params_.planning.exploration;
+  goal_ = next->goal_m;
   goal_started_ = false;
   frontier_goal_ = true;
+  swept_since_goal_ = false;
+  frontier_deadline_ns_ =
+      now_ns + static_cast<int64_t>((ep.goal_timeout_s + ep.goal_timeout_per_m_s *
+                                                             next->path_cost_m) * 1e9);
+  frontier_check_ns_ = now_ns + static_cast<int64_t>(ep.recheck_period_s * 1e9);
+  stall_from_m_ = p;
+  stall_since_ns_ = now_ns;
   ++stats_.frontier_goals;
   log_event(now_ns, kEventCodeGoal, "explore.goal",
-            std::to_string(next->x()) + " " + std::to_string(next->y()));
+            std::to_string(goal_->x()) + " " + std::to_string(goal_->y()) + " cost_m " +
+                std::to_string(next->path_cost_m) + " cluster_cells " +
+                std::to_string(next->cluster_cells));
 }
 
 std::vector<Eigen::Vector2d> DriveSession::planned_path_m() const {
@@ -573,17 +661,7 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
     using Clock = std::chrono::steady_clock;
     const Clock::time_point t0 = Clock::now();
     update_map(r.T_world_robot);
-    if (exploring_ && !held_) {
-      const NavStatus st = nav_status();
-      if (!goal_ || st == NavStatus::Reached || st == NavStatus::Unreachable ||
-          st == NavStatus::Failed) {
-        if (goal_ && st != NavStatus::Reached) {
-          abandoned_frontiers_.push_back(*goal_);
-          ++stats_.frontiers_abandoned;
-        }
-        next_frontier(r.T_world_robot, now_ns);
-      }
-    }
+    if (exploring_ && !held_) explore_step(r.T_world_robot, now_ns);
     if (goal_ && !goal_started_) {
       require_goal_region(r.T_world_robot);
       navigator_->set_goal(*goal_);
@@ -623,6 +701,17 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
             if (st == NavStatus::Reached) time_to_goal_s_ = (now_ns - goal_start_ns_) * 1e-9;
           }
         }
+      }
+    }
+    if (exploring_ && !held_ && sweep_->active()) {
+      // The exploration's turn in place; the reactive layer wins as over a path.
+      if (reactive_overrides(r.reactive)) {
+        r.decision = r.reactive;
+        r.source = CommandSource::Reactive;
+      } else {
+        const NavCommand c = sweep_->command(r.T_world_robot, now_ns);
+        r.decision = c.decision;
+        r.source = c.source;
       }
     }
     r.timings.plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();

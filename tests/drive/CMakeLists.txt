@@ -26,3 +26,8 @@ svnav_target_defaults(tune_perception)
 # run_drive (drive_run.hpp): a whole run with its log, callbacks, stop flag and summary.
 svnav_add_test(drive_run SOURCES test_drive_run.cpp LIBS svnav::sim nlohmann_json::nlohmann_json
                LABELS sim)
+
+# Exploration: frontier goal selection and a whole exploration of a small room (simulated).
+svnav_add_test(drive_explore SOURCES test_explore.cpp LIBS svnav::sim LABELS sim)
+target_compile_definitions(test_drive_explore PRIVATE
+  SVNAV_DRIVE_WORLDS="${CMAKE_CURRENT_SOURCE_DIR}/worlds")
