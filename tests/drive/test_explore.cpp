@@ -151,9 +151,11 @@ TEST_CASE("exploration: a closed 2.4 m room under real, coverage rises and the r
   if (end == LoopEnd::NavigationEnded) CHECK(robot.session.navigation_end() == "exploration_done");
   CHECK(s.exploration_sweeps >= 1);  // the first sweep: at the start the map holds no frontier
   CHECK(s.frontier_goals >= 1);
-  // Coverage rises: the first sample (10 s) below the end, which is near the measured value.
+  // Coverage rises: the first sample (10 s) below the end, and the end near the measured value
+  // (1.000 on 2026-12-25: exploration_done after 31 simulated seconds, 4 frontier goals, two
+  // sweeps, 1.4 m; 44 s of wall time on the loaded 2-core machine).
   REQUIRE(!coverage_by_10s.empty());
   CHECK(coverage_by_10s.front() < final_coverage);
-  CHECK(final_coverage >= 0.85);
+  CHECK(final_coverage >= 0.95);
   CHECK(robot.sim.collisions() == 0);
 }
