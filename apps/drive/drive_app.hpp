@@ -46,7 +46,8 @@ struct Options {
   std::string calib_cache;       ///< --calib-cache ("" = sim::default_cache_dir())
   // goals
   bool goal_given = false;  ///< --goal was on the command line (with or without a value)
-  std::string goal;         ///< --goal value: "X,Y" (metres) or "" = the world file's goal
+  std::string goal;  ///< --goal value: "X,Y" (metres), a place NAME, or "" = the world file's
+  std::string topology;  ///< --topology: topology.json whose places --goal NAME names
   double goal_tolerance_m = 0.3;
   bool explore = false;
   // robot
@@ -85,6 +86,11 @@ inline constexpr int kExitGoalNotReached = 6;   ///< --duration ended before the
 
 /// Parses --goal's "X,Y" (two finite numbers, metres). Throws svnav::Error naming the option.
 Eigen::Vector2d parse_goal(const std::string& text);
+/// --goal's value: "X,Y" (parse_goal), or without a comma the name (or id) of a place of the
+/// topology.json at `topology_path` (svnav-reconstruct's, same world frame): its position.
+/// Throws svnav::Error for a name without --topology, an unreadable or malformed file, or a
+/// name the file does not hold (the message lists the names it holds).
+Eigen::Vector2d resolve_goal(const std::string& text, const std::string& topology_path);
 
 /// Prints the one-line status of `s` to stderr (simulated runs add distance, collisions, falls).
 void print_status(const Run& run, const DriveStatus& s);

@@ -200,9 +200,11 @@ int drive(Options& o) {
     if (r.navigation_end == "goal_unreachable") {
       std::cerr << "svnav-drive: goal " << where << " is unreachable: " << to_string(r.plan_status)
                 << " ("
-                << (r.plan_status == PlanStatus::GoalBlocked    ? "inside an obstacle"
-                    : r.plan_status == PlanStatus::GoalOutside  ? "outside the map"
-                    : r.plan_status == PlanStatus::NoPath       ? "enclosed: no way to it"
+                << (r.plan_status == PlanStatus::GoalBlocked
+                        ? "inside an obstacle seen from several viewpoints"
+                    : r.plan_status == PlanStatus::GoalOutside ? "outside the map"
+                    : r.plan_status == PlanStatus::NoPath
+                        ? "enclosed: every way to it crosses walls seen from several viewpoints"
                     : r.plan_status == PlanStatus::StartOutside ? "the rover is off the map"
                                                                 : "the rover is boxed in")
                 << ")" << std::endl;
@@ -268,12 +270,18 @@ int main(int argc, char** argv) {
   CLI::Option* goal_opt =
       cli.add_option("--goal", o.goal,
                      "Drive to X,Y (metres, world frame: in simulation the world file's frame, "
-                     "on the real rover the frame of the start pose) on the map built while "
+                     "on the real rover the frame of the start pose) or to the place NAME of "
+                     "--topology's map (e.g. room_1, or its id) on the map built while "
                      "driving, with the reactive layer always able to override; no value = the "
                      "world file's goal: {x_m, y_m}. The run ends when the goal is reached (exit "
-                     "0), proven unreachable (exit 4), the recoveries are exhausted (exit 5) or "
-                     "--duration ends first (exit 6). None by default (wander)")
+                     "0), proven unreachable (exit 4: every way to it is closed by walls seen "
+                     "from several viewpoints, or it lies inside one), the recoveries are "
+                     "exhausted (exit 5) or --duration ends first (exit 6). None by default "
+                     "(wander)")
           ->expected(0, 1);
+  cli.add_option("--topology", o.topology,
+                 "topology.json (svnav-reconstruct's, of a run in the same world frame) whose "
+                 "places --goal NAME names; none by default");
   cli.add_option("--goal-tolerance", o.goal_tolerance_m,
                  "The goal counts as reached within this distance, m")
       ->capture_default_str();

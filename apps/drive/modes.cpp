@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -13,6 +15,7 @@
 #include "drive_app.hpp"
 #include "svnav/camera.hpp"
 #include "svnav/error.hpp"
+#include "svnav/planning.hpp"
 #ifdef SVNAV_HAVE_AVRSIM
 #include "firmware_in_loop.hpp"
 #endif
@@ -103,9 +106,35 @@ Eigen::Vector2d parse_goal(const std::string& text) {
     }
     ok = ok && !part.empty() && used == part.size() && std::isfinite(v[i]);
   }
-  require(ok, "--goal expects X,Y in metres (world frame), e.g. --goal 4.5,2.0, got '" + text +
-                  "' (naming a topology place is not supported yet)");
+  require(ok, "--goal expects X,Y in metres (world frame), e.g. --goal 4.5,2.0, or a place "
+              "NAME with --topology FILE, got '" + text + "'");
   return {v[0], v[1]};
+}
+
+Eigen::Vector2d resolve_goal(const std::string& text, const std::string& topology_path) {
+  if (text.find(',') != std::string::npos) return parse_goal(text);
+  require(!topology_path.empty(), "--goal " + text +
+                                      " names a place: give the topology.json it is in with "
+                                      "--topology FILE (svnav-reconstruct writes one), or X,Y");
+  std::ifstream in(topology_path, std::ios::binary);
+  require(in.good(), "--topology: cannot read '" + topology_path + "'");
+  std::stringstream text_buf;
+  text_buf << in.rdbuf();
+  TopologicalMap map;
+  try {
+    map = topology_from_json(text_buf.str());
+  } catch (const Error& e) {
+    throw Error("--topology '" + topology_path + "': " + e.what());
+  }
+  const Place* place = map.find(text);
+  if (!place) {
+    std::string names;
+    for (const Place& p : map.places) names += (names.empty() ? "" : ", ") + p.name;
+    throw Error("--goal " + text + ": no such place in '" + topology_path + "' (" +
+                (names.empty() ? std::string("it holds no places") : "places: " + names) +
+                "; a place's id works too)");
+  }
+  return place->position_m;
 }
 
 std::string calibration_json(const sim::SimCalibration& c) {
@@ -143,7 +172,10 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
             "--explore needs a robot that drives (--sim, --firmware-sim or --camera "
             "with --serial); --replay only watches recorded images");
   }
-  if (o.goal_given && !o.goal.empty()) params.goal_m = parse_goal(o.goal);
+  require(o.topology.empty() || (o.goal_given && !o.goal.empty() &&
+                                  o.goal.find(',') == std::string::npos),
+          "--topology is for --goal NAME (a place of the topology.json)");
+  if (o.goal_given && !o.goal.empty()) params.goal_m = resolve_goal(o.goal, o.topology);
   params.explore = o.explore;
   if (o.goal_given || o.explore) {
     params.session.planning.enabled = true;

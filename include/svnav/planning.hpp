@@ -85,6 +85,20 @@ struct PlanningMapParams {
   /// Fused log-odds below which an observed cell is free (<= occupied_log_odds); between the
   /// two an observed cell stays unknown.
   double free_log_odds = -0.2;
+  /// Wall evidence (PlanningMap::confirmed, the goal navigator's unreachable proof): a cell is a
+  /// confirmed obstacle once readings from this many distinct viewpoints each raised its fused
+  /// log-odds above occupied_log_odds, >= 1. One spurious reading (or many from one place)
+  /// never confirms a cell.
+  int confirm_viewpoints = 3;
+  /// Readings are from distinct viewpoints when the rover moved at least this far between
+  /// them, metres (> 0) ...
+  double viewpoint_spacing_m = 0.10;
+  /// ... or turned at least this much, degrees (> 0).
+  double viewpoint_turn_deg = 15.0;
+  /// Sonar echoes farther than this add no wall evidence, metres (> 0): the arc an echo is
+  /// spread over is 2 r tan(beam / 2) wide (0.21 m at 0.8 m, 0.39 m at 1.5 m), so a far echo
+  /// does not say which of its cells is the wall (it would smear a doorway shut).
+  double confirm_max_sonar_range_m = 0.8;
 
   /// Inflation radius, metres.
   double inflation_radius_m() const { return robot_radius_m + inflation_margin_m; }
@@ -121,8 +135,28 @@ class PlanningMap {
   /// the last update; empty when none.
   const cv::Rect& last_changed() const { return changed_; }
 
+  /// Wall evidence per planning cell (CV_8UC1, the planning grid's layout; empty without a
+  /// grid): the number of distinct viewpoints (viewpoint_spacing_m / viewpoint_turn_deg apart)
+  /// from which a reading raised the cell's fused log-odds above occupied_log_odds (sonar
+  /// echoes up to confirm_max_sonar_range_m, stereo frames at the last sonar update's pose),
+  /// saturating at 255. Unlike the log-odds it never falls: a no-echo reading or a floor point
+  /// does not erase it; only the rover's own footprint (cells within robot_radius_m minus a
+  /// cell of a pose given to update_sonar) resets it to 0.
+  const cv::Mat& wall_evidence() const { return evidence_; }
+  /// true when the cell (planning grid) has wall evidence from >= confirm_viewpoints viewpoints.
+  bool confirmed(const cv::Point& cell) const {
+    return planning_.contains(cell) && !evidence_.empty() &&
+           evidence_.at<uint8_t>(cell) >= params_.confirm_viewpoints;
+  }
+
  private:
   void sync_extent();
+  // Wall evidence (see wall_evidence()).
+  void next_viewpoint(const Pose2D& pose);
+  void count_hit(const Eigen::Vector2d& cell_centre_m);
+  void count_sonar_arc(const Pose2D& sensor, double range_m);
+  void count_point_hits(const std::vector<Eigen::Vector3f>& points_world_m);
+  void clear_footprint(const Pose2D& pose);
   void refresh(const cv::Rect& touched_planning_cells);
   cv::Rect window_around(double min_x, double min_y, double max_x, double max_y) const;
 
@@ -139,6 +173,12 @@ class PlanningMap {
   Eigen::Vector2d occ_origin_m_ = Eigen::Vector2d::Zero();
   uint64_t version_ = 0;
   cv::Rect changed_;
+  cv::Mat evidence_;     // CV_8UC1, planning layout: distinct viewpoints with a hit
+  cv::Mat evidence_vp_;  // CV_32SC1, planning layout: viewpoint of the last counted hit
+  cv::Mat point_bins_;   // CV_16UC1 scratch: obstacle points per cell of a frame's bounding box
+  int32_t viewpoint_ = 0;
+  Pose2D viewpoint_pose_;
+  bool has_viewpoint_ = false;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -383,6 +423,9 @@ struct GoalNavigatorParams {
   /// seconds (> 0).
   double stuck_time_s = 10.0;
   double progress_distance_m = 0.15;  ///< progress that counts, metres (> 0)
+  /// With a PlanningMap (step(const PlanningMap&, ...)): while a plan exists, the unreachable
+  /// proof (a plan on the confirmed walls alone) is tried this often, seconds (> 0).
+  double proof_period_s = 3.0;
 
   /// Throws Error naming the first field out of range (including the nested params).
   void validate() const;
@@ -404,6 +447,19 @@ const char* to_string(NavStatus status);
 /// already updated and the policy's reactive decision for this frame. Replans when the path is
 /// blocked, when the map changed on it (at most every replan_period_s), and when the grid grew
 /// or moved its origin (PlanningMap growth).
+///
+/// Unreachable goals. Given only a PlanningGrid, a failed plan (no_path, goal_blocked, ...) ends
+/// the goal Unreachable at once: the proof is only as good as that map, where one false obstacle
+/// can close a way. Given the PlanningMap (step(const PlanningMap&, ...)), the proof is a plan
+/// on the map's confirmed walls alone (PlanningMap::confirmed: obstacle evidence from
+/// confirm_viewpoints distinct viewpoints, which no-echo readings and floor points cannot
+/// erase), inflated by the rover's radius (no margin: a gap its body fits through counts as a
+/// way), with every other cell traversable and a ring of unknown cells round the grid: no path
+/// there (or the goal cell itself confirmed) = Unreachable. It is tried when the normal plan fails
+/// and every proof_period_s while one exists (a wall the no-echo readings erased from the
+/// normal map stays confirmed). When the normal plan fails but the proof does not hold, the
+/// navigator follows the plan on the confirmed walls (through the unconfirmed obstacles, the
+/// reactive layer still winning) so that they are seen again: confirmed, or cleared.
 class GoalNavigator {
  public:
   /// Throws Error for invalid params.
@@ -411,9 +467,17 @@ class GoalNavigator {
 
   /// Sets a new goal (world frame, metres); counts restart.
   void set_goal(const Eigen::Vector2d& goal_m);
-  /// The command for this frame.
+  /// The command for this frame, planning on `grid` alone (a failed plan is Unreachable).
   NavCommand step(const PlanningGrid& grid, const Pose2D& pose, const Decision& reactive,
                   int64_t stamp_ns);
+  /// The command for this frame on map.grid(), with the confirmed-wall proof for unreachable
+  /// goals (see the class comment).
+  NavCommand step(const PlanningMap& map, const Pose2D& pose, const Decision& reactive,
+                  int64_t stamp_ns);
+  /// true when the goal ended Unreachable by the confirmed-wall proof (step with a PlanningMap).
+  bool proven_by_confirmed_walls() const { return proven_by_walls_; }
+  /// true while the path is the fallback plan on the confirmed walls alone.
+  bool following_confirmed_plan() const { return relaxed_; }
   /// Restarts the no-progress timer at `stamp_ns` (the rover was held still on purpose, e.g.
   /// an operator stop: that time does not count towards stuck_time_s).
   void restart_progress_timer(int64_t stamp_ns) { progress_ns_ = stamp_ns; }
@@ -429,6 +493,12 @@ class GoalNavigator {
 
  private:
   bool replan(const PlanningGrid& grid, const Pose2D& pose);
+  // The plan on map_'s confirmed walls alone (confirmed_grid_), from pose; inflated by the
+  // rover's radius for the proof, by the planning grid's radius + margin for a path to follow.
+  PlanResult plan_on_confirmed(const Pose2D& pose, double tolerance_m, bool proof);
+  // After a failed plan: ends the goal (true; Unreachable when proven, else Failed) or starts a
+  // back-off recovery (false).
+  bool plan_failed(const Pose2D& pose, int64_t stamp_ns);
   NavCommand stopped(const Pose2D& pose, const Decision& reactive, CommandSource source) const;
 
   GoalNavigatorParams params_;
@@ -447,6 +517,12 @@ class GoalNavigator {
   uint64_t planned_cells_hash_ = 0;
   Eigen::Vector2d path_origin_m_ = Eigen::Vector2d::Zero();  // grid the path was planned on
   cv::Size path_grid_size_;
+  const PlanningMap* map_ = nullptr;  // during step(const PlanningMap&, ...)
+  bool relaxed_ = false;              // path_ is the plan on the confirmed walls
+  bool proven_by_walls_ = false;
+  int64_t last_proof_ns_ = 0;
+  PlanningGrid confirmed_grid_;
+  cv::Mat confirmed_mask_, confirmed_dilated_, confirmed_kernel_, proof_kernel_;
 };
 
 // ---------------------------------------------------------------------------------------------

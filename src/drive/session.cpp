@@ -598,7 +598,11 @@ const FrameResult& DriveSession::process_frame(const StereoFrame& frame, int64_t
         navigator_->restart_progress_timer(now_ns);  // held still on purpose: not stuck
       } else {
         const int plans_before = navigator_->plans();
-        const NavCommand c = navigator_->step(map_->grid(), r.T_world_robot, r.reactive, now_ns);
+        // A goal given by the user ends Unreachable only by the confirmed-wall proof (step with
+        // the map); an exploration frontier is abandoned on the first failed plan.
+        const NavCommand c =
+            frontier_goal_ ? navigator_->step(map_->grid(), r.T_world_robot, r.reactive, now_ns)
+                           : navigator_->step(*map_, r.T_world_robot, r.reactive, now_ns);
         r.decision = c.decision;
         r.source = c.source;
         r.replanned = navigator_->plans() != plans_before;

@@ -1,5 +1,7 @@
 // GoalNavigator: plan, replan when the path is blocked or the map changed on it, follow, and
 // recover when no progress is made along the path.
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -72,6 +74,8 @@ void GoalNavigatorParams::validate() const {
           "GoalNavigatorParams.stuck_time_s must be > 0, got " + std::to_string(stuck_time_s));
   require(progress_distance_m > 0.0, "GoalNavigatorParams.progress_distance_m must be > 0, got " +
                                          std::to_string(progress_distance_m));
+  require(std::isfinite(proof_period_s) && proof_period_s > 0.0,
+          "GoalNavigatorParams.proof_period_s must be > 0, got " + std::to_string(proof_period_s));
 }
 
 GoalNavigator::GoalNavigator(const GoalNavigatorParams& params)
@@ -96,6 +100,82 @@ void GoalNavigator::set_goal(const Eigen::Vector2d& goal_m) {
   plan_status_ = PlanStatus::Ok;
   plans_ = 0;
   replans_ = 0;
+  relaxed_ = false;
+  proven_by_walls_ = false;
+  last_proof_ns_ = 0;
+}
+
+NavCommand GoalNavigator::step(const PlanningMap& map, const Pose2D& pose,
+                               const Decision& reactive, int64_t stamp_ns) {
+  struct Reset {
+    const PlanningMap*& p;
+    ~Reset() { p = nullptr; }
+  } reset{map_};
+  map_ = &map;
+  return step(map.grid(), pose, reactive, stamp_ns);
+}
+
+PlanResult GoalNavigator::plan_on_confirmed(const Pose2D& pose, double tolerance_m, bool proof) {
+  // The planning grid with only the confirmed walls as obstacles, padded by a ring of unknown
+  // cells: a way round the grid's edge counts too, so only a closed contour of confirmed walls
+  // round the rover or the goal proves anything. The proof inflates them by the rover's radius
+  // alone (a gap the rover's body fits through is a way); the path to follow by the planning
+  // grid's radius + margin.
+  const PlanningGrid& g = map_->grid();
+  const PlanningMapParams& mp = map_->params();
+  cv::Mat& kernel = proof ? proof_kernel_ : confirmed_kernel_;
+  if (kernel.empty())
+    kernel = inflation_kernel(proof ? mp.robot_radius_m : mp.inflation_radius_m(), g.resolution_m);
+  const int pad = kernel.rows / 2 + 2;
+  cv::threshold(map_->wall_evidence(), confirmed_mask_, mp.confirm_viewpoints - 1, 1,
+                cv::THRESH_BINARY);
+  cv::copyMakeBorder(confirmed_mask_, confirmed_mask_, pad, pad, pad, pad, cv::BORDER_CONSTANT,
+                     cv::Scalar(0));
+  cv::dilate(confirmed_mask_, confirmed_dilated_, kernel, {-1, -1}, 1,
+             cv::BORDER_CONSTANT, cv::Scalar(0));
+  PlanningGrid& c = confirmed_grid_;
+  c.resolution_m = g.resolution_m;
+  c.origin_m = g.origin_m - Eigen::Vector2d(pad, pad) * g.resolution_m;
+  c.cells.create(confirmed_mask_.size(), CV_8UC1);
+  for (int r = 0; r < c.rows(); ++r) {
+    const uint8_t* m = confirmed_mask_.ptr<uint8_t>(r);
+    const uint8_t* d = confirmed_dilated_.ptr<uint8_t>(r);
+    const int gr = r - pad;
+    const uint8_t* src = gr >= 0 && gr < g.rows() ? g.cells.ptr<uint8_t>(gr) : nullptr;
+    uint8_t* out = c.cells.ptr<uint8_t>(r);
+    for (int col = 0; col < c.cols(); ++col) {
+      const int gc = col - pad;
+      const bool known_free =
+          src && gc >= 0 && gc < g.cols() && src[gc] == PlanningGrid::kFree;
+      out[col] = m[col]      ? PlanningGrid::kOccupied
+                 : d[col]    ? PlanningGrid::kInflated
+                 : known_free ? PlanningGrid::kFree
+                             : PlanningGrid::kUnknown;
+    }
+  }
+  PlanResult r = planner_.plan(c, {pose.x_m, pose.y_m}, *goal_, tolerance_m);
+  for (cv::Point& cell : r.path.cells) cell -= cv::Point(pad, pad);  // the planning grid's cells
+  return r;
+}
+
+bool GoalNavigator::plan_failed(const Pose2D& pose, int64_t stamp_ns) {
+  // With the map, only the confirmed-wall proof (or a goal off the planning grid) ends the goal
+  // Unreachable; any other failure (the rover boxed in by its own inflated band, or no plan
+  // while the proof does not hold) gets a back-off first.
+  const bool proven = !map_ ? plan_status_ != PlanStatus::StartBlocked
+                            : proven_by_walls_ || plan_status_ == PlanStatus::GoalOutside ||
+                                  plan_status_ == PlanStatus::StartOutside;
+  if (proven) {
+    status_ = NavStatus::Unreachable;
+    return true;
+  }
+  if (recovery_.exhausted()) {
+    status_ = map_ ? NavStatus::Failed : NavStatus::Unreachable;
+    return true;
+  }
+  recovery_.start(pose, stamp_ns, RecoveryKind::BackOff);
+  status_ = NavStatus::Recovering;
+  return false;
 }
 
 NavCommand GoalNavigator::stopped(const Pose2D& pose, const Decision& reactive,
@@ -110,11 +190,25 @@ NavCommand GoalNavigator::stopped(const Pose2D& pose, const Decision& reactive,
 
 bool GoalNavigator::replan(const PlanningGrid& grid, const Pose2D& pose) {
   // The plan ends inside the follower's tolerance, so reaching its end reaches the goal.
-  const PlanResult r =
-      planner_.plan(grid, {pose.x_m, pose.y_m}, *goal_, 0.5 * params_.follower.goal_tolerance_m);
+  const double tolerance_m = 0.5 * params_.follower.goal_tolerance_m;
+  PlanResult r = planner_.plan(grid, {pose.x_m, pose.y_m}, *goal_, tolerance_m);
   if (plans_ > 0) ++replans_;
   ++plans_;
   plan_status_ = r.status;
+  relaxed_ = false;
+  if (map_ && (r.status == PlanStatus::NoPath || r.status == PlanStatus::GoalBlocked)) {
+    const PlanResult proof = plan_on_confirmed(pose, tolerance_m, true);
+    if (proof.status == PlanStatus::NoPath || proof.status == PlanStatus::GoalBlocked) {
+      plan_status_ = proof.status;
+      proven_by_walls_ = true;
+    } else if (proof.status == PlanStatus::Ok || proof.status == PlanStatus::StartBlocked) {
+      PlanResult c = plan_on_confirmed(pose, tolerance_m, false);
+      if (c.status == PlanStatus::Ok) {
+        r = std::move(c);
+        relaxed_ = true;
+      }
+    }
+  }
   if (r.status != PlanStatus::Ok) {
     path_ = Path{};
     follower_.set_path({});
@@ -140,25 +234,42 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
   // (PlanningMap grows with the map) needs a new plan.
   const bool same_grid =
       grid.origin_m == path_origin_m_ && cv::Size(grid.cols(), grid.rows()) == path_grid_size_;
-  bool need = path_.empty() || !same_grid || GridPlanner::blocked(grid, path_);
+  if (first) last_proof_ns_ = stamp_ns;
+  const double since_plan_s = static_cast<double>(stamp_ns - last_plan_ns_) * 1e-9;
+  // A plan on the confirmed walls crosses obstacles of the planning grid on purpose: it is
+  // replanned every replan_period_s instead of when blocked.
+  bool need = path_.empty() || !same_grid ||
+              (relaxed_ ? since_plan_s >= params_.replan_period_s
+                        : GridPlanner::blocked(grid, path_));
   if (!need && path_cells_hash(grid, path_) != planned_cells_hash_ &&
-      static_cast<double>(stamp_ns - last_plan_ns_) * 1e-9 >= params_.replan_period_s) {
+      since_plan_s >= params_.replan_period_s) {
     need = true;  // the map changed on the path: a better path may exist
   }
   if (need && !recovery_.active()) {
     last_plan_ns_ = stamp_ns;
     if (!replan(grid, pose)) {
-      if (plan_status_ == PlanStatus::StartBlocked && !recovery_.exhausted()) {
-        // Drifted into the inflated band: get out, then plan again.
-        recovery_.start(pose, stamp_ns, RecoveryKind::BackOff);
-        status_ = NavStatus::Recovering;
-      } else {
-        status_ = NavStatus::Unreachable;
-        return stopped(pose, reactive, CommandSource::Goal);
-      }
-    } else if (first || status_ != NavStatus::Recovering) {
+      // Drifted into the inflated band, or no proof yet: get out, then plan again.
+      if (plan_failed(pose, stamp_ns)) return stopped(pose, reactive, CommandSource::Goal);
+    } else if (first || (status_ != NavStatus::Recovering && !relaxed_)) {
       progress_ns_ = stamp_ns;
       best_distance_m_ = remaining_length(grid, path_, p);
+    }
+    // The plan on the confirmed walls is replanned every replan_period_s whatever happens:
+    // those replans do not restart the no-progress timer, so a rover the reactive layer keeps
+    // from that path gets its recoveries (which look round: new viewpoints).
+  } else if (map_ && !relaxed_ &&
+             static_cast<double>(stamp_ns - last_proof_ns_) * 1e-9 >= params_.proof_period_s) {
+    // A plan exists on the planning grid; the confirmed walls may still close every way (a
+    // wall the no-echo readings cleared from the grid stays confirmed).
+    last_proof_ns_ = stamp_ns;
+    const PlanResult c = plan_on_confirmed(pose, 0.5 * params_.follower.goal_tolerance_m, true);
+    if (c.status == PlanStatus::NoPath || c.status == PlanStatus::GoalBlocked) {
+      plan_status_ = c.status;
+      proven_by_walls_ = true;
+      status_ = NavStatus::Unreachable;
+      path_ = Path{};
+      follower_.set_path({});
+      return stopped(pose, reactive, CommandSource::Goal);
     }
   }
   if (recovery_.active()) {
@@ -194,8 +305,9 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
     if (kind == RecoveryKind::Replan) {
       last_plan_ns_ = stamp_ns;
       if (!replan(grid, pose)) {
-        status_ = NavStatus::Unreachable;
-        return stopped(pose, reactive, CommandSource::Goal);
+        if (plan_failed(pose, stamp_ns)) return stopped(pose, reactive, CommandSource::Goal);
+        if (reactive_overrides(reactive)) return {reactive, CommandSource::Reactive};
+        return recovery_.command(pose, stamp_ns);
       }
     } else {
       status_ = NavStatus::Recovering;

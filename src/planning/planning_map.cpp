@@ -90,6 +90,16 @@ void PlanningMapParams::validate() const {
   require(
       std::isfinite(free_log_odds) && free_log_odds <= occupied_log_odds,
       "PlanningMapParams.free_log_odds must be <= occupied_log_odds, got " + num(free_log_odds));
+  require(confirm_viewpoints >= 1 && confirm_viewpoints <= 255,
+          "PlanningMapParams.confirm_viewpoints must be in [1, 255], got " +
+              std::to_string(confirm_viewpoints));
+  require(std::isfinite(viewpoint_spacing_m) && viewpoint_spacing_m > 0.0,
+          "PlanningMapParams.viewpoint_spacing_m must be > 0, got " + num(viewpoint_spacing_m));
+  require(std::isfinite(viewpoint_turn_deg) && viewpoint_turn_deg > 0.0,
+          "PlanningMapParams.viewpoint_turn_deg must be > 0, got " + num(viewpoint_turn_deg));
+  require(std::isfinite(confirm_max_sonar_range_m) && confirm_max_sonar_range_m > 0.0,
+          "PlanningMapParams.confirm_max_sonar_range_m must be > 0, got " +
+              num(confirm_max_sonar_range_m));
 }
 
 PlanningMap::PlanningMap(const PlanningMapParams& params)
@@ -147,6 +157,20 @@ void PlanningMap::sync_extent() {
   require(
       cols * res <= params_.grid.max_extent_m * 2 && rows * res <= params_.grid.max_extent_m * 2,
       "PlanningMap: the planning grid would exceed twice grid.max_extent_m");
+  // Wall evidence is kept across a rebuild: copied to the new layout by the lattice shift.
+  cv::Mat old_evidence = evidence_, old_vp = evidence_vp_;
+  const cv::Point shift(static_cast<int>(lattice(planning_.origin_m.x(), res) - c0),
+                        static_cast<int>(lattice(planning_.origin_m.y(), res) - r0));
+  evidence_ = cv::Mat(rows, cols, CV_8UC1, cv::Scalar(0));
+  evidence_vp_ = cv::Mat(rows, cols, CV_32SC1, cv::Scalar(-1));
+  if (!old_evidence.empty()) {
+    const cv::Rect dst = cv::Rect(shift, old_evidence.size()) & cv::Rect(0, 0, cols, rows);
+    if (!dst.empty()) {
+      const cv::Rect src(dst.tl() - shift, dst.size());
+      old_evidence(src).copyTo(evidence_(dst));
+      old_vp(src).copyTo(evidence_vp_(dst));
+    }
+  }
   planning_.origin_m = Eigen::Vector2d(c0 * res, r0 * res);
   planning_.resolution_m = res;
   planning_.cells.create(rows, cols, CV_8UC1);
@@ -236,9 +260,120 @@ void PlanningMap::refresh(const cv::Rect& touched) {
   }
 }
 
+void PlanningMap::next_viewpoint(const Pose2D& pose) {
+  if (has_viewpoint_ &&
+      std::hypot(pose.x_m - viewpoint_pose_.x_m, pose.y_m - viewpoint_pose_.y_m) <
+          params_.viewpoint_spacing_m &&
+      std::abs(wrap_angle(pose.theta_rad - viewpoint_pose_.theta_rad)) <
+          deg_to_rad(params_.viewpoint_turn_deg)) {
+    return;
+  }
+  has_viewpoint_ = true;
+  viewpoint_pose_ = pose;
+  ++viewpoint_;
+}
+
+void PlanningMap::count_hit(const Eigen::Vector2d& p_m) {
+  const std::optional<cv::Point> cell = planning_.cell_at(p_m);
+  if (!cell || evidence_.empty()) return;
+  const std::optional<cv::Point> occ = occupancy_.cell_at(p_m);
+  if (!occ) return;
+  const int fused =
+      occupancy_.log_odds().at<int16_t>(*occ) + occupancy_.point_log_odds().at<int16_t>(*occ);
+  if (fused <= static_cast<int>(params_.occupied_log_odds * OccupancyGrid::kLogOddsScale)) return;
+  // The hit counts for the cell and its 8 neighbours: odometry drift and depth noise put one
+  // wall a cell this way or that from different viewpoints.
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      const cv::Point q(cell->x + dx, cell->y + dy);
+      if (!planning_.contains(q)) continue;
+      int32_t& vp = evidence_vp_.at<int32_t>(q);
+      if (vp == viewpoint_) continue;
+      vp = viewpoint_;
+      uint8_t& n = evidence_.at<uint8_t>(q);
+      if (n < 255) ++n;
+    }
+  }
+}
+
+// The cells of an echo's arc (within hit_thickness_m / 2 of the range, within the beam; half a
+// cell of slack for the cell centres) that the update left above the occupied threshold.
+void PlanningMap::count_sonar_arc(const Pose2D& sensor, double range_m) {
+  const SonarModelParams& s = params_.grid.sonar;
+  const double res = params_.grid.resolution_m;
+  const double r = std::max(range_m, s.min_range_m);
+  const double r0 = r - 0.5 * (s.hit_thickness_m + res), r1 = r + 0.5 * (s.hit_thickness_m + res);
+  const double half = 0.5 * s.beam_width_rad;
+  const int64_t x0 = lattice(sensor.x_m - r1, res), x1 = lattice(sensor.x_m + r1, res);
+  const int64_t y0 = lattice(sensor.y_m - r1, res), y1 = lattice(sensor.y_m + r1, res);
+  for (int64_t y = y0; y <= y1; ++y) {
+    for (int64_t x = x0; x <= x1; ++x) {
+      const Eigen::Vector2d c((x + 0.5) * res, (y + 0.5) * res);
+      const double dx = c.x() - sensor.x_m, dy = c.y() - sensor.y_m;
+      const double d = std::hypot(dx, dy);
+      if (d < r0 || d > r1) continue;
+      if (std::abs(wrap_angle(std::atan2(dy, dx) - sensor.theta_rad)) > half) continue;
+      count_hit(c);
+    }
+  }
+}
+
+// The cells with an obstacle in this frame by the point layer's rule (PointLayerParams:
+// >= min_points points in the obstacle height band) that are above the occupied threshold.
+void PlanningMap::count_point_hits(const std::vector<Eigen::Vector3f>& points_world_m) {
+  const PointLayerParams& pl = params_.grid.points;
+  const double res = params_.grid.resolution_m;
+  int64_t x0 = std::numeric_limits<int64_t>::max(), y0 = x0;
+  int64_t x1 = std::numeric_limits<int64_t>::min(), y1 = x1;
+  for (const Eigen::Vector3f& p : points_world_m) {
+    if (!p.allFinite() || p.z() < pl.obstacle_min_height_m || p.z() > pl.obstacle_max_height_m)
+      continue;
+    const int64_t x = lattice(p.x(), res), y = lattice(p.y(), res);
+    x0 = std::min(x0, x);
+    x1 = std::max(x1, x);
+    y0 = std::min(y0, y);
+    y1 = std::max(y1, y);
+  }
+  if (x1 < x0) return;
+  point_bins_.create(static_cast<int>(y1 - y0 + 1), static_cast<int>(x1 - x0 + 1), CV_16UC1);
+  point_bins_.setTo(0);
+  for (const Eigen::Vector3f& p : points_world_m) {
+    if (!p.allFinite() || p.z() < pl.obstacle_min_height_m || p.z() > pl.obstacle_max_height_m)
+      continue;
+    uint16_t& n = point_bins_.at<uint16_t>(static_cast<int>(lattice(p.y(), res) - y0),
+                                           static_cast<int>(lattice(p.x(), res) - x0));
+    if (n < 65535) ++n;
+  }
+  for (int r = 0; r < point_bins_.rows; ++r) {
+    const uint16_t* row = point_bins_.ptr<uint16_t>(r);
+    for (int c = 0; c < point_bins_.cols; ++c) {
+      if (row[c] >= pl.min_points) count_hit({(x0 + c + 0.5) * res, (y0 + r + 0.5) * res});
+    }
+  }
+}
+
+void PlanningMap::clear_footprint(const Pose2D& pose) {
+  if (evidence_.empty()) return;
+  const double res = params_.grid.resolution_m;
+  const double radius = params_.robot_radius_m - res;
+  if (radius <= 0.0) return;
+  const int64_t x0 = lattice(pose.x_m - radius, res), x1 = lattice(pose.x_m + radius, res);
+  const int64_t y0 = lattice(pose.y_m - radius, res), y1 = lattice(pose.y_m + radius, res);
+  for (int64_t y = y0; y <= y1; ++y) {
+    for (int64_t x = x0; x <= x1; ++x) {
+      const Eigen::Vector2d c((x + 0.5) * res, (y + 0.5) * res);
+      if ((c - Eigen::Vector2d(pose.x_m, pose.y_m)).norm() > radius) continue;
+      const std::optional<cv::Point> cell = planning_.cell_at(c);
+      if (cell) evidence_.at<uint8_t>(*cell) = 0;
+    }
+  }
+}
+
 void PlanningMap::update_sonar(const Pose2D& T_world_robot, const std::array<double, 3>& ranges_m) {
   occupancy_.integrate(T_world_robot, ranges_m);
   sync_extent();
+  next_viewpoint(T_world_robot);
+  clear_footprint(T_world_robot);
   const SonarModelParams& s = params_.grid.sonar;
   double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300;
   for (std::size_t i = 0; i < ranges_m.size() && i < params_.grid.mounts.size(); ++i) {
@@ -246,6 +381,7 @@ void PlanningMap::update_sonar(const Pose2D& T_world_robot, const std::array<dou
     const Pose2D sensor = T_world_robot * Pose2D{m.x_m, m.y_m, m.yaw_rad};
     const double r = ranges_m[i];
     const bool echo = std::isfinite(r) && r > 0.0 && r < s.max_range_m;
+    if (echo && r <= params_.confirm_max_sonar_range_m) count_sonar_arc(sensor, r);
     const double reach = (echo ? std::max(r, s.min_range_m) : s.no_echo_clear_range_m) +
                          s.hit_thickness_m + params_.grid.resolution_m;
     min_x = std::min(min_x, sensor.x_m - reach);
@@ -259,6 +395,7 @@ void PlanningMap::update_sonar(const Pose2D& T_world_robot, const std::array<dou
 void PlanningMap::update_points(const std::vector<Eigen::Vector3f>& points_world_m) {
   occupancy_.integrate_points(points_world_m);
   sync_extent();
+  count_point_hits(points_world_m);
   double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300;
   for (const Eigen::Vector3f& p : points_world_m) {
     if (!p.allFinite()) continue;

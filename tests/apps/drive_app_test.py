@@ -3,7 +3,8 @@
 
     drive_app_test.py SVNAV_DRIVE SVLOG_READER WORKDIR CASE
 
-CASE: dry_run_log | bad_args | sigint | replay | goal
+CASE: dry_run_log | bad_args | sigint | replay | goal | goal_name | goal_unreachable |
+      goal_in_wall
 """
 import json
 import os
@@ -120,7 +121,7 @@ def bad_args(exe, reader, work):
         (["--replay", "a.avi,b.avi", "--calib", "x.yaml"], "x.yaml"),
         (["--replay", "only_one", "--calib", "x.yaml"], "two comma-separated"),
         (["--sim", "--no-such-option"], "no-such-option"),
-        (["--sim", "--goal", "abc"], "--goal expects X,Y"),
+        (["--sim", "--goal", "abc"], "--topology FILE"),
         (["--sim", "--goal", "1,2,3"], "--goal expects X,Y"),
         (["--sim", "--goal", "1,nan"], "--goal expects X,Y"),
         (["--sim", "--goal", "1,2", "--explore"], "exclude each other"),
@@ -229,11 +230,80 @@ def goal(exe, reader, work):
     check(cells == body["rows"] * body["cols"], "snapshot cells %d" % cells)
 
 
+def write_topology(path):
+    """A topology.json of two places (svnav-reconstruct's format, names optional)."""
+    with open(path, "w") as f:
+        json.dump({"format": "svnav.topology", "version": 1, "frame": "world",
+                   "resolution_m": 0.05, "robot_radius_m": 0.15,
+                   "places": [{"id": 0, "name": "end_1", "kind": "end", "x_m": 0.8, "y_m": 0.9,
+                               "free_radius_m": 0.4, "degree": 1},
+                              {"id": 1, "name": "end_2", "kind": "end", "x_m": 2.0, "y_m": 0.9,
+                               "free_radius_m": 0.4, "degree": 1}],
+                   "links": [{"from": 0, "to": 1, "length_m": 1.2, "min_free_radius_m": 0.4}]},
+                  f)
+
+
+def goal_name(exe, reader, work):
+    """--goal NAME drives to a place of --topology's map; unknown names list the known ones."""
+    os.makedirs(work, exist_ok=True)
+    topo = os.path.join(work, "topology.json")
+    write_topology(topo)
+    for args, text in [
+            (["--sim", "corridor", "--goal", "kitchen", "--topology", topo],
+             "places: end_1, end_2"),
+            (["--sim", "corridor", "--goal", "end_1", "--topology", topo + ".missing"],
+             "cannot read"),
+            (["--sim", "corridor", "--goal", "end_1"], "--topology FILE"),
+            (["--sim", "corridor", "--goal", "1,2", "--topology", topo], "--goal NAME"),
+    ]:
+        code, out, err = run(exe, args + ["--quiet"])
+        check(code not in (0, 4, 5, 6), "%s: exit code %d" % (args, code))
+        check(text.lower() in err.lower(), "%s: stderr does not mention %r: %s" % (args, text, err))
+    for name in ("end_2", "1"):  # by name and by id
+        code, out, err = run(exe, ["--sim", "corridor", "--goal", name, "--topology", topo,
+                                   "--duration", "0.5", "--quiet"])
+        check(code == 6, "--goal %s: exit %d (expected 6: not reached in 0.5 s): %s" %
+              (name, code, err))
+        s = json.loads(out.strip().splitlines()[-1])
+        check(s["goal"] == [2.0, 0.9], "--goal %s resolved to %s" % (name, s["goal"]))
+
+
+def closet():
+    return os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "drive", "worlds",
+                        "closet.yaml")
+
+
+def unreachable_run(exe, goal_xy, duration, proof_text):
+    code, out, err = run(exe, ["--sim", closet(), "--goal", goal_xy, "--duration",
+                               str(duration), "--quiet"], timeout=900)
+    check(code == 4, "closet goal %s: exit %d (expected 4, unreachable): %s" % (goal_xy, code, err))
+    check("unreachable" in err and proof_text in err, "closet goal %s: stderr %s" % (goal_xy, err))
+    s = json.loads(out.strip().splitlines()[-1])
+    check(s["end"] == "goal_unreachable", "end %s" % s["end"])
+    check(s["goal_reached"] is False, "goal_reached %s" % s["goal_reached"])
+    check(s["collisions"] == 0, "collisions %s" % s["collisions"])
+    return s
+
+
+def goal_unreachable(exe, reader, work):
+    """A goal outside the closed room ends unreachable (exit 4, no_path) well before
+    --duration: the room's walls, seen from several viewpoints, close every way."""
+    s = unreachable_run(exe, "4.0,1.2", 120, "no_path")
+    check(s["elapsed_s"] < 100, "proof took %s s" % s["elapsed_s"])
+
+
+def goal_in_wall(exe, reader, work):
+    """A goal inside the closet's east wall ends unreachable (exit 4, goal_blocked) quickly."""
+    s = unreachable_run(exe, "2.42,1.2", 60, "goal_blocked")
+    check(s["elapsed_s"] < 30, "proof took %s s" % s["elapsed_s"])
+
+
 def main():
     exe, reader, work, case = sys.argv[1:5]
     os.makedirs(work, exist_ok=True)
     {"dry_run_log": dry_run_log, "bad_args": bad_args, "sigint": sigint, "replay": replay,
-     "goal": goal}[case](exe, reader, work)
+     "goal": goal, "goal_name": goal_name, "goal_unreachable": goal_unreachable,
+     "goal_in_wall": goal_in_wall}[case](exe, reader, work)
     print("ok", case)
 
 

@@ -1,4 +1,4 @@
-svnav_add_test(planning SOURCES test_planning.cpp LABELS unit)
+svnav_add_test(planning SOURCES test_planning.cpp test_unreachable.cpp LABELS unit)
 
 # Planner and planning-map micro benchmark (not a test): build/tests/planning/bench_planner
 add_executable(bench_planner bench_planner.cpp)
