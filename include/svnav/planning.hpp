@@ -138,8 +138,9 @@ class PlanningMap {
   /// Wall evidence per planning cell (CV_8UC1, the planning grid's layout; empty without a
   /// grid): the number of distinct viewpoints (viewpoint_spacing_m / viewpoint_turn_deg apart)
   /// from which a reading raised the cell's fused log-odds above occupied_log_odds (sonar
-  /// echoes up to confirm_max_sonar_range_m, stereo frames at the last sonar update's pose),
-  /// saturating at 255. Unlike the log-odds it never falls: a no-echo reading or a floor point
+  /// echoes up to confirm_max_sonar_range_m, stereo frames at the last sonar update's pose);
+  /// a hit counts for its cell and the 8 around it (drift and depth noise put one wall a cell
+  /// this way or that from different viewpoints); saturating at 255. Unlike the log-odds it never falls: a no-echo reading or a floor point
   /// does not erase it; only the rover's own footprint (cells within robot_radius_m minus a
   /// cell of a pose given to update_sonar) resets it to 0.
   const cv::Mat& wall_evidence() const { return evidence_; }
@@ -426,6 +427,15 @@ struct GoalNavigatorParams {
   /// With a PlanningMap (step(const PlanningMap&, ...)): while a plan exists, the unreachable
   /// proof (a plan on the confirmed walls alone) is tried this often, seconds (> 0).
   double proof_period_s = 3.0;
+  /// With a PlanningMap, when the planning grid's plan fails but the proof does not hold: true =
+  /// follow the plan on the confirmed walls (through the unconfirmed obstacles, the reactive
+  /// layer winning: driving there sees them from new viewpoints), false = start the next
+  /// recovery (back off, rotate, replan: each a look from a new viewpoint) and plan again; the
+  /// recoveries count towards max_recoveries. For a `no_path` (an obstacle closes the way) ...
+  bool follow_confirmed_plan = false;
+  /// ... and for a `goal_blocked` (the goal lies in an obstacle of the grid, not confirmed):
+  /// driving towards it looks at it, where the recoveries turn away from it.
+  bool follow_confirmed_plan_to_blocked_goal = true;
 
   /// Throws Error naming the first field out of range (including the nested params).
   void validate() const;
@@ -458,8 +468,9 @@ const char* to_string(NavStatus status);
 /// there (or the goal cell itself confirmed) = Unreachable. It is tried when the normal plan fails
 /// and every proof_period_s while one exists (a wall the no-echo readings erased from the
 /// normal map stays confirmed). When the normal plan fails but the proof does not hold, the
-/// navigator follows the plan on the confirmed walls (through the unconfirmed obstacles, the
-/// reactive layer still winning) so that they are seen again: confirmed, or cleared.
+/// obstacles that close the way are seen again (recoveries, or with follow_confirmed_plan the
+/// plan on the confirmed walls) until they are confirmed (proof) or cleared (a plan again);
+/// never Unreachable without the proof.
 class GoalNavigator {
  public:
   /// Throws Error for invalid params.

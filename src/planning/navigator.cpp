@@ -173,7 +173,13 @@ bool GoalNavigator::plan_failed(const Pose2D& pose, int64_t stamp_ns) {
     status_ = map_ ? NavStatus::Failed : NavStatus::Unreachable;
     return true;
   }
-  recovery_.start(pose, stamp_ns, RecoveryKind::BackOff);
+  // Boxed in by the inflated band: back off. No path without a proof: the next recovery of
+  // the cycle (back off, rotate, replan), each a look from a new viewpoint.
+  if (plan_status_ == PlanStatus::StartBlocked) {
+    recovery_.start(pose, stamp_ns, RecoveryKind::BackOff);
+  } else {
+    recovery_.start(pose, stamp_ns);
+  }
   status_ = NavStatus::Recovering;
   return false;
 }
@@ -201,7 +207,9 @@ bool GoalNavigator::replan(const PlanningGrid& grid, const Pose2D& pose) {
     if (proof.status == PlanStatus::NoPath || proof.status == PlanStatus::GoalBlocked) {
       plan_status_ = proof.status;
       proven_by_walls_ = true;
-    } else if (proof.status == PlanStatus::Ok || proof.status == PlanStatus::StartBlocked) {
+    } else if ((r.status == PlanStatus::NoPath ? params_.follow_confirmed_plan
+                                               : params_.follow_confirmed_plan_to_blocked_goal) &&
+               (proof.status == PlanStatus::Ok || proof.status == PlanStatus::StartBlocked)) {
       PlanResult c = plan_on_confirmed(pose, tolerance_m, false);
       if (c.status == PlanStatus::Ok) {
         r = std::move(c);
@@ -245,7 +253,8 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
       since_plan_s >= params_.replan_period_s) {
     need = true;  // the map changed on the path: a better path may exist
   }
-  if (need && !recovery_.active()) {
+  const bool plan_now = need && !recovery_.active();
+  if (plan_now) {
     last_plan_ns_ = stamp_ns;
     if (!replan(grid, pose)) {
       // Drifted into the inflated band, or no proof yet: get out, then plan again.
@@ -257,10 +266,12 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
     // The plan on the confirmed walls is replanned every replan_period_s whatever happens:
     // those replans do not restart the no-progress timer, so a rover the reactive layer keeps
     // from that path gets its recoveries (which look round: new viewpoints).
-  } else if (map_ && !relaxed_ &&
-             static_cast<double>(stamp_ns - last_proof_ns_) * 1e-9 >= params_.proof_period_s) {
-    // A plan exists on the planning grid; the confirmed walls may still close every way (a
-    // wall the no-echo readings cleared from the grid stays confirmed).
+  }
+  if (!plan_now && map_ && !relaxed_ &&
+      static_cast<double>(stamp_ns - last_proof_ns_) * 1e-9 >= params_.proof_period_s) {
+    // A plan exists on the planning grid (or a recovery is looking round); the confirmed walls
+    // may still close every way (a wall the no-echo readings cleared from the grid stays
+    // confirmed).
     last_proof_ns_ = stamp_ns;
     const PlanResult c = plan_on_confirmed(pose, 0.5 * params_.follower.goal_tolerance_m, true);
     if (c.status == PlanStatus::NoPath || c.status == PlanStatus::GoalBlocked) {

@@ -182,23 +182,39 @@ TEST_CASE("an obstacle seen from one viewpoint does not prove a goal unreachable
   legacy.step(map.grid(), {0.6, 1.2, 0.0}, clear_ahead(0), 0);
   CHECK(legacy.status() == NavStatus::Unreachable);
 
-  GoalNavigator nav;
-  nav.set_goal(goal);
   const Pose2D pose{0.6, 1.2, 0.0};
+  GoalNavigatorParams follow_params;
+  follow_params.follow_confirmed_plan = true;
+  GoalNavigator follow(follow_params);  // follows the plan on the confirmed walls instead
+  follow.set_goal(goal);
+  GoalNavigator nav;  // default: looks again (recoveries)
+  nav.set_goal(goal);
   for (int k = 0; k <= 50; ++k) {
-    const NavCommand c = nav.step(map, pose, clear_ahead(k * 100000000ll), k * 100000000ll);
+    const int64_t t = k * 100000000ll;
+    const NavCommand c = nav.step(map, pose, clear_ahead(t), t);
+    const NavCommand f = follow.step(map, pose, clear_ahead(t), t);
     REQUIRE(nav.status() != NavStatus::Unreachable);
-    if (k == 0) CHECK(c.source == CommandSource::Path);
+    REQUIRE(follow.status() != NavStatus::Unreachable);
+    if (k == 0) {
+      CHECK(c.source == CommandSource::Recovery);
+      CHECK(f.source == CommandSource::Path);
+    }
   }
-  CHECK(nav.following_confirmed_plan());
-  CHECK_FALSE(nav.path().empty());
+  CHECK(nav.recoveries().total() >= 1);
+  CHECK(follow.following_confirmed_plan());
+  CHECK_FALSE(follow.path().empty());
 
-  // Seen from two more viewpoints, the wall is confirmed: unreachable at the next replan.
+  // Seen from two more viewpoints, the wall is confirmed: unreachable within proof_period_s
+  // (during the recovery) or at the next replan.
   see(map, {1.2, 0.9, 0.0}, across);
   see(map, {1.2, 1.5, 0.0}, across);
-  int k = 51;
-  for (; k <= 100 && nav.status() != NavStatus::Unreachable; ++k)
-    nav.step(map, pose, clear_ahead(k * 100000000ll), k * 100000000ll);
+  for (int k = 51; k <= 100; ++k) {
+    const int64_t t = k * 100000000ll;
+    if (nav.status() != NavStatus::Unreachable) nav.step(map, pose, clear_ahead(t), t);
+    if (follow.status() != NavStatus::Unreachable) follow.step(map, pose, clear_ahead(t), t);
+  }
   CHECK(nav.status() == NavStatus::Unreachable);
   CHECK(nav.plan_status() == PlanStatus::NoPath);
+  CHECK(follow.status() == NavStatus::Unreachable);
+  CHECK(follow.plan_status() == PlanStatus::NoPath);
 }
