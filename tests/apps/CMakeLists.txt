@@ -52,3 +52,5 @@ foreach(case dry_run_log bad_args sigint replay goal goal_name goal_unreachable 
   set_tests_properties("apps/svnav-drive ${case}" PROPERTIES LABELS "apps;sim"
                        PASS_REGULAR_EXPRESSION "^ok ${case}" TIMEOUT 300)
 endforeach()
+# The closet's unreachable proof drives up to 120 simulated seconds (about 40 until the proof).
+set_tests_properties("apps/svnav-drive goal_unreachable" PROPERTIES TIMEOUT 900)
