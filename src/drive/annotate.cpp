@@ -25,7 +25,23 @@ void annotate_frame(const cv::Mat& disparity_px16, const cv::Mat& band_mask,
   cv::Mat grey;
   const double scale = 255.0 / (kDisparityScale * std::max(1, num_disparities));
   disparity_px16.convertTo(grey, CV_8U, scale);
-  cv::applyColorMap(grey, out_bgr, cv::COLORMAP_JET);
+  // The colour map is looked up here, serially, instead of cv::applyColorMap on the whole
+  // frame: that runs a parallel region on OpenCV's worker threads, which keep the scheduling of
+  // the thread that made them (normal priority). The live view's encoder draws this view at
+  // SCHED_IDLE; its colour map would otherwise run at normal priority on the workers and
+  // compete with the drive loop (and while it holds OpenCV's process-wide parallel region, a
+  // parallel region the loop starts runs serially). applyColorMap on a 256-entry ramp (below
+  // OpenCV's threshold for going parallel) gives the same table.
+  cv::Mat ramp(1, 256, CV_8UC1), table;
+  for (int i = 0; i < 256; ++i) ramp.at<uint8_t>(0, i) = static_cast<uint8_t>(i);
+  cv::applyColorMap(ramp, table, cv::COLORMAP_JET);
+  out_bgr.create(grey.size(), CV_8UC3);
+  const auto* lut = table.ptr<cv::Vec3b>(0);
+  for (int y = 0; y < grey.rows; ++y) {
+    const uint8_t* g = grey.ptr<uint8_t>(y);
+    cv::Vec3b* o = out_bgr.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < grey.cols; ++x) o[x] = lut[g[x]];
+  }
   out_bgr.setTo(cv::Scalar::all(0), disparity_px16 == kInvalidDisparity16);
   if (!band_mask.empty()) out_bgr.setTo(cv::Scalar(255, 255, 255), band_mask);
 

@@ -1,6 +1,7 @@
 // Protocol mapping, parameter checks, Perception on rendered frames, DriveSession with the
 // simulated boards and its run log.
 #include <catch2/catch.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include "svnav/error.hpp"
 #include "svnav/sim/closed_loop.hpp"
 #include "svnav/sim/sim.hpp"
+#include "svnav/triangulation.hpp"
 
 using namespace svnav;
 
@@ -165,6 +167,31 @@ start: {x_m: 2.2, y_m: 3.0, yaw_deg: 0}
   REQUIRE(view.type() == CV_8UC3);
   CHECK(view.at<cv::Vec3b>(b.bbox_px.y + b.bbox_px.height / 2, b.bbox_px.x) ==
         cv::Vec3b(0, 255, 0));
+
+  // The serial colour lookup gives cv::applyColorMap's JET colours on every valid pixel away
+  // from the band and the drawings (the rows below the banner, outside every blob's box).
+  cv::Mat grey, jet;
+  perception.disparity_px16().convertTo(grey, CV_8U, 255.0 / (kDisparityScale * 176));
+  cv::applyColorMap(grey, jet, cv::COLORMAP_JET);
+  const cv::Mat& disp = perception.disparity_px16();
+  const cv::Mat& band = perception.segmenter().band_mask();
+  int compared = 0, differ = 0;
+  for (int y = 40; y < disp.rows; y += 7) {
+    for (int x = 0; x < disp.cols; x += 5) {
+      if (disp.at<int16_t>(y, x) == kInvalidDisparity16 || band.at<uint8_t>(y, x)) continue;
+      bool in_box = std::abs(x - static_cast<int>(perception.segmenter().split_column_px())) <= 1;
+      for (const Blob& bl : perception.blobs()) {
+        const cv::Rect grown(bl.bbox_px.x - 20, bl.bbox_px.y - 45, bl.bbox_px.width + 140,
+                             bl.bbox_px.height + 90);
+        in_box = in_box || grown.contains({x, y});
+      }
+      if (in_box || d.left_unknown || d.right_unknown) continue;
+      ++compared;
+      if (view.at<cv::Vec3b>(y, x) != jet.at<cv::Vec3b>(y, x)) ++differ;
+    }
+  }
+  CHECK(compared > 1000);
+  CHECK(differ == 0);
 }
 
 TEST_CASE("drive session: simulated boards come up, odometry follows the rover, log is readable",
