@@ -222,6 +222,10 @@ class OccupancyGrid {
   /// Non-finite points are ignored; the grid grows to contain the others. Allocation-free
   /// after warm-up.
   void integrate_points(const std::vector<Eigen::Vector3f>& points_world_m);
+  /// The cells (x = col, y = row) the last integrate_points call counted as obstacle hits
+  /// (>= PointLayerParams::min_points points in the obstacle height band), in the grid's
+  /// layout after that call.
+  const std::vector<cv::Point>& last_point_hits() const { return point_hits_; }
 
   const OccupancyGridParams& params() const { return params_; }
   double resolution_m() const { return params_.resolution_m; }
@@ -275,6 +279,7 @@ class OccupancyGrid {
   cv::Mat point_observed_;                         // CV_8UC1
   cv::Mat point_counts_;                           // CV_16UC2 scratch: obstacle, floor points
   std::vector<cv::Point> point_touched_;           // scratch: cells with counts this frame
+  std::vector<cv::Point> point_hits_;              // cells with an obstacle hit this frame
   std::vector<std::pair<int16_t*, int32_t>> arc_;  // scratch: arc cells of a reading, hits
   struct ConeCell {
     int row, col;

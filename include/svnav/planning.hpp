@@ -140,9 +140,9 @@ class PlanningMap {
   /// from which a reading raised the cell's fused log-odds above occupied_log_odds (sonar
   /// echoes up to confirm_max_sonar_range_m, stereo frames at the last sonar update's pose);
   /// a hit counts for its cell and the 8 around it (drift and depth noise put one wall a cell
-  /// this way or that from different viewpoints); saturating at 255. Unlike the log-odds it never falls: a no-echo reading or a floor point
-  /// does not erase it; only the rover's own footprint (cells within robot_radius_m minus a
-  /// cell of a pose given to update_sonar) resets it to 0.
+  /// this way or that from different viewpoints); saturating at 255. Unlike the log-odds it never
+  /// falls: a no-echo reading or a floor point does not erase it; only the rover's own footprint
+  /// (cells within robot_radius_m minus a cell of a pose given to update_sonar) resets it to 0.
   const cv::Mat& wall_evidence() const { return evidence_; }
   /// true when the cell (planning grid) has wall evidence from >= confirm_viewpoints viewpoints.
   bool confirmed(const cv::Point& cell) const {
@@ -156,7 +156,7 @@ class PlanningMap {
   void next_viewpoint(const Pose2D& pose);
   void count_hit(const Eigen::Vector2d& cell_centre_m);
   void count_sonar_arc(const Pose2D& sensor, double range_m);
-  void count_point_hits(const std::vector<Eigen::Vector3f>& points_world_m);
+  void count_point_hits();
   void clear_footprint(const Pose2D& pose);
   void refresh(const cv::Rect& touched_planning_cells);
   cv::Rect window_around(double min_x, double min_y, double max_x, double max_y) const;
@@ -176,7 +176,6 @@ class PlanningMap {
   cv::Rect changed_;
   cv::Mat evidence_;     // CV_8UC1, planning layout: distinct viewpoints with a hit
   cv::Mat evidence_vp_;  // CV_32SC1, planning layout: viewpoint of the last counted hit
-  cv::Mat point_bins_;   // CV_16UC1 scratch: obstacle points per cell of a frame's bounding box
   int32_t viewpoint_ = 0;
   Pose2D viewpoint_pose_;
   bool has_viewpoint_ = false;

@@ -368,6 +368,7 @@ void OccupancyGrid::integrate_points(const std::vector<Eigen::Vector3f>& points_
   ensure_contains(min_x, min_y, max_x, max_y);
   // Count obstacle and floor points per cell (saturating), remembering the touched cells.
   point_touched_.clear();
+  point_hits_.clear();
   const double inv_res = 1.0 / params_.resolution_m;
   const double ox = origin_m_.x(), oy = origin_m_.y();
   const float z_floor = static_cast<float>(model.floor_max_height_m);
@@ -393,6 +394,7 @@ void OccupancyGrid::integrate_points(const std::vector<Eigen::Vector3f>& points_
     int32_t delta = 0;
     if (n[0] >= model.min_points) {
       delta = hit;
+      point_hits_.push_back(cell);
     } else if (n[0] == 0 && n[1] >= model.min_points) {  // floor only: free
       delta = miss;
     }

@@ -318,38 +318,11 @@ void PlanningMap::count_sonar_arc(const Pose2D& sensor, double range_m) {
   }
 }
 
-// The cells with an obstacle in this frame by the point layer's rule (PointLayerParams:
-// >= min_points points in the obstacle height band) that are above the occupied threshold.
-void PlanningMap::count_point_hits(const std::vector<Eigen::Vector3f>& points_world_m) {
-  const PointLayerParams& pl = params_.grid.points;
-  const double res = params_.grid.resolution_m;
-  int64_t x0 = std::numeric_limits<int64_t>::max(), y0 = x0;
-  int64_t x1 = std::numeric_limits<int64_t>::min(), y1 = x1;
-  for (const Eigen::Vector3f& p : points_world_m) {
-    if (!p.allFinite() || p.z() < pl.obstacle_min_height_m || p.z() > pl.obstacle_max_height_m)
-      continue;
-    const int64_t x = lattice(p.x(), res), y = lattice(p.y(), res);
-    x0 = std::min(x0, x);
-    x1 = std::max(x1, x);
-    y0 = std::min(y0, y);
-    y1 = std::max(y1, y);
-  }
-  if (x1 < x0) return;
-  point_bins_.create(static_cast<int>(y1 - y0 + 1), static_cast<int>(x1 - x0 + 1), CV_16UC1);
-  point_bins_.setTo(0);
-  for (const Eigen::Vector3f& p : points_world_m) {
-    if (!p.allFinite() || p.z() < pl.obstacle_min_height_m || p.z() > pl.obstacle_max_height_m)
-      continue;
-    uint16_t& n = point_bins_.at<uint16_t>(static_cast<int>(lattice(p.y(), res) - y0),
-                                           static_cast<int>(lattice(p.x(), res) - x0));
-    if (n < 65535) ++n;
-  }
-  for (int r = 0; r < point_bins_.rows; ++r) {
-    const uint16_t* row = point_bins_.ptr<uint16_t>(r);
-    for (int c = 0; c < point_bins_.cols; ++c) {
-      if (row[c] >= pl.min_points) count_hit({(x0 + c + 0.5) * res, (y0 + r + 0.5) * res});
-    }
-  }
+// The cells the point layer counted as obstacle hits in this frame (OccupancyGrid::
+// last_point_hits: its own binning and rule) that are above the occupied threshold.
+void PlanningMap::count_point_hits() {
+  for (const cv::Point& c : occupancy_.last_point_hits())
+    count_hit(occupancy_.cell_center(c.y, c.x));
 }
 
 void PlanningMap::clear_footprint(const Pose2D& pose) {
@@ -395,7 +368,7 @@ void PlanningMap::update_sonar(const Pose2D& T_world_robot, const std::array<dou
 void PlanningMap::update_points(const std::vector<Eigen::Vector3f>& points_world_m) {
   occupancy_.integrate_points(points_world_m);
   sync_extent();
-  count_point_hits(points_world_m);
+  count_point_hits();
   double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300;
   for (const Eigen::Vector3f& p : points_world_m) {
     if (!p.allFinite()) continue;
