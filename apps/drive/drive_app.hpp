@@ -46,7 +46,7 @@ struct Options {
   std::string calib_cache;       ///< --calib-cache ("" = sim::default_cache_dir())
   // goals
   bool goal_given = false;  ///< --goal was on the command line (with or without a value)
-  std::string goal;  ///< --goal value: "X,Y" (metres), a place NAME, or "" = the world file's
+  std::string goal;      ///< --goal value: "X,Y" (metres), a place NAME, or "" = the world file's
   std::string topology;  ///< --topology: topology.json whose places --goal NAME names
   double goal_tolerance_m = 0.3;
   bool explore = false;

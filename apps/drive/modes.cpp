@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -106,8 +106,10 @@ Eigen::Vector2d parse_goal(const std::string& text) {
     }
     ok = ok && !part.empty() && used == part.size() && std::isfinite(v[i]);
   }
-  require(ok, "--goal expects X,Y in metres (world frame), e.g. --goal 4.5,2.0, or a place "
-              "NAME with --topology FILE, got '" + text + "'");
+  require(ok,
+          "--goal expects X,Y in metres (world frame), e.g. --goal 4.5,2.0, or a place "
+          "NAME with --topology FILE, got '" +
+              text + "'");
   return {v[0], v[1]};
 }
 
@@ -172,8 +174,8 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
             "--explore needs a robot that drives (--sim, --firmware-sim or --camera "
             "with --serial); --replay only watches recorded images");
   }
-  require(o.topology.empty() || (o.goal_given && !o.goal.empty() &&
-                                  o.goal.find(',') == std::string::npos),
+  require(o.topology.empty() ||
+              (o.goal_given && !o.goal.empty() && o.goal.find(',') == std::string::npos),
           "--topology is for --goal NAME (a place of the topology.json)");
   if (o.goal_given && !o.goal.empty()) params.goal_m = resolve_goal(o.goal, o.topology);
   params.explore = o.explore;

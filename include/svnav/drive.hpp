@@ -244,7 +244,7 @@ struct DrivePlanningParams {
   PlanningMapParams map = drive_planning_map_params();
   /// Planner, follower (goal_tolerance_m), recovery (see drive_navigator_params).
   GoalNavigatorParams navigator = drive_navigator_params();
-  FrontierParams frontiers;  ///< exploration's frontier clusters and goal selection
+  FrontierParams frontiers;       ///< exploration's frontier clusters and goal selection
   ExplorationParams exploration;  ///< exploration's goals, sweeps and end (set_explore)
   /// Stereo obstacle layer: every n-th pixel of the disparity map in x and y is reprojected
   /// (Q of the rig), 1..16 (4: ~19,000 samples of a 640 x 480 map, a 1.5 cm footprint at 2 m).
@@ -315,9 +315,10 @@ struct DriveStats {
   int64_t replans = 0;                   ///< plans after each goal's first, all goals summed
   RecoveryCounts recoveries;             ///< recoveries started, all goals summed
   int64_t frontier_goals = 0;            ///< exploration goals chosen (frontiers)
-  int64_t frontiers_abandoned = 0;  ///< exploration goals that ended unreachable, failed or timed out
-  int64_t frontiers_receded = 0;    ///< exploration goals whose frontier the sensors saw past
-  int64_t exploration_sweeps = 0;   ///< full turns in place of the exploration
+  int64_t frontiers_abandoned =
+      0;                          ///< exploration goals that ended unreachable, failed or timed out
+  int64_t frontiers_receded = 0;  ///< exploration goals whose frontier the sensors saw past
+  int64_t exploration_sweeps = 0;  ///< full turns in place of the exploration
   /// Decision latency (Perception total, planning included) of every frame, ms, in order.
   std::vector<double> latency_ms;
   /// Planning's part of it (StageTimings::plan_ms) per frame while planning is on, ms, and

@@ -63,12 +63,12 @@ void ExplorationParams::validate() const {
               std::to_string(goal_timeout_per_m_s));
   require(std::isfinite(stall_time_s) && stall_time_s > 0.0,
           "ExplorationParams.stall_time_s must be > 0 s, got " + std::to_string(stall_time_s));
-  require(std::isfinite(stall_distance_m) && stall_distance_m > 0.0,
-          "ExplorationParams.stall_distance_m must be > 0 m, got " +
-              std::to_string(stall_distance_m));
-  require(std::isfinite(recheck_period_s) && recheck_period_s > 0.0,
-          "ExplorationParams.recheck_period_s must be > 0 s, got " +
-              std::to_string(recheck_period_s));
+  require(
+      std::isfinite(stall_distance_m) && stall_distance_m > 0.0,
+      "ExplorationParams.stall_distance_m must be > 0 m, got " + std::to_string(stall_distance_m));
+  require(
+      std::isfinite(recheck_period_s) && recheck_period_s > 0.0,
+      "ExplorationParams.recheck_period_s must be > 0 s, got " + std::to_string(recheck_period_s));
   require(std::isfinite(frontier_recede_radius_m) && frontier_recede_radius_m >= 0.0,
           "ExplorationParams.frontier_recede_radius_m must be >= 0 m, got " +
               std::to_string(frontier_recede_radius_m));
@@ -312,8 +312,7 @@ void DriveSession::end_frontier_goal(int64_t now_ns, const char* why, bool exclu
   account_goal(now_ns);
   if (exclude) excluded_frontiers_.push_back(*goal_);
   log_event(now_ns, kEventCodeGoal, "explore.goal_end",
-            std::string(why) + " " + std::to_string(goal_->x()) + " " +
-                std::to_string(goal_->y()));
+            std::string(why) + " " + std::to_string(goal_->x()) + " " + std::to_string(goal_->y()));
   goal_.reset();
   goal_started_ = false;
   frontier_goal_ = false;
@@ -398,8 +397,8 @@ void DriveSession::next_frontier(const Pose2D& pose, int64_t now_ns) {
   frontier_goal_ = true;
   swept_since_goal_ = false;
   frontier_deadline_ns_ =
-      now_ns + static_cast<int64_t>((ep.goal_timeout_s + ep.goal_timeout_per_m_s *
-                                                             next->path_cost_m) * 1e9);
+      now_ns +
+      static_cast<int64_t>((ep.goal_timeout_s + ep.goal_timeout_per_m_s * next->path_cost_m) * 1e9);
   frontier_check_ns_ = now_ns + static_cast<int64_t>(ep.recheck_period_s * 1e9);
   stall_from_m_ = p;
   stall_since_ns_ = now_ns;

@@ -105,8 +105,8 @@ void GoalNavigator::set_goal(const Eigen::Vector2d& goal_m) {
   last_proof_ns_ = 0;
 }
 
-NavCommand GoalNavigator::step(const PlanningMap& map, const Pose2D& pose,
-                               const Decision& reactive, int64_t stamp_ns) {
+NavCommand GoalNavigator::step(const PlanningMap& map, const Pose2D& pose, const Decision& reactive,
+                               int64_t stamp_ns) {
   struct Reset {
     const PlanningMap*& p;
     ~Reset() { p = nullptr; }
@@ -131,8 +131,8 @@ PlanResult GoalNavigator::plan_on_confirmed(const Pose2D& pose, double tolerance
                 cv::THRESH_BINARY);
   cv::copyMakeBorder(confirmed_mask_, confirmed_mask_, pad, pad, pad, pad, cv::BORDER_CONSTANT,
                      cv::Scalar(0));
-  cv::dilate(confirmed_mask_, confirmed_dilated_, kernel, {-1, -1}, 1,
-             cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::dilate(confirmed_mask_, confirmed_dilated_, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT,
+             cv::Scalar(0));
   PlanningGrid& c = confirmed_grid_;
   c.resolution_m = g.resolution_m;
   c.origin_m = g.origin_m - Eigen::Vector2d(pad, pad) * g.resolution_m;
@@ -145,12 +145,11 @@ PlanResult GoalNavigator::plan_on_confirmed(const Pose2D& pose, double tolerance
     uint8_t* out = c.cells.ptr<uint8_t>(r);
     for (int col = 0; col < c.cols(); ++col) {
       const int gc = col - pad;
-      const bool known_free =
-          src && gc >= 0 && gc < g.cols() && src[gc] == PlanningGrid::kFree;
-      out[col] = m[col]      ? PlanningGrid::kOccupied
-                 : d[col]    ? PlanningGrid::kInflated
+      const bool known_free = src && gc >= 0 && gc < g.cols() && src[gc] == PlanningGrid::kFree;
+      out[col] = m[col]       ? PlanningGrid::kOccupied
+                 : d[col]     ? PlanningGrid::kInflated
                  : known_free ? PlanningGrid::kFree
-                             : PlanningGrid::kUnknown;
+                              : PlanningGrid::kUnknown;
     }
   }
   PlanResult r = planner_.plan(c, {pose.x_m, pose.y_m}, *goal_, tolerance_m);
@@ -246,9 +245,9 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
   const double since_plan_s = static_cast<double>(stamp_ns - last_plan_ns_) * 1e-9;
   // A plan on the confirmed walls crosses obstacles of the planning grid on purpose: it is
   // replanned every replan_period_s instead of when blocked.
-  bool need = path_.empty() || !same_grid ||
-              (relaxed_ ? since_plan_s >= params_.replan_period_s
-                        : GridPlanner::blocked(grid, path_));
+  bool need =
+      path_.empty() || !same_grid ||
+      (relaxed_ ? since_plan_s >= params_.replan_period_s : GridPlanner::blocked(grid, path_));
   if (!need && path_cells_hash(grid, path_) != planned_cells_hash_ &&
       since_plan_s >= params_.replan_period_s) {
     need = true;  // the map changed on the path: a better path may exist

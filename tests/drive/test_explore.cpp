@@ -118,8 +118,8 @@ TEST_CASE("exploration: a closed 2.4 m room under real, coverage rises and the r
   // tests/drive/worlds/closet.yaml: four textured walls, nothing inside; sim seed 1 (tuning).
   DriveSessionParams params;
   params.planning.enabled = true;
-  test::SimRobot robot(SVNAV_DRIVE_WORLDS "/closet.yaml", test::simulated_boards(), nullptr,
-                       params, 1);
+  test::SimRobot robot(SVNAV_DRIVE_WORLDS "/closet.yaml", test::simulated_boards(), nullptr, params,
+                       1);
   robot.session.set_explore(true);
   const Eigen::Vector2d start(robot.sim.world().start.x_m, robot.sim.world().start.y_m);
   const double inflation_m = params.planning.map.inflation_radius_m();

@@ -193,7 +193,8 @@ TEST_CASE("server threads lower themselves: SCHED_IDLE, or niced", "[live]") {
   // Started niced or under SCHED_IDLE (e.g. by a wrapper): nothing left to lower.
   if (this_thread_priority() != ServerPriority::Normal) return;
   // Each in a thread of its own: a thread cannot raise itself back.
-  for (const ServerPriority p : {ServerPriority::Normal, ServerPriority::Nice, ServerPriority::Idle}) {
+  for (const ServerPriority p :
+       {ServerPriority::Normal, ServerPriority::Nice, ServerPriority::Idle}) {
     ServerPriority got = ServerPriority::Normal, seen = ServerPriority::Normal;
     std::thread t([&] {
       got = lower_this_thread(p, 5);

@@ -115,9 +115,10 @@ TEST_CASE("a sonar echo adds evidence on its arc, a far echo adds none", "[plann
   CHECK(cv::countNonZero(far_map.wall_evidence()) == 0);
 }
 
-TEST_CASE("a goal outside a closed room is proven unreachable though the map lost a strip of "
-          "its wall",
-          "[planning]") {
+TEST_CASE(
+    "a goal outside a closed room is proven unreachable though the map lost a strip of "
+    "its wall",
+    "[planning]") {
   PlanningMap map;
   const Eigen::Vector2d goal(4.0, 1.2);
   map.require_region({-1.0, -1.0}, {5.0, 3.4});
@@ -137,7 +138,8 @@ TEST_CASE("a goal outside a closed room is proven unreachable though the map los
   GoalNavigator grid_only;
   grid_only.set_goal(goal);
   const Pose2D pose{1.2, 1.2, 0.0};
-  for (int k = 0; k <= 100; ++k) grid_only.step(map.grid(), pose, clear_ahead(k * 100000000ll), k * 100000000ll);
+  for (int k = 0; k <= 100; ++k)
+    grid_only.step(map.grid(), pose, clear_ahead(k * 100000000ll), k * 100000000ll);
   CHECK(grid_only.status() != NavStatus::Unreachable);
 
   // With the map, the confirmed walls prove it within proof_period_s.
