@@ -300,6 +300,17 @@ HWY_INLINE VU16 Penalty(DU16 du, int v, int n, int lo, int hi) {
   return hn::VecFromMask(du, hn::Not(hn::AndNot(below, upto)));
 }
 
+// |right - left| for the lanes of a vector of right-image bytes widened to i16, `left` a vector
+// (a broadcast). The widened right bytes come first: on the two-operand SSE targets the
+// subtraction then overwrites that temporary instead of a copy of the broadcast, and a broadcast
+// read from memory becomes the subtraction's memory operand (one instruction fewer per absolute
+// difference; the value is the same, |a - b| = |b - a|).
+template <class D8, class VI>
+HWY_INLINE VI AbsDiffWidened(D8 d8, const uint8_t* right, VI left) {
+  const hn::Rebind<int16_t, D8> di;
+  return hn::Abs(hn::Sub(hn::PromoteTo(di, hn::LoadU(d8, right)), left));
+}
+
 // Column sums for row y0: rows y0-r-1 .. y0+r-1, so that each row step adds row y+r and
 // subtracts row y-r-1. Column x' (from -r-1 to w-1+r) lives at colsum + (x'+r+1)*dp; column
 // -r-1 stays zero so the first window sums need no special case. Vectors that no pixel using
@@ -321,7 +332,7 @@ void InitColumnSums(const MatchJob& j, const MatchGeometry& g) {
       const uint8_t* rp = rrow + xp + g.x_offset;
       uint16_t* c = j.colsum + static_cast<std::ptrdiff_t>(xp + g.r + 1) * g.dp;
       for (int v = g.first_vector(xp + g.r); v < g.nv; ++v) {
-        const auto ad = hn::Abs(hn::Sub(vl, hn::PromoteTo(di, hn::LoadU(d8, rp + v * g.n))));
+        const auto ad = AbsDiffWidened(d8, rp + v * g.n, vl);
         hn::Store(hn::Add(hn::Load(du, c + v * g.n), hn::BitCast(du, ad)), du, c + v * g.n);
       }
       texture[xp] = static_cast<uint16_t>(texture[xp] + std::abs(lrow[xp] - j.cap));
@@ -376,10 +387,8 @@ class ColumnSlider {
     const hn::RebindToSigned<DU16> di;
     const hn::Rebind<uint8_t, decltype(di)> d8;
     const int o = v * g_.n;
-    const auto an = hn::Abs(
-        hn::Sub(hn::Set(di, a.left_new), hn::PromoteTo(di, hn::LoadU(d8, a.right_new + o))));
-    const auto ao = hn::Abs(
-        hn::Sub(hn::Set(di, a.left_old), hn::PromoteTo(di, hn::LoadU(d8, a.right_old + o))));
+    const auto an = AbsDiffWidened(d8, a.right_new + o, hn::Set(di, a.left_new));
+    const auto ao = AbsDiffWidened(d8, a.right_old + o, hn::Set(di, a.left_old));
     const auto cn = hn::Add(hn::Load(du, a.column + o), hn::BitCast(du, hn::Sub(an, ao)));
     hn::Store(cn, du, a.column + o);
     return hn::Sub(cn, hn::Load(du, a.leaving + o));
@@ -542,6 +551,91 @@ HWY_INLINE VU16 ShiftDownOneLane(DU16 du, VU16 lo, VU16 hi) {
 // First lane holding the minimum `cost` of pixel x's stored costs (the largest disparity among
 // ties), and the number of lanes within the uniqueness threshold, from the lane bits gathered 64
 // at a time; into the row arrays FinishRow reads.
+// Sum of the u16 lanes of v (each at most 65535 / lanes); small: each at most 127, where x86
+// adds the low bytes with PSADBW.
+HWY_INLINE int SumLanes(VU16 v, bool small) {
+#if HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_SSSE3 || HWY_TARGET == HWY_AVX2
+#if HWY_TARGET == HWY_AVX2
+  const __m128i q =
+      _mm_add_epi16(_mm256_castsi256_si128(v.raw), _mm256_extracti128_si256(v.raw, 1));
+#else
+  const __m128i q = v.raw;
+#endif
+  if (small) {
+    const __m128i b = _mm_sad_epu8(q, _mm_setzero_si128());
+    return _mm_cvtsi128_si32(b) + _mm_extract_epi16(b, 4);
+  }
+  __m128i s = _mm_madd_epi16(q, _mm_set1_epi16(1));
+  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0x4E));
+  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0xB1));
+  return _mm_cvtsi128_si32(s);
+#else
+  (void)small;
+  const hn::Repartition<uint32_t, DU16> du32;
+  const auto lo = hn::And(hn::BitCast(du32, v), hn::Set(du32, 0xFFFFu));
+  const auto hi = hn::ShiftRight<16>(hn::BitCast(du32, v));
+  return static_cast<int>(hn::GetLane(hn::SumOfLanes(du32, hn::Add(lo, hi))));
+#endif
+}
+
+#if HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_AVX2
+// Lane bits of two u16 masks (as vectors), a's lanes in the low n bits: one pack and one byte
+// movemask for both (Highway's StoreMaskBits takes a pack and a movemask for each).
+HWY_INLINE uint64_t PairBits(VU16 a, VU16 b) {
+#if HWY_TARGET == HWY_AVX2
+  const __m256i packed = _mm256_permute4x64_epi64(_mm256_packs_epi16(a.raw, b.raw), 0xD8);
+  return static_cast<uint32_t>(_mm256_movemask_epi8(packed));
+#else
+  return static_cast<uint32_t>(_mm_movemask_epi8(_mm_packs_epi16(a.raw, b.raw)));
+#endif
+}
+
+// FinishPixel for SSE4 and AVX2 (same results): the lane bits of the equality masks two vectors
+// per pack and movemask, and the uniqueness count as a per-lane sum of (cost <= threshold) masks,
+// each a saturating subtraction compared with zero, added across lanes once (sums of bytes).
+HWY_INLINE void FinishPixel(const MatchJob& j, int nv, int dp, int x, int cost) {
+  const DU16 du;
+  const int n = static_cast<int>(hn::Lanes(du));
+  const uint16_t* HWY_RESTRICT pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
+  auto m = [&](int v) { return hn::Load(du, pc + v * n); };
+  const auto vcost = hn::Set(du, static_cast<uint16_t>(cost));
+  const int thresh = UniquenessThreshold(cost, j.uniqueness_ratio);
+  const auto vt = hn::Set(du, static_cast<uint16_t>(thresh));
+  const auto zero = hn::Zero(du);
+  int best = kMaxCost;
+  SVNAV_UNROLL
+  for (int v = 0; v < nv; v += kVectorsPerWord) {
+    uint64_t equal = 0;
+    SVNAV_UNROLL
+    for (int k = 0; k < kVectorsPerWord && v + k < nv; k += 2) {
+      const auto a = hn::VecFromMask(du, hn::Eq(m(v + k), vcost));
+      const auto b = v + k + 1 < nv ? hn::VecFromMask(du, hn::Eq(m(v + k + 1), vcost)) : zero;
+      equal |= PairBits(a, b) << (k * n);
+    }
+    const auto lane = static_cast<uint32_t>(
+        v * n + static_cast<int>(hwy::Num0BitsBelowLS1Bit_Nonzero64(equal | (uint64_t{1} << 63))));
+    if (nv <= kVectorsPerWord) {
+      best = static_cast<int>(lane);
+    } else {
+      const uint32_t none = 0u - static_cast<uint32_t>(equal == 0);
+      best = std::min(best, static_cast<int>((lane & ~none) | (kMaxCost & none)));
+    }
+  }
+  int count = 0;
+  if (j.uniqueness_ratio > 0) {
+    auto within = zero;  // per lane: how many of its costs are <= thresh (at most nv)
+    SVNAV_UNROLL
+    for (int v = 0; v < nv; ++v) {
+      within = hn::Sub(within, hn::VecFromMask(du, hn::Eq(hn::SaturatedSub(m(v), vt), zero)));
+    }
+    count = SumLanes(within, nv <= 127);
+  }
+  j.left_lane[x] = static_cast<int16_t>(best);
+  j.row_cost[x] = static_cast<uint16_t>(cost);
+  j.row_count[x] = static_cast<uint16_t>(count);
+  j.row_thresh[x] = static_cast<uint16_t>(thresh);
+}
+#else
 HWY_INLINE void FinishPixel(const MatchJob& j, int nv, int dp, int x, int cost) {
   const DU16 du;
   const int n = static_cast<int>(hn::Lanes(du));
@@ -576,6 +670,7 @@ HWY_INLINE void FinishPixel(const MatchJob& j, int nv, int dp, int x, int cost) 
   j.row_count[x] = static_cast<uint16_t>(count);
   j.row_thresh[x] = static_cast<uint16_t>(thresh);
 }
+#endif
 
 // The per-pixel decision after the sweep, once per row (all targets but AVX-512): each pixel's
 // smallest stored cost, the first lane holding it (the largest disparity among ties) and the
@@ -597,29 +692,6 @@ HWY_INLINE int ReduceMinKey(hn::Vec<hn::RebindToSigned<DU16>> key) {
   return ReduceMin(DU16(), hn::BitCast(DU16(), key));  // keys <= 0x7FFF: same order unsigned
 #else
   return hn::GetLane(hn::MinOfLanes(hn::RebindToSigned<DU16>(), key));
-#endif
-}
-
-// Sum of the u16 lanes of v (each at most 65535 / lanes).
-HWY_INLINE int SumLanes(VU16 v) {
-#if HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_SSSE3 || HWY_TARGET == HWY_AVX2
-#if HWY_TARGET == HWY_AVX2
-  const __m128i q =
-      _mm_add_epi16(_mm256_castsi256_si128(v.raw), _mm256_extracti128_si256(v.raw, 1));
-#else
-  const __m128i q = v.raw;
-#endif
-  __m128i s = _mm_madd_epi16(q, _mm_set1_epi16(1));
-  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0x4E));
-  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0xB1));
-  return _mm_cvtsi128_si32(s);
-#else
-  const DU16 du;
-  const hn::Repartition<uint32_t, DU16> du32;
-  const auto lo = hn::And(hn::BitCast(du32, v), hn::Set(du32, 0xFFFFu));
-  const auto hi = hn::ShiftRight<16>(hn::BitCast(du32, v));
-  (void)du;
-  return static_cast<int>(hn::GetLane(hn::SumOfLanes(du32, hn::Add(lo, hi))));
 #endif
 }
 
@@ -666,7 +738,7 @@ void FindBest(const MatchJob& j, const MatchGeometry& g, int x0, int x1) {
     const int b = ReduceMinKey(key);
     j.left_lane[x] = static_cast<int16_t>(b);
     j.row_cost[x] = static_cast<uint16_t>(cost);
-    j.row_count[x] = static_cast<uint16_t>(ratio > 0 ? SumLanes(within) : 0);
+    j.row_count[x] = static_cast<uint16_t>(ratio > 0 ? SumLanes(within, nv <= 127) : 0);
     j.row_thresh[x] = static_cast<uint16_t>(thresh);
     const uint32_t c_plus = b > 0 ? pc[b - 1] : kMaxCost;
     const uint32_t c_minus = b < dp - 1 ? pc[b + 1] : kMaxCost;
@@ -897,8 +969,8 @@ HWY_INLINE void SweepBlock(const MatchJob& j, const MatchGeometry& g, int y, int
     for (int v = 0; v < NB; ++v) {
       if (kBorder && v < first_delta) continue;
       const int o = v * n;
-      const auto an = hn::Abs(hn::Sub(ln, hn::PromoteTo(di, hn::LoadU(d8, right_new + xp + o))));
-      const auto ao = hn::Abs(hn::Sub(lo, hn::PromoteTo(di, hn::LoadU(d8, right_old + xp + o))));
+      const auto an = AbsDiffWidened(d8, right_new + xp + o, ln);
+      const auto ao = AbsDiffWidened(d8, right_old + xp + o, lo);
       const auto cn = hn::Add(hn::Load(du, column + o), hn::BitCast(du, hn::Sub(an, ao)));
       hn::Store(cn, du, column + o);
       sums[v] = hn::Add(sums[v], hn::Sub(cn, hn::Load(du, leaving + o)));
