@@ -548,6 +548,23 @@ HWY_INLINE VU16 ShiftDownOneLane(DU16 du, VU16 lo, VU16 hi) {
 #endif
 }
 
+// The right window's best left column: vx (this pixel's column) where `take`, else best_in.
+// Every column in best_in is an earlier pixel's (or 0), smaller than vx, so this is also the
+// signed maximum of best_in and vx-or-zero (columns < 32768): on SSSE3, which has no blend, an
+// AND and a maximum instead of AND, ANDNOT and OR (callgrind, 64 disparities: 189.6 M -> 184.3 M
+// instructions per VGA frame). On SSE4 and AVX2 the blend is cheaper (132.7 M against 130.0 M,
+// 82.8 M against 81.7 M).
+HWY_INLINE VU16 TakeColumn(hn::Mask<DU16> take, VU16 vx, VU16 best_in) {
+#if HWY_TARGET == HWY_SSSE3
+  const DU16 du;
+  const hn::RebindToSigned<DU16> di;
+  return hn::BitCast(
+      du, hn::Max(hn::BitCast(di, best_in), hn::BitCast(di, hn::IfThenElseZero(take, vx))));
+#else
+  return hn::IfThenElse(take, vx, best_in);
+#endif
+}
+
 // First lane holding the minimum `cost` of pixel x's stored costs (the largest disparity among
 // ties), and the number of lanes within the uniqueness threshold, from the lane bits gathered 64
 // at a time; into the row arrays FinishRow reads.
@@ -863,7 +880,7 @@ void MatchShifted(const MatchJob& j) {
           const auto best_in =
               ShiftDownOneLane(du, right_best[v], v + 1 < nv ? right_best[v + 1] : hn::Zero(du));
           right_cost[v] = Decide::Min(m, cost_in);
-          right_best[v] = hn::IfThenElse(Decide::LessEqual(m, cost_in), vx, best_in);
+          right_best[v] = TakeColumn(Decide::LessEqual(m, cost_in), vx, best_in);
         }
       }
       if (kRowDecision) {
@@ -1006,7 +1023,7 @@ HWY_INLINE void SweepBlock(const MatchJob& j, const MatchGeometry& g, int y, int
         const auto best_in =
             ShiftDownOneLane(du, right_best[v], v + 1 < NB ? right_best[v + 1] : hn::Zero(du));
         right_cost[v] = Decide::Min(m, cost_in);
-        right_best[v] = hn::IfThenElse(Decide::LessEqual(m, cost_in), vx, best_in);
+        right_best[v] = TakeColumn(Decide::LessEqual(m, cost_in), vx, best_in);
       }
     }
     block_min[static_cast<std::ptrdiff_t>(x) * bstride] =
