@@ -382,6 +382,40 @@ class ColumnSlider {
             colsum_ + static_cast<std::ptrdiff_t>(std::max(xp - g_.r, 0)) * g_.dp};
   }
 
+#if HWY_TARGET == HWY_SSE4
+  // Vectors v and v + 1 at once, for the same result as delta(a, v) and delta(a, v + 1): the
+  // absolute differences of 16 bytes per row in u8 lanes (|r - l| as (r -sat l) | (l -sat r):
+  // three instructions for 16 lanes instead of three for 8 on widened bytes), their difference
+  // (-126..126) in i8, widened to i16 once. Vector ALU operations per 16 lanes: 16 instead of 20.
+  static constexpr bool kPairs = true;
+  HWY_INLINE void delta_pair(const At& a, int v, VU16& d0, VU16& d1) const {
+    const DU16 du;
+    const hn::RebindToSigned<DU16> di;
+    const hn::Repartition<uint8_t, DU16> d8;
+    const hn::Repartition<int8_t, DU16> di8;
+    const hn::Half<decltype(di8)> dh;
+    const int o = v * g_.n;
+    const auto ln = hn::Set(d8, static_cast<uint8_t>(a.left_new));
+    const auto lo = hn::Set(d8, static_cast<uint8_t>(a.left_old));
+    const auto rn = hn::LoadU(d8, a.right_new + o);
+    const auto ro = hn::LoadU(d8, a.right_old + o);
+    const auto an = hn::Or(hn::SaturatedSub(rn, ln), hn::SaturatedSub(ln, rn));
+    const auto ao = hn::Or(hn::SaturatedSub(ro, lo), hn::SaturatedSub(lo, ro));
+    const auto diff = hn::BitCast(di8, hn::Sub(an, ao));
+    const auto c0 = hn::Add(hn::Load(du, a.column + o),
+                            hn::BitCast(du, hn::PromoteTo(di, hn::LowerHalf(dh, diff))));
+    const auto c1 = hn::Add(hn::Load(du, a.column + o + g_.n),
+                            hn::BitCast(du, hn::PromoteTo(di, hn::UpperHalf(dh, diff))));
+    hn::Store(c0, du, a.column + o);
+    hn::Store(c1, du, a.column + o + g_.n);
+    d0 = hn::Sub(c0, hn::Load(du, a.leaving + o));
+    d1 = hn::Sub(c1, hn::Load(du, a.leaving + o + g_.n));
+  }
+#else
+  static constexpr bool kPairs = false;
+  HWY_INLINE void delta_pair(const At&, int, VU16&, VU16&) const {}
+#endif
+
   HWY_INLINE VU16 delta(const At& a, int v) const {
     const DU16 du;
     const hn::RebindToSigned<DU16> di;
@@ -833,8 +867,18 @@ void MatchShifted(const MatchJob& j) {
       const ColumnSlider::At at = slide.at(xp);
       const int first_delta = kBorder ? g.first_vector(xp + r) : 0;
       SVNAV_UNROLL
-      for (int v = 0; v < nv; ++v) {
+      for (int v = 0; v < nv; v += 2) {
+        if (ColumnSlider::kPairs && v + 1 < nv && (!kBorder || v >= first_delta)) {
+          VU16 d0, d1;
+          slide.delta_pair(at, v, d0, d1);
+          sums[v] = hn::Add(sums[v], d0);
+          sums[v + 1] = hn::Add(sums[v + 1], d1);
+          continue;
+        }
         if (!kBorder || v >= first_delta) sums[v] = hn::Add(sums[v], slide.delta(at, v));
+        if (v + 1 < nv && (!kBorder || v + 1 >= first_delta)) {
+          sums[v + 1] = hn::Add(sums[v + 1], slide.delta(at, v + 1));
+        }
       }
     };
     // Pixel x; kBorder: some lanes other than the padding are no candidates.
