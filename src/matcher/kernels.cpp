@@ -22,6 +22,12 @@ namespace hn = hwy::HWY_NAMESPACE;
 
 namespace {
 
+#if defined(__clang__)
+#define SVNAV_UNROLL_TEXTURE _Pragma("unroll")
+#else
+#define SVNAV_UNROLL_TEXTURE _Pragma("GCC unroll 16")
+#endif
+
 inline int clamp_int(int v, int lo, int hi) {
   return v < lo ? lo : (v > hi ? hi : v);
 }
@@ -441,6 +447,40 @@ HWY_INLINE int UniquenessThreshold(int cost, int ratio) {
   return std::min(cost + cost * ratio / 100, kMaxCost - 1);
 }
 
+// Window texture sums of row (FinishRow): 2r+1 shifted loads per vector, the loop over them
+// unrolled for the radii of the windows 5..21 (R > 0; 0: any radius).
+template <int R>
+void WindowTextureSums(const MatchJob& j, const MatchGeometry& g) {
+  const DU16 du;
+  const int nu = static_cast<int>(hn::Lanes(du));
+  const int w = g.w, r = R > 0 ? R : g.r;
+  const uint16_t* HWY_RESTRICT texture = j.texture + g.r + 1;
+  uint16_t* HWY_RESTRICT texture_sum = j.texture_sum;
+  int x = 0;
+  for (; x + nu <= w; x += nu) {
+    auto sum = hn::LoadU(du, texture + x - r);
+    SVNAV_UNROLL_TEXTURE
+    for (int k = -r + 1; k <= r; ++k) sum = hn::Add(sum, hn::LoadU(du, texture + x + k));
+    hn::StoreU(sum, du, texture_sum + x);
+  }
+  for (; x < w; ++x) {
+    int sum = 0;
+    for (int k = -r; k <= r; ++k) sum += texture[x + k];
+    texture_sum[x] = static_cast<uint16_t>(sum);
+  }
+}
+
+void WindowTextureSums(const MatchJob& j, const MatchGeometry& g) {
+  switch (g.r) {
+    case 2: return WindowTextureSums<2>(j, g);
+    case 3: return WindowTextureSums<3>(j, g);
+    case 4: return WindowTextureSums<4>(j, g);
+    case 5: return WindowTextureSums<5>(j, g);
+    case 6: return WindowTextureSums<6>(j, g);
+    default: return WindowTextureSums<0>(j, g);
+  }
+}
+
 // Pass 2: texture, uniqueness, left-right check, sub-pixel refinement and output of row y. The
 // lookups that depend on each pixel's best lane are scalar loads (faster than vector gathers);
 // the decisions are vectorised over the pixels of the row in 32-bit lanes.
@@ -458,39 +498,30 @@ void FinishRow(const MatchJob& j, const MatchGeometry& g, int y, bool neighbours
   const int w = g.w, dp = g.dp;
 
   // Window texture sums: 2r+1 shifted loads per vector (u16: at most 21 * 21 * 63).
-  {
-    const DU16 du;
-    const int nu = static_cast<int>(hn::Lanes(du));
-    const uint16_t* HWY_RESTRICT texture = j.texture + g.r + 1;
-    uint16_t* HWY_RESTRICT texture_sum = j.texture_sum;
-    const int r = g.r;
-    int x = 0;
-    for (; x + nu <= w; x += nu) {
-      auto sum = hn::LoadU(du, texture + x - r);
-      for (int k = -r + 1; k <= r; ++k) sum = hn::Add(sum, hn::LoadU(du, texture + x + k));
-      hn::StoreU(sum, du, texture_sum + x);
-    }
-    for (; x < w; ++x) {
-      int sum = 0;
-      for (int k = -r; k <= r; ++k) sum += texture[x + k];
-      texture_sum[x] = static_cast<uint16_t>(sum);
-    }
-  }
+  if (use_texture) WindowTextureSums(j, g);
   const uint16_t* texture_sum = j.texture_sum;
   // Costs at disparity + 1 (low half) and - 1 (high half) next to the best; kMaxCost where that
   // lane is no candidate (scalar loads: faster than vector gathers).
-  uint32_t* neighbours = j.neighbours;
-  for (int x = 0; x < (neighbours_done ? 0 : w); ++x) {
-    const int b = j.left_lane[x];
+  uint32_t* HWY_RESTRICT neighbours = j.neighbours;
+  // The right image's best lane at each pixel's match.
+  uint16_t* HWY_RESTRICT right_at = j.right_at;
+  const int16_t* HWY_RESTRICT left_lane = j.left_lane;
+  auto neighbours_of = [&](int x) {
+    const int b = left_lane[x];
     const uint16_t* pc = j.row_costs + static_cast<std::ptrdiff_t>(x) * dp;
     const uint32_t c_plus = b > 0 ? pc[b - 1] : kMaxCost;
     const uint32_t c_minus = b < dp - 1 ? pc[b + 1] : kMaxCost;
     neighbours[x] = c_plus | c_minus << 16;
-  }
-  // The right image's best lane at each pixel's match.
-  uint16_t* right_at = j.right_at;
-  if (use_lr) {
-    for (int x = 0; x < w; ++x) right_at[x] = j.right_lane[x + j.left_lane[x]];
+  };
+  if (!neighbours_done && use_lr) {  // one pass for both
+    for (int x = 0; x < w; ++x) {
+      neighbours_of(x);
+      right_at[x] = j.right_lane[x + left_lane[x]];
+    }
+  } else if (!neighbours_done) {
+    for (int x = 0; x < w; ++x) neighbours_of(x);
+  } else if (use_lr) {
+    for (int x = 0; x < w; ++x) right_at[x] = j.right_lane[x + left_lane[x]];
   }
 
   // One pixel, in exactly the arithmetic of the vector loop below.
