@@ -472,12 +472,18 @@ void WindowTextureSums(const MatchJob& j, const MatchGeometry& g) {
 
 void WindowTextureSums(const MatchJob& j, const MatchGeometry& g) {
   switch (g.r) {
-    case 2: return WindowTextureSums<2>(j, g);
-    case 3: return WindowTextureSums<3>(j, g);
-    case 4: return WindowTextureSums<4>(j, g);
-    case 5: return WindowTextureSums<5>(j, g);
-    case 6: return WindowTextureSums<6>(j, g);
-    default: return WindowTextureSums<0>(j, g);
+    case 2:
+      return WindowTextureSums<2>(j, g);
+    case 3:
+      return WindowTextureSums<3>(j, g);
+    case 4:
+      return WindowTextureSums<4>(j, g);
+    case 5:
+      return WindowTextureSums<5>(j, g);
+    case 6:
+      return WindowTextureSums<6>(j, g);
+    default:
+      return WindowTextureSums<0>(j, g);
   }
 }
 
