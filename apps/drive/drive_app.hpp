@@ -41,6 +41,7 @@ struct Options {
   // simulation
   uint64_t seed = 1;
   double sim_frame_rate_hz = 10.0;
+  double real_time = 0.0;        ///< --real-time RATE: pace simulated time (0 = flat out)
   std::string realism = "real";  ///< --realism: sim::parse_realism
   std::string latency;           ///< --latency: "" (profile default), none, measured or ms
   std::string calib_cache;       ///< --calib-cache ("" = sim::default_cache_dir())

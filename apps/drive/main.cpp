@@ -51,6 +51,11 @@ int drive(Options& o) {
   require(o.sim_frame_rate_hz > 0.0 && o.sim_frame_rate_hz <= 120.0,
           "--frame-rate must be in (0, 120] Hz, got " + std::to_string(o.sim_frame_rate_hz));
   require(o.annotate_every >= 1, "--annotate-every must be >= 1");
+  require(o.real_time == 0.0 || (o.real_time >= 0.01 && o.real_time <= 100.0),
+          "--real-time must be in [0.01, 100] simulated seconds per second, got " +
+              std::to_string(o.real_time));
+  require(o.real_time == 0.0 || o.sim || o.firmware_sim,
+          "--real-time paces a simulation: it needs --sim or --firmware-sim");
   o.session.validate();
 
   Run run;
@@ -170,6 +175,13 @@ int drive(Options& o) {
       }
     }
     if (coverage) extra["coverage"] = *coverage;
+    if (const auto* paced = dynamic_cast<const PacedDriveClock*>(run.clock.get())) {
+      extra["real_time"] = {
+          {"rate", paced->rate()},
+          {"max_lag_ms", paced->max_lag_ns() * 1e-6},
+          {"late_wait_fraction",
+           paced->waits() > 0 ? double(paced->late_waits()) / double(paced->waits()) : 0.0}};
+    }
   }
   if (live) extra.update(live->summary());
   rusage loop_usage{};  // this thread ran the loop: its CPU time, whatever else the machine does
@@ -346,6 +358,11 @@ int main(int argc, char** argv) {
   cli.add_option("--seed", o.seed, "Simulation seed (noise, slip, camera)")->capture_default_str();
   cli.add_option("--frame-rate", o.sim_frame_rate_hz, "Simulated camera frame rate, Hz")
       ->capture_default_str();
+  cli.add_option("--real-time", o.real_time,
+                 "Simulation: keep wall-clock pace, RATE simulated seconds per second (1 = real "
+                 "time: a frame every frame period, as a webcam delivers them, the loop waiting "
+                 "for it); without it the simulation runs as fast as it can")
+      ->type_name("RATE");
   cli.add_option("--realism", o.realism,
                  "Simulation profile: real (camera, calibration from rendered chessboards, "
                  "odometry, latency and sonar imperfections; docs/simulation.md) or ideal "

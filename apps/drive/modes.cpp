@@ -242,6 +242,9 @@ int open_mode(Options& o, Run& run, DriveRunParams& params) {
     sim::RobotBackend* robot = run.robot.get();
     run.clock = std::make_unique<SimulatedDriveClock>([robot] { return robot->time_ns(); },
                                                       [robot](int64_t t) { robot->advance_to(t); });
+    if (o.real_time > 0.0) {
+      run.clock = std::make_unique<PacedDriveClock>(std::move(run.clock), o.real_time);
+    }
     params.loop.frame_period_ns = static_cast<int64_t>(1e9 / o.sim_frame_rate_hz + 0.5);
     // Simulated time does not wait for the disk: block rather than drop frames.
     params.log_block_when_full = true;

@@ -19,6 +19,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -582,6 +583,45 @@ class SimulatedDriveClock final : public DriveClock {
  private:
   std::function<int64_t()> now_;
   std::function<void(int64_t)> advance_to_;
+};
+
+/// A simulated clock kept at wall-clock pace: wait_until(t) advances the wrapped simulated clock
+/// to t and then sleeps until (t - t0) / rate of wall time has passed since the first wait (t0:
+/// the wrapped clock's time then). With rate 1 the simulated camera delivers a frame every
+/// frame period of real time, as a webcam does, and the loop waits for it between frames
+/// instead of running flat out: to watch a simulated run at the rover's speed, or to measure
+/// what runs beside the loop (the live view) under the rover's conditions. When the loop is
+/// slower than the pace the clock does not sleep: up to kMaxCatchUpNs behind it catches up
+/// (runs without sleeping), further behind the pace restarts from the late instant, as a webcam
+/// delivers its next frame and not the ones the loop missed; max_lag_ns() says by how much the
+/// loop was late at most.
+class PacedDriveClock final : public DriveClock {
+ public:
+  /// `inner` must be simulated (simulated() true) and non-null; rate: simulated seconds per
+  /// wall-clock second, in [0.01, 100]. Throws svnav::Error otherwise.
+  explicit PacedDriveClock(std::unique_ptr<DriveClock> inner, double rate = 1.0);
+  int64_t now_ns() override { return inner_->now_ns(); }
+  void wait_until(int64_t t_ns) override;
+  bool simulated() const override { return true; }
+
+  double rate() const { return rate_; }
+  /// Largest wall-clock lag behind the pace at a wait, ns (0 while the loop keeps up).
+  int64_t max_lag_ns() const { return max_lag_ns_; }
+  /// Waits that found the wall clock already past the pace by more than 1 ms, and all waits.
+  int64_t late_waits() const { return late_waits_; }
+  int64_t waits() const { return waits_; }
+  /// Lag up to which the clock catches up instead of restarting the pace, ns.
+  static constexpr int64_t kMaxCatchUpNs = 50'000'000;
+
+ private:
+  std::unique_ptr<DriveClock> inner_;
+  double rate_;
+  bool anchored_ = false;
+  int64_t sim0_ns_ = 0;
+  int64_t wall0_ns_ = 0;
+  int64_t max_lag_ns_ = 0;
+  int64_t late_waits_ = 0;
+  int64_t waits_ = 0;
 };
 
 /// Simulated clocks: when a frame's decision reaches the robot (see DriveLoopParams).

@@ -9,15 +9,55 @@
 
 namespace svnav {
 
-int64_t SteadyDriveClock::now_ns() {
+namespace {
+int64_t steady_now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+}  // namespace
+
+int64_t SteadyDriveClock::now_ns() {
+  return steady_now_ns();
 }
 
 void SteadyDriveClock::wait_until(int64_t t_ns) {
   const int64_t dt = t_ns - now_ns();
   if (dt > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(dt));
+}
+
+PacedDriveClock::PacedDriveClock(std::unique_ptr<DriveClock> inner, double rate)
+    : inner_(std::move(inner)), rate_(rate) {
+  require(inner_ != nullptr, "PacedDriveClock: the wrapped clock is null");
+  require(inner_->simulated(), "PacedDriveClock: the wrapped clock must be simulated");
+  require(rate >= 0.01 && rate <= 100.0,
+          "PacedDriveClock: rate must be in [0.01, 100], got " + std::to_string(rate));
+}
+
+void PacedDriveClock::wait_until(int64_t t_ns) {
+  const int64_t wall = steady_now_ns();
+  if (!anchored_) {
+    sim0_ns_ = inner_->now_ns();
+    wall0_ns_ = wall;
+    anchored_ = true;
+  }
+  inner_->wait_until(t_ns);
+  const int64_t target =
+      wall0_ns_ + static_cast<int64_t>(static_cast<double>(t_ns - sim0_ns_) / rate_);
+  ++waits_;
+  const int64_t now = steady_now_ns();
+  if (now < target) {
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::nanoseconds(target))));
+  } else {
+    const int64_t lag = now - target;
+    max_lag_ns_ = std::max(max_lag_ns_, lag);
+    if (lag > 1'000'000) ++late_waits_;
+    // A camera does not replay the frames a slow loop missed: past kMaxCatchUpNs of lag the
+    // pace restarts from now instead of running flat out until it has caught up.
+    if (lag > kMaxCatchUpNs) wall0_ns_ += lag;
+  }
 }
 
 void DriveLoopParams::validate() const {

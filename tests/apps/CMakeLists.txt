@@ -44,7 +44,8 @@ endif()
 
 # svnav-drive end to end: a dry run with log, annotation and summary; bad arguments; SIGINT
 # (STOP sent, log closed cleanly); replay of recorded image sequences.
-foreach(case dry_run_log bad_args sigint replay goal goal_name goal_unreachable goal_in_wall)
+foreach(case dry_run_log bad_args sigint replay goal goal_name goal_unreachable goal_in_wall
+             real_time)
   add_test(NAME "apps/svnav-drive ${case}"
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/drive_app_test.py
                    $<TARGET_FILE:svnav-drive> ${PROJECT_SOURCE_DIR}/tests/runlog/svlog_reader.py

@@ -4,7 +4,7 @@
     drive_app_test.py SVNAV_DRIVE SVLOG_READER WORKDIR CASE
 
 CASE: dry_run_log | bad_args | sigint | replay | goal | goal_name | goal_unreachable |
-      goal_in_wall
+      goal_in_wall | real_time
 """
 import json
 import os
@@ -116,6 +116,8 @@ def bad_args(exe, reader, work):
         (["--sim", "--forward-pwm", "300"], "forward_pwm"),
         (["--sim", "--window", "4"], "window"),
         (["--sim", "--realism", "perfect"], "realism"),
+        (["--sim", "--real-time", "0.001"], "--real-time must be in"),
+        (["--replay", "a.avi,b.avi", "--calib", "x.yaml", "--real-time", "1"], "needs --sim"),
         (["--sim", "--latency", "soon"], "--latency"),
         (["--sim", "--serial", "/dev/ttyUSB0,/dev/ttyUSB1"], "--serial"),
         (["--replay", "a.avi,b.avi", "--calib", "x.yaml"], "x.yaml"),
@@ -298,12 +300,42 @@ def goal_in_wall(exe, reader, work):
     check(s["elapsed_s"] < 30, "proof took %s s" % s["elapsed_s"])
 
 
+def real_time(exe, reader, work):
+    """--real-time RATE keeps the simulation at RATE simulated seconds per wall-clock second:
+    a run of D simulated seconds takes at least D / RATE of wall time (the unpaced run of the
+    same length takes a fraction of it on an idle machine; not asserted, the machine may be
+    loaded), and summary.json says how late the loop was."""
+    for rate, duration in ((1.0, 2.0), (4.0, 4.0)):
+        path = os.path.join(work, "real_time_%g.json" % rate)
+        t0 = time.monotonic()
+        code, out, err = run(exe, ["--sim", "--duration", str(duration), "--real-time", str(rate),
+                                   "--quiet", "--summary", path])
+        wall = time.monotonic() - t0
+        check(code == 0, "--real-time %g: exit %d: %s" % (rate, code, err))
+        with open(path) as f:
+            s = json.load(f)
+        check(s["elapsed_s"] >= duration - 0.05, "ran %s of %s s" % (s["elapsed_s"], duration))
+        floor = duration / rate - 0.1
+        check(s["wall_s"] >= floor and wall >= floor,
+              "rate %g: %s simulated s in %.2f s of wall time (loop %.2f s), below %.2f s"
+              % (rate, s["elapsed_s"], wall, s["wall_s"], floor))
+        rt = s.get("real_time")
+        check(rt is not None and rt["rate"] == rate and rt["max_lag_ms"] >= 0
+              and 0 <= rt["late_wait_fraction"] <= 1, "real_time section: %s" % rt)
+    # Without the flag there is no pacing section.
+    path = os.path.join(work, "unpaced.json")
+    code, out, err = run(exe, ["--sim", "--duration", "1", "--quiet", "--summary", path])
+    check(code == 0, "unpaced: exit %d: %s" % (code, err))
+    with open(path) as f:
+        check("real_time" not in json.load(f), "real_time section without --real-time")
+
+
 def main():
     exe, reader, work, case = sys.argv[1:5]
     os.makedirs(work, exist_ok=True)
     {"dry_run_log": dry_run_log, "bad_args": bad_args, "sigint": sigint, "replay": replay,
      "goal": goal, "goal_name": goal_name, "goal_unreachable": goal_unreachable,
-     "goal_in_wall": goal_in_wall}[case](exe, reader, work)
+     "goal_in_wall": goal_in_wall, "real_time": real_time}[case](exe, reader, work)
     print("ok", case)
 
 

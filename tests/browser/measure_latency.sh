@@ -12,6 +12,8 @@
 #   SERVE_PRIORITY  svnav-drive --serve-priority: idle (default), nice or normal
 #   PIN             CPU list for taskset -c around every svnav-drive run (e.g. 0,1); empty: none
 #   BROWSER_PIN     CPU list for taskset -c around the browser (e.g. 1); empty: none
+#   REAL_TIME       svnav-drive --real-time RATE for every run (1: the simulated camera keeps
+#                   real time and the loop waits for it, as on the rover); empty: flat out
 set -euo pipefail
 build=${1:?build directory}
 repeats=${2:-5}
@@ -23,6 +25,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 modules=${SVNAV_NODE_MODULES:-${SVNAV_NODE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/svnav/node}/node_modules}
 out=$(mktemp -d)
 drive=("$build/apps/drive/svnav-drive" --sim office --seed 1 --duration "$duration" --quiet)
+if [[ -n "${REAL_TIME:-}" ]]; then drive+=(--real-time "$REAL_TIME"); fi
 if [[ -n "$pin" ]]; then drive=(taskset -c "$pin" "${drive[@]}"); fi
 case "$browser" in
   idle) browser_cmd=(chrt -i 0 node) ;;

@@ -3,9 +3,12 @@
 #include <catch2/catch.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <string>
+#include <thread>
 #include <variant>
 
 #include "drive_test_util.hpp"
@@ -243,6 +246,40 @@ TEST_CASE("drive session: simulated boards come up, odometry follows the rover, 
   CHECK(odometry >= 8 * 50 - 5);
   CHECK(status >= 8 * 20 - 5);
   CHECK(events >= 4);  // session start/stop, two HELLOs, port events
+}
+
+TEST_CASE("paced clock: simulated time keeps wall-clock pace, a late loop restarts the pace",
+          "[drive][paced]") {
+  int64_t sim_ns = 0;
+  auto inner =
+      std::make_unique<SimulatedDriveClock>([&] { return sim_ns; }, [&](int64_t t) { sim_ns = t; });
+  PacedDriveClock clock(std::move(inner), 2.0);
+  CHECK(clock.simulated());
+  const auto wall = [] { return std::chrono::steady_clock::now(); };
+  const auto ms_since = [&](auto t0) {
+    return std::chrono::duration<double, std::milli>(wall() - t0).count();
+  };
+  const auto t0 = wall();
+  for (int i = 1; i <= 20; ++i) clock.wait_until(i * 10'000'000);  // 200 ms simulated
+  CHECK(clock.now_ns() == 200'000'000);
+  CHECK(ms_since(t0) >= 99.0);  // at rate 2: at least 100 ms of wall time
+  CHECK(clock.waits() == 20);
+  // A loop 150 ms late (beyond kMaxCatchUpNs) does not get to run flat out afterwards: the next
+  // 100 simulated ms take their 50 ms of wall time again.
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  clock.wait_until(210'000'000);
+  CHECK(clock.max_lag_ns() >= 100'000'000);
+  CHECK(clock.late_waits() >= 1);
+  const auto t1 = wall();
+  clock.wait_until(310'000'000);
+  CHECK(ms_since(t1) >= 49.0);
+
+  CHECK_THROWS_AS(PacedDriveClock(nullptr), Error);
+  CHECK_THROWS_AS(PacedDriveClock(std::make_unique<SteadyDriveClock>()), Error);
+  CHECK_THROWS_AS(
+      PacedDriveClock(
+          std::make_unique<SimulatedDriveClock>([] { return int64_t{0}; }, [](int64_t) {}), 0.0),
+      Error);
 }
 
 TEST_CASE("drive session: without a link it decides from vision alone", "[drive]") {
