@@ -99,6 +99,11 @@ struct PlanningMapParams {
   /// spread over is 2 r tan(beam / 2) wide (0.21 m at 0.8 m, 0.39 m at 1.5 m), so a far echo
   /// does not say which of its cells is the wall (it would smear a doorway shut).
   double confirm_max_sonar_range_m = 0.8;
+  /// The planning layers (classes, wall evidence) are allocated this far beyond the planning
+  /// grid on every side, metres (>= 0): the grid grows within that reserve without allocating
+  /// or copying anything (a growth that reallocated and re-inflated everything was the online
+  /// update's maximum time); a growth beyond it allocates a new reserve and copies.
+  double reserve_margin_m = 6.0;
 
   /// Inflation radius, metres.
   double inflation_radius_m() const { return robot_radius_m + inflation_margin_m; }
@@ -176,6 +181,10 @@ class PlanningMap {
   cv::Rect changed_;
   cv::Mat evidence_;     // CV_8UC1, planning layout: distinct viewpoints with a hit
   cv::Mat evidence_vp_;  // CV_32SC1, planning layout: viewpoint of the last counted hit
+  // The layers above (and the scratch masks) are views into these stores, which cover the
+  // planning grid plus reserve_margin_m; store cell (0, 0) is lattice cell (store_c0_, store_r0_).
+  cv::Mat store_cells_, store_evidence_, store_vp_, store_occupied_, store_dilated_, store_class_;
+  int64_t store_c0_ = 0, store_r0_ = 0;
   int32_t viewpoint_ = 0;
   Pose2D viewpoint_pose_;
   bool has_viewpoint_ = false;

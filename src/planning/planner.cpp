@@ -222,8 +222,8 @@ PlanResult GridPlanner::plan(const PlanningGrid& grid, const Eigen::Vector2d& st
                              const Eigen::Vector2d& goal_m, double goal_tolerance_m) {
   require(std::isfinite(goal_tolerance_m) && goal_tolerance_m >= 0.0,
           "GridPlanner::plan: goal_tolerance_m must be >= 0");
-  require(grid.cells.type() == CV_8UC1 && grid.cells.isContinuous(),
-          "GridPlanner::plan: the grid must be a continuous CV_8UC1");
+  require(grid.cells.type() == CV_8UC1,
+          "GridPlanner::plan: the grid must be CV_8UC1");
   PlanResult result;
   const std::optional<cv::Point> start_raw = grid.cell_at(start_m);
   if (!start_raw) {
@@ -260,8 +260,8 @@ PlanResult GridPlanner::plan(const PlanningGrid& grid, const Eigen::Vector2d& st
 }
 
 const cv::Mat& GridPlanner::cost_to_all(const PlanningGrid& grid, const Eigen::Vector2d& start_m) {
-  require(grid.cells.type() == CV_8UC1 && grid.cells.isContinuous(),
-          "GridPlanner::cost_to_all: the grid must be a continuous CV_8UC1");
+  require(grid.cells.type() == CV_8UC1,
+          "GridPlanner::cost_to_all: the grid must be CV_8UC1");
   const std::optional<cv::Point> start = start_cell(grid, start_m);
   require(start.has_value(),
           "GridPlanner::cost_to_all: the start is outside the grid or inside an obstacle");

@@ -100,6 +100,8 @@ void PlanningMapParams::validate() const {
   require(std::isfinite(confirm_max_sonar_range_m) && confirm_max_sonar_range_m > 0.0,
           "PlanningMapParams.confirm_max_sonar_range_m must be > 0, got " +
               num(confirm_max_sonar_range_m));
+  require(std::isfinite(reserve_margin_m) && reserve_margin_m >= 0.0 && reserve_margin_m <= 100.0,
+          "PlanningMapParams.reserve_margin_m must be in [0, 100], got " + num(reserve_margin_m));
 }
 
 PlanningMap::PlanningMap(const PlanningMapParams& params)
@@ -157,29 +159,68 @@ void PlanningMap::sync_extent() {
   require(
       cols * res <= params_.grid.max_extent_m * 2 && rows * res <= params_.grid.max_extent_m * 2,
       "PlanningMap: the planning grid would exceed twice grid.max_extent_m");
-  // Wall evidence is kept across a rebuild: copied to the new layout by the lattice shift.
-  cv::Mat old_evidence = evidence_, old_vp = evidence_vp_;
-  const cv::Point shift(static_cast<int>(lattice(planning_.origin_m.x(), res) - c0),
-                        static_cast<int>(lattice(planning_.origin_m.y(), res) - r0));
-  evidence_ = cv::Mat(rows, cols, CV_8UC1, cv::Scalar(0));
-  evidence_vp_ = cv::Mat(rows, cols, CV_32SC1, cv::Scalar(-1));
-  if (!old_evidence.empty()) {
-    const cv::Rect dst = cv::Rect(shift, old_evidence.size()) & cv::Rect(0, 0, cols, rows);
-    if (!dst.empty()) {
-      const cv::Rect src(dst.tl() - shift, dst.size());
-      old_evidence(src).copyTo(evidence_(dst));
-      old_vp(src).copyTo(evidence_vp_(dst));
-    }
+  const cv::Point offset(static_cast<int>(oc - c0), static_cast<int>(orow - r0));
+  const Eigen::Vector2d origin(c0 * res, r0 * res);
+  if (!planning_.cells.empty() && origin == planning_.origin_m && cols == planning_.cols() &&
+      rows == planning_.rows()) {
+    // The occupancy grid grew inside the planning grid: its new cells hold no reading (the
+    // update that grew it re-classifies the window it touched), so every class stands.
+    offset_cells_ = offset;
+    return;
   }
-  planning_.origin_m = Eigen::Vector2d(c0 * res, r0 * res);
+  // The planning layers are views into stores allocated reserve_margin_m beyond the extent on
+  // every side, on the same lattice. A growth within the stores moves the views and copies
+  // nothing: the store cells outside the old view were never written (unknown, no evidence),
+  // and the occupancy grid's new cells hold no reading except in the window of the update that
+  // grew it, which that update re-classifies. So the result is the full rebuild's at no cost
+  // (the growth was the update's maximum time, docs/planning.md). A growth beyond the stores
+  // allocates larger ones and copies the layers over by the lattice shift.
+  const cv::Rect need(static_cast<int>(c0 - store_c0_), static_cast<int>(r0 - store_r0_), cols,
+                      rows);
+  const bool fits = !store_cells_.empty() &&
+                    (need & cv::Rect(0, 0, store_cells_.cols, store_cells_.rows)) == need;
+  const bool had_cells = !planning_.cells.empty();
+  if (!fits) {
+    const int64_t m = static_cast<int64_t>(std::ceil(params_.reserve_margin_m / res));
+    const int64_t s_c0 = c0 - m, s_r0 = r0 - m;
+    const int s_cols = cols + static_cast<int>(2 * m), s_rows = rows + static_cast<int>(2 * m);
+    cv::Mat cells(s_rows, s_cols, CV_8UC1, cv::Scalar(PlanningGrid::kUnknown));
+    cv::Mat evidence(s_rows, s_cols, CV_8UC1, cv::Scalar(0));
+    cv::Mat vp(s_rows, s_cols, CV_32SC1, cv::Scalar(-1));
+    if (!store_cells_.empty()) {
+      const cv::Point shift(static_cast<int>(store_c0_ - s_c0), static_cast<int>(store_r0_ - s_r0));
+      const cv::Rect dst = cv::Rect(shift, store_cells_.size()) & cv::Rect(0, 0, s_cols, s_rows);
+      if (!dst.empty()) {
+        const cv::Rect src(dst.tl() - shift, dst.size());
+        store_cells_(src).copyTo(cells(dst));
+        store_evidence_(src).copyTo(evidence(dst));
+        store_vp_(src).copyTo(vp(dst));
+      }
+    }
+    store_cells_ = cells;
+    store_evidence_ = evidence;
+    store_vp_ = vp;
+    store_c0_ = s_c0;
+    store_r0_ = s_r0;
+    store_occupied_.create(s_rows, s_cols, CV_8UC1);
+    store_dilated_.create(s_rows, s_cols, CV_8UC1);
+    store_class_.create(s_rows, s_cols, CV_8UC1);
+  }
+  const cv::Rect view(static_cast<int>(c0 - store_c0_), static_cast<int>(r0 - store_r0_), cols,
+                      rows);
+  planning_.cells = store_cells_(view);
+  evidence_ = store_evidence_(view);
+  evidence_vp_ = store_vp_(view);
+  occupied_scratch_ = store_occupied_(view);
+  dilated_scratch_ = store_dilated_(view);
+  class_scratch_ = store_class_(view);
+  planning_.origin_m = origin;
   planning_.resolution_m = res;
-  planning_.cells.create(rows, cols, CV_8UC1);
-  planning_.cells.setTo(PlanningGrid::kUnknown);
-  occupied_scratch_.create(rows, cols, CV_8UC1);
-  dilated_scratch_.create(rows, cols, CV_8UC1);
-  offset_cells_ = cv::Point(static_cast<int>(oc - c0), static_cast<int>(orow - r0));
+  offset_cells_ = offset;
   ++version_;
-  refresh(cv::Rect(0, 0, cols, rows));
+  // Without a previous grid (the first reading, or a region set before any) nothing is known
+  // yet but the occupancy grid's own cells: classify them all.
+  if (!had_cells) refresh(cv::Rect(0, 0, cols, rows));
 }
 
 cv::Rect PlanningMap::window_around(double min_x, double min_y, double max_x, double max_y) const {

@@ -241,6 +241,55 @@ TEST_CASE("the online map's windowed re-inflation equals a full rebuild", "[plan
   CHECK(change_reported);
 }
 
+TEST_CASE("the online map grows inside its reserve without copying, as a full rebuild",
+          "[planning]") {
+  // Two maps fed the same readings: one reallocating at every growth (reserve 0), one growing
+  // inside its 6 m reserve. After every growth both equal the full rebuild and hold the same
+  // wall evidence; the reserved map's layers stay in the memory of its first allocation.
+  PlanningMapParams p0, p4;
+  p0.reserve_margin_m = 0.0;
+  p4.reserve_margin_m = 6.0;
+  PlanningMap m0(p0), m4(p4);
+  const auto walls = svnav::test::room_walls();
+  const auto trajectory = svnav::test::exploring_trajectory();
+  std::mt19937 rng(5);
+  const int thr = static_cast<int>(p4.occupied_log_odds * OccupancyGrid::kLogOddsScale);
+  const int free_thr = static_cast<int>(p4.free_log_odds * OccupancyGrid::kLogOddsScale);
+  int growths = 0, moved0 = 0, moved4 = 0;
+  const uint8_t* first4 = nullptr;
+  for (std::size_t i = 0; i < trajectory.size(); i += 2) {
+    const cv::Size before = m4.grid().cells.size();
+    const uint8_t* data0 = m0.grid().cells.datastart;
+    const auto readings = svnav::test::sonar_readings(walls, trajectory[i], rng);
+    m0.update_sonar(trajectory[i], readings);
+    m4.update_sonar(trajectory[i], readings);
+    if (!first4) first4 = m4.grid().cells.datastart;
+    if (before.area() == 0 || m4.grid().cells.size() == before) continue;
+    ++growths;
+    moved0 += m0.grid().cells.datastart != data0;
+    moved4 += m4.grid().cells.datastart != first4;
+    const OccupancyGrid& og = m4.occupancy();
+    cv::Mat fused;
+    og.fused_log_odds(fused);
+    const PlanningGrid ref =
+        PlanningGrid::from_masks(fused > thr, (fused < free_thr) & (og.observed() | og.point_observed()),
+                                 kRes, og.origin_m(), p4.inflation_radius_m());
+    REQUIRE(m4.grid().cells.size() == ref.cells.size());
+    REQUIRE(m0.grid().cells.size() == ref.cells.size());
+    CHECK(m4.grid().origin_m.isApprox(ref.origin_m));
+    CHECK(cv::countNonZero(m4.grid().cells != ref.cells) == 0);
+    CHECK(cv::countNonZero(m0.grid().cells != ref.cells) == 0);
+    CHECK(cv::countNonZero(m0.wall_evidence() != m4.wall_evidence()) == 0);
+  }
+  CHECK(growths >= 2);
+  CHECK(moved0 == growths);  // without a reserve every growth reallocates
+  CHECK(moved4 == 0);        // the room (5 x 4 m) stays inside the first reserve
+  // The planner takes the map's grid (a view into the reserve) as it is.
+  GridPlanner planner;
+  const PlanResult r = planner.plan(m4.grid(), {1.0, 1.0}, {4.0, 3.0});
+  CHECK(r.status == PlanStatus::Ok);
+}
+
 TEST_CASE("the navigator replans when an obstacle appears on its path", "[planning]") {
   cv::Mat occ = empty_mask(60, 100);
   PlanningGrid g = known_grid(occ, 0.2);
