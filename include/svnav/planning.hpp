@@ -207,6 +207,13 @@ struct PlannerParams {
   /// Shorten the cell path by line-of-sight shortcuts over cells no costlier than the path's
   /// (the waypoints the follower gets); the cell path is kept as it is.
   bool shortcut = true;
+  /// Clearance: a traversable cell closer than clearance_m (centre to centre) to a blocked one
+  /// (occupied or inflated) costs up to clearance_cost more per metre, fading linearly from
+  /// the blocked band's edge to clearance_m, so paths keep away from obstacles where there is
+  /// room (the stereo layer sees a chair leg or a wall's foot late, and the reactive layer then
+  /// turns the rover off a path that grazes the band). 0 = off. Metres (>= 0), cost (>= 0).
+  double clearance_m = 0.0;
+  double clearance_cost = 0.0;
 
   /// Throws Error naming the first field out of range.
   void validate() const;
@@ -260,6 +267,9 @@ class GridPlanner {
 
   /// true when a cell of `path` is no longer traversable in `grid` (an obstacle appeared on it).
   static bool blocked(const PlanningGrid& grid, const Path& path);
+  /// Cost of `path`'s cells from index `from` on, with the cell costs of the last plan or
+  /// cost_to_all (call it on the grid of that call); +inf when a cell is blocked there.
+  double cost_from(const PlanningGrid& grid, const Path& path, std::size_t from) const;
 
   const PlannerParams& params() const { return params_; }
 
@@ -279,6 +289,7 @@ class GridPlanner {
     int32_t idx;  // padded cell index
   };
   std::vector<float> step_cost_;  // per padded cell: 0 blocked, else cost per metre
+  cv::Mat traversable_, distance_;  // clearance: traversable mask and its distance transform
   std::vector<HeapEntry> heap_;
   cv::Mat cost_;
 };
@@ -423,6 +434,12 @@ class RecoveryBehaviour {
 /// Parameters of GoalNavigator.
 struct GoalNavigatorParams {
   PlannerParams planner;
+  /// The navigator plans with clearance: its planner's PlannerParams::clearance_m and
+  /// clearance_cost are these (cells within 0.3 m of the blocked band cost up to 2 more per
+  /// metre), so `planner` itself stays the plain shortest-path planner (the simulator's optimal
+  /// path and goal picking use it). 0 = off.
+  double path_clearance_m = 0.3;
+  double path_clearance_cost = 2.0;
   FollowerParams follower;
   RecoveryParams recovery;
   /// Replan at most this often when the map changed somewhere on the path's cells but the path
@@ -444,6 +461,20 @@ struct GoalNavigatorParams {
   /// ... and for a `goal_blocked` (the goal lies in an obstacle of the grid, not confirmed):
   /// driving towards it looks at it, where the recoveries turn away from it.
   bool follow_confirmed_plan_to_blocked_goal = true;
+  /// Replanning hysteresis: a replan that is not forced (the path is not blocked, the grid did
+  /// not move; the map changed on the path) keeps the current path unless the new one is
+  /// cheaper than the rest of the current one (from the rover's nearest path cell, plus the
+  /// distance to it) by at least this fraction, in [0, 1). 0 = always take the new plan (the
+  /// default: 0.1 together with the escape below did worse on the tuning worlds,
+  /// docs/planning.md).
+  double replan_min_gain = 0.0;
+  /// Escape along the reactive layer's heading: after the reactive layer turned the rover away
+  /// from something (a turn that overrode the path; not a look turn, Reason::BlindScan), while
+  /// its decision is Forward the rover drives straight on for escape_distance_m before the path
+  /// may turn it back, metres (>= 0; 0 = off, the default: see replan_min_gain). Meant for the
+  /// two layers turning the rover to and fro beside an obstacle.
+  double escape_distance_m = 0.0;
+  double escape_timeout_s = 4.0;  ///< an escape ends after this long anyway, seconds (> 0)
 
   /// Throws Error naming the first field out of range (including the nested params).
   void validate() const;
@@ -500,6 +531,10 @@ class GoalNavigator {
   /// Restarts the no-progress timer at `stamp_ns` (the rover was held still on purpose, e.g.
   /// an operator stop: that time does not count towards stuck_time_s).
   void restart_progress_timer(int64_t stamp_ns) { progress_ns_ = stamp_ns; }
+  /// Escapes along the reactive layer's heading started for this goal (escape_distance_m).
+  int escapes() const { return escapes_; }
+  /// Replans whose new path was not taken (replan_min_gain) for this goal.
+  int kept_paths() const { return kept_paths_; }
   /// Plans made for the current goal (the first one included).
   int plans() const { return plans_; }
 
@@ -511,7 +546,11 @@ class GoalNavigator {
   const RecoveryCounts& recoveries() const { return recovery_.counts(); }
 
  private:
-  bool replan(const PlanningGrid& grid, const Pose2D& pose);
+  // forced: the path is blocked or gone, or the grid moved (no hysteresis).
+  bool replan(const PlanningGrid& grid, const Pose2D& pose, bool forced);
+  // The follower's command, or the reactive layer's Forward while an escape runs.
+  NavCommand escape(const NavCommand& path_command, const Pose2D& pose, const Decision& reactive,
+                    int64_t stamp_ns);
   // The plan on map_'s confirmed walls alone (confirmed_grid_), from pose; inflated by the
   // rover's radius for the proof, by the planning grid's radius + margin for a path to follow.
   PlanResult plan_on_confirmed(const Pose2D& pose, double tolerance_m, bool proof);
@@ -540,6 +579,13 @@ class GoalNavigator {
   bool relaxed_ = false;              // path_ is the plan on the confirmed walls
   bool proven_by_walls_ = false;
   int64_t last_proof_ns_ = 0;
+  // Escape (escape_distance_m): armed by a reactive turn, running from escape_from_m_.
+  bool escape_armed_ = false;
+  bool escape_active_ = false;
+  Eigen::Vector2d escape_from_m_ = Eigen::Vector2d::Zero();
+  int64_t escape_since_ns_ = 0;
+  int escapes_ = 0;
+  int kept_paths_ = 0;
   PlanningGrid confirmed_grid_;
   cv::Mat confirmed_mask_, confirmed_dilated_, confirmed_kernel_, proof_kernel_;
 };

@@ -13,9 +13,9 @@
 namespace svnav {
 namespace {
 
-// Remaining length of the cell path from the cell nearest to p, metres.
-double remaining_length(const PlanningGrid& grid, const Path& path, const Eigen::Vector2d& p) {
-  if (path.cells.empty()) return std::numeric_limits<double>::infinity();
+// Index of the path cell nearest to p and its distance, metres.
+std::pair<std::size_t, double> nearest_cell(const PlanningGrid& grid, const Path& path,
+                                            const Eigen::Vector2d& p) {
   std::size_t best = 0;
   double best_d2 = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < path.cells.size(); ++i) {
@@ -25,7 +25,23 @@ double remaining_length(const PlanningGrid& grid, const Path& path, const Eigen:
       best = i;
     }
   }
-  double len = std::sqrt(best_d2);
+  return {best, std::sqrt(best_d2)};
+}
+
+// A reactive turn away from something (a blob, a sonar echo, a remembered echo, a bump, a
+// cliff, the policy's stall escape): not a look turn (BlindScan), which avoids nothing.
+bool avoidance_turn(const Decision& d) {
+  const Action a = d.action;
+  return (a == Action::TurnLeft || a == Action::TurnRight || a == Action::Turn90Left ||
+          a == Action::Turn90Right) &&
+         d.reason != Reason::BlindScan;
+}
+
+// Remaining length of the cell path from the cell nearest to p, metres.
+double remaining_length(const PlanningGrid& grid, const Path& path, const Eigen::Vector2d& p) {
+  if (path.cells.empty()) return std::numeric_limits<double>::infinity();
+  const auto [best, d] = nearest_cell(grid, path, p);
+  double len = d;
   for (std::size_t i = best + 1; i < path.cells.size(); ++i) {
     const cv::Point d = path.cells[i] - path.cells[i - 1];
     len += (d.x != 0 && d.y != 0 ? 1.41421356237 : 1.0) * grid.resolution_m;
@@ -76,15 +92,36 @@ void GoalNavigatorParams::validate() const {
                                          std::to_string(progress_distance_m));
   require(std::isfinite(proof_period_s) && proof_period_s > 0.0,
           "GoalNavigatorParams.proof_period_s must be > 0, got " + std::to_string(proof_period_s));
+  require(std::isfinite(path_clearance_m) && path_clearance_m >= 0.0 && path_clearance_m <= 5.0,
+          "GoalNavigatorParams.path_clearance_m must be in [0, 5], got " +
+              std::to_string(path_clearance_m));
+  require(std::isfinite(path_clearance_cost) && path_clearance_cost >= 0.0 &&
+              path_clearance_cost <= 100.0,
+          "GoalNavigatorParams.path_clearance_cost must be in [0, 100], got " +
+              std::to_string(path_clearance_cost));
+  require(std::isfinite(replan_min_gain) && replan_min_gain >= 0.0 && replan_min_gain < 1.0,
+          "GoalNavigatorParams.replan_min_gain must be in [0, 1), got " +
+              std::to_string(replan_min_gain));
+  require(std::isfinite(escape_distance_m) && escape_distance_m >= 0.0 && escape_distance_m <= 5.0,
+          "GoalNavigatorParams.escape_distance_m must be in [0, 5], got " +
+              std::to_string(escape_distance_m));
+  require(std::isfinite(escape_timeout_s) && escape_timeout_s > 0.0,
+          "GoalNavigatorParams.escape_timeout_s must be > 0, got " +
+              std::to_string(escape_timeout_s));
 }
 
 GoalNavigator::GoalNavigator(const GoalNavigatorParams& params)
     : params_((params.validate(), params)),
-      planner_(params.planner),
+      planner_([&] {
+        PlannerParams p = params_.planner;
+        p.clearance_m = params_.path_clearance_m;
+        p.clearance_cost = params_.path_clearance_cost;
+        return p;
+      }()),
       follower_([&] {
         // The plan ends within half the tolerance of the goal and the follower stops within
         // half the tolerance of the plan's end: within the tolerance of the goal.
-        FollowerParams f = params.follower;
+        FollowerParams f = params_.follower;
         f.goal_tolerance_m *= 0.5;
         return f;
       }()),
@@ -103,6 +140,10 @@ void GoalNavigator::set_goal(const Eigen::Vector2d& goal_m) {
   relaxed_ = false;
   proven_by_walls_ = false;
   last_proof_ns_ = 0;
+  escape_armed_ = false;
+  escape_active_ = false;
+  escapes_ = 0;
+  kept_paths_ = 0;
 }
 
 NavCommand GoalNavigator::step(const PlanningMap& map, const Pose2D& pose, const Decision& reactive,
@@ -193,12 +234,26 @@ NavCommand GoalNavigator::stopped(const Pose2D& pose, const Decision& reactive,
   return {d, source};
 }
 
-bool GoalNavigator::replan(const PlanningGrid& grid, const Pose2D& pose) {
+bool GoalNavigator::replan(const PlanningGrid& grid, const Pose2D& pose, bool forced) {
   // The plan ends inside the follower's tolerance, so reaching its end reaches the goal.
   const double tolerance_m = 0.5 * params_.follower.goal_tolerance_m;
   PlanResult r = planner_.plan(grid, {pose.x_m, pose.y_m}, *goal_, tolerance_m);
   if (plans_ > 0) ++replans_;
   ++plans_;
+  if (!forced && !relaxed_ && !path_.empty() && r.status == PlanStatus::Ok &&
+      params_.replan_min_gain > 0.0) {
+    // Hysteresis: the current path stays unless the new one is clearly cheaper than its rest
+    // (on the same cell costs): a map change on the path swapped the rover between two ways
+    // round an obstacle of about the same cost, frame after frame.
+    const Eigen::Vector2d p(pose.x_m, pose.y_m);
+    const auto [from, d] = nearest_cell(grid, path_, p);
+    const double rest = d + planner_.cost_from(grid, path_, from);
+    if (std::isfinite(rest) && r.path.cost >= (1.0 - params_.replan_min_gain) * rest) {
+      ++kept_paths_;
+      planned_cells_hash_ = path_cells_hash(grid, path_);
+      return true;
+    }
+  }
   plan_status_ = r.status;
   relaxed_ = false;
   if (map_ && (r.status == PlanStatus::NoPath || r.status == PlanStatus::GoalBlocked)) {
@@ -237,6 +292,11 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
   }
   const Eigen::Vector2d p(pose.x_m, pose.y_m);
   const bool first = plans_ == 0;
+  // A reactive avoidance turn arms the escape: the first Forward after it drives on (escape()).
+  if (reactive_overrides(reactive) && avoidance_turn(reactive)) {
+    escape_armed_ = params_.escape_distance_m > 0.0;
+    escape_active_ = false;
+  }
   // The path's cells are indices into the grid it was planned on: a grown or re-origined grid
   // (PlanningMap grows with the map) needs a new plan.
   const bool same_grid =
@@ -245,9 +305,10 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
   const double since_plan_s = static_cast<double>(stamp_ns - last_plan_ns_) * 1e-9;
   // A plan on the confirmed walls crosses obstacles of the planning grid on purpose: it is
   // replanned every replan_period_s instead of when blocked.
-  bool need =
+  const bool forced =
       path_.empty() || !same_grid ||
       (relaxed_ ? since_plan_s >= params_.replan_period_s : GridPlanner::blocked(grid, path_));
+  bool need = forced;
   if (!need && path_cells_hash(grid, path_) != planned_cells_hash_ &&
       since_plan_s >= params_.replan_period_s) {
     need = true;  // the map changed on the path: a better path may exist
@@ -255,7 +316,7 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
   const bool plan_now = need && !recovery_.active();
   if (plan_now) {
     last_plan_ns_ = stamp_ns;
-    if (!replan(grid, pose)) {
+    if (!replan(grid, pose, forced)) {
       // Drifted into the inflated band, or no proof yet: get out, then plan again.
       if (plan_failed(pose, stamp_ns)) return stopped(pose, reactive, CommandSource::Goal);
     } else if (first || (status_ != NavStatus::Recovering && !relaxed_)) {
@@ -283,6 +344,7 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
     }
   }
   if (recovery_.active()) {
+    escape_armed_ = escape_active_ = false;
     if (reactive_overrides(reactive)) return {reactive, CommandSource::Reactive};
     NavCommand c = recovery_.command(pose, stamp_ns);
     if (recovery_.active()) return c;
@@ -314,7 +376,7 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
     const RecoveryKind kind = recovery_.start(pose, stamp_ns);
     if (kind == RecoveryKind::Replan) {
       last_plan_ns_ = stamp_ns;
-      if (!replan(grid, pose)) {
+      if (!replan(grid, pose, true)) {
         if (plan_failed(pose, stamp_ns)) return stopped(pose, reactive, CommandSource::Goal);
         if (reactive_overrides(reactive)) return {reactive, CommandSource::Reactive};
         return recovery_.command(pose, stamp_ns);
@@ -325,7 +387,30 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
       return recovery_.command(pose, stamp_ns);
     }
   }
-  return follower_.follow(pose, reactive);
+  return escape(follower_.follow(pose, reactive), pose, reactive, stamp_ns);
+}
+
+NavCommand GoalNavigator::escape(const NavCommand& path_command, const Pose2D& pose,
+                                 const Decision& reactive, int64_t stamp_ns) {
+  if (path_command.source != CommandSource::Path) return path_command;
+  const Eigen::Vector2d p(pose.x_m, pose.y_m);
+  if (escape_armed_) {
+    escape_armed_ = false;
+    escape_active_ = true;
+    escape_from_m_ = p;
+    escape_since_ns_ = stamp_ns;
+    ++escapes_;
+  }
+  if (!escape_active_) return path_command;
+  // Over when driven far enough, timed out, or the path itself says forward (it no longer
+  // turns the rover back).
+  if ((p - escape_from_m_).norm() >= params_.escape_distance_m ||
+      static_cast<double>(stamp_ns - escape_since_ns_) * 1e-9 > params_.escape_timeout_s ||
+      path_command.decision.action == Action::Forward) {
+    escape_active_ = false;
+    return path_command;
+  }
+  return {reactive, CommandSource::Reactive};  // the policy's Forward: the band ahead is clear
 }
 
 }  // namespace svnav

@@ -62,6 +62,10 @@ void PlannerParams::validate() const {
       "PlannerParams.heuristic_weight must be in [0, 5], got " + std::to_string(heuristic_weight));
   require(start_escape_m >= 0.0 && start_escape_m <= 10.0,
           "PlannerParams.start_escape_m must be in [0, 10], got " + std::to_string(start_escape_m));
+  require(std::isfinite(clearance_m) && clearance_m >= 0.0 && clearance_m <= 5.0,
+          "PlannerParams.clearance_m must be in [0, 5], got " + std::to_string(clearance_m));
+  require(std::isfinite(clearance_cost) && clearance_cost >= 0.0 && clearance_cost <= 100.0,
+          "PlannerParams.clearance_cost must be in [0, 100], got " + std::to_string(clearance_cost));
 }
 
 GridPlanner::GridPlanner(const PlannerParams& params) : params_(params) {
@@ -84,6 +88,22 @@ void GridPlanner::reset(const PlanningGrid& grid) {
       out[c] = row[c] == PlanningGrid::kFree      ? 1.0f
                : row[c] == PlanningGrid::kUnknown ? unknown_cost
                                                   : 0.0f;
+    }
+  }
+  if (params_.clearance_m > 0.0 && params_.clearance_cost > 0.0) {
+    // Distance of every traversable cell to the nearest blocked one, cells (outside the grid
+    // counts as free: the grid's edge is no obstacle).
+    cv::compare(grid.cells, cv::Scalar(PlanningGrid::kUnknown), traversable_, cv::CMP_LE);
+    cv::distanceTransform(traversable_, distance_, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    const float reach = static_cast<float>(params_.clearance_m / grid.resolution_m);
+    const float extra = static_cast<float>(params_.clearance_cost);
+    for (int r = 0; r < grid.rows(); ++r) {
+      const float* d = distance_.ptr<float>(r);
+      float* out = step_cost_.data() + static_cast<std::size_t>(r + 1) * w + 1;
+      for (int c = 0; c < grid.cols(); ++c) {
+        // distanceTransform gives the distance to the nearest blocked cell's centre.
+        if (out[c] > 0.0f && d[c] < reach) out[c] += extra * (1.0f - d[c] / reach);
+      }
     }
   }
   heap_.clear();
@@ -193,29 +213,58 @@ void GridPlanner::search(const PlanningGrid& grid, int start, int goal, double t
     for (const cv::Point& c : path.cells) path.waypoints_m.push_back(grid.cell_center(c));
     return;
   }
-  auto visible = [&](const cv::Point& a, const cv::Point& b, uint8_t max_class) {
+  // With a clearance cost, a shortcut also crosses no cell costlier than the dearest cell of
+  // the cell path it replaces: a path that bent away from an obstacle is not cut back to it.
+  const bool by_cost = params_.clearance_m > 0.0 && params_.clearance_cost > 0.0;
+  const auto cell_cost = [&](const cv::Point& p) {
+    return cost[static_cast<std::size_t>(p.y + 1) * w + p.x + 1];
+  };
+  auto visible = [&](const cv::Point& a, const cv::Point& b, uint8_t max_class, float max_cost) {
     cv::LineIterator it(a, b, 4);
     for (int i = 0; i < it.count; ++i, ++it) {
       const cv::Point p = it.pos();
       if (!grid.contains(p) || grid.cells.at<uint8_t>(p) > max_class) return false;
+      if (by_cost && cell_cost(p) > max_cost + 1e-4f) return false;
     }
     return true;
   };
   std::size_t anchor = 0;
   path.waypoints_m.push_back(grid.cell_center(path.cells[0]));
   uint8_t max_class = grid.cells.at<uint8_t>(path.cells[0]);
+  float max_cost = cell_cost(path.cells[0]);
   for (std::size_t j = 1; j < n; ++j) {
     const uint8_t cls = std::max(max_class, grid.cells.at<uint8_t>(path.cells[j]));
-    if (!visible(path.cells[anchor], path.cells[j], cls)) {
+    const float mc = std::max(max_cost, cell_cost(path.cells[j]));
+    if (!visible(path.cells[anchor], path.cells[j], cls, mc)) {
       anchor = j - 1;
       path.waypoints_m.push_back(grid.cell_center(path.cells[anchor]));
       max_class = std::max(grid.cells.at<uint8_t>(path.cells[anchor]),
                            grid.cells.at<uint8_t>(path.cells[j]));
+      max_cost = std::max(cell_cost(path.cells[anchor]), cell_cost(path.cells[j]));
     } else {
       max_class = cls;
+      max_cost = mc;
     }
   }
   path.waypoints_m.push_back(grid.cell_center(path.cells[n - 1]));
+}
+
+double GridPlanner::cost_from(const PlanningGrid& grid, const Path& path,
+                              std::size_t from) const {
+  const int w = grid.cols() + 2;
+  if (step_cost_.size() != static_cast<std::size_t>(w) * (grid.rows() + 2))
+    return std::numeric_limits<double>::infinity();
+  double cost = 0.0;
+  for (std::size_t i = from; i < path.cells.size(); ++i) {
+    const cv::Point& c = path.cells[i];
+    if (!grid.contains(c)) return std::numeric_limits<double>::infinity();
+    const float k = step_cost_[static_cast<std::size_t>(c.y + 1) * w + c.x + 1];
+    if (k == 0.0f) return std::numeric_limits<double>::infinity();
+    if (i == from) continue;
+    const cv::Point d = c - path.cells[i - 1];
+    cost += (d.x != 0 && d.y != 0 ? kSqrt2 : 1.0) * grid.resolution_m * k;
+  }
+  return cost;
 }
 
 PlanResult GridPlanner::plan(const PlanningGrid& grid, const Eigen::Vector2d& start_m,

@@ -3,7 +3,8 @@
 // Planner: PLANS full plans (default 21) between random far-apart free cells of a cluttered
 // 20 x 20 m grid at 5 cm (400 x 400 cells; 150 random boxes of 0.1-1 m, a walled border, the
 // top half unknown, inflated by 0.22 m), timed with A* (weight 1), Dijkstra (weight 0) and
-// weighted A* (1.5) on the same pairs; the Dijkstra cost-to-all frontier ranking uses.
+// weighted A* (1.5) on the same pairs, and A* with the goal navigator's clearance cost
+// (clearance_*); the Dijkstra cost-to-all frontier ranking uses.
 // Map: PlanningMap::update_sonar along the map2d benchmark's exploring trajectory (three
 // readings per update) against the bare OccupancyGrid::integrate in the same run, and
 // update_points with a frame of 3000 stereo points.
@@ -79,9 +80,14 @@ int main(int argc, char** argv) {
     int ok = 0;
     double cost_sum = 0.0;
   };
-  auto run = [&](double weight) {
+  auto run = [&](double weight, bool clearance = false) {
     svnav::PlannerParams p;
     p.heuristic_weight = weight;
+    if (clearance) {  // the goal navigator's planner (GoalNavigatorParams::path_clearance_*)
+      const svnav::GoalNavigatorParams np;
+      p.clearance_m = np.path_clearance_m;
+      p.clearance_cost = np.path_clearance_cost;
+    }
     svnav::GridPlanner planner(p);
     planner.plan(grid, pairs[0].first, pairs[0].second);  // warm-up (buffers)
     Run r;
@@ -100,6 +106,7 @@ int main(int argc, char** argv) {
     return r;
   };
   const Run astar = run(1.0), dijkstra = run(0.0), weighted = run(1.5);
+  const Run with_clearance = run(1.0, true);
   svnav::GridPlanner planner;
   std::vector<double> all_ms;
   for (int k = 0; k < 5; ++k) {
@@ -173,6 +180,7 @@ int main(int argc, char** argv) {
       "\"astar_cpu_ms_p95\": %.2f, \"astar_expanded_median\": %.0f, "
       "\"dijkstra_cpu_ms_median\": %.2f, \"dijkstra_expanded_median\": %.0f, "
       "\"weighted1.5_cpu_ms_median\": %.2f, \"weighted1.5_cost_ratio\": %.4f, "
+      "\"clearance_cpu_ms_median\": %.2f, \"clearance_cpu_ms_p95\": %.2f, "
       "\"cost_to_all_cpu_ms_median\": %.2f, \"full_inflate_cpu_ms\": %.2f, "
       "\"sonar_update_cpu_us_median\": %.1f, \"sonar_update_cpu_us_p95\": %.1f, "
       "\"sonar_update_cpu_us_max\": %.1f, \"first_update_cpu_us\": %.1f, "
@@ -185,7 +193,8 @@ int main(int argc, char** argv) {
       kN, kN, kRes, plans, astar.ok, quantile(astar.ms, 0.5), quantile(astar.ms, 0.95),
       quantile(astar.cpu, 0.5), quantile(astar.cpu, 0.95), quantile(astar.expanded, 0.5),
       quantile(dijkstra.cpu, 0.5), quantile(dijkstra.expanded, 0.5), quantile(weighted.cpu, 0.5),
-      weighted.cost_sum / std::max(1e-9, astar.cost_sum), quantile(all_ms, 0.5), full_inflate_ms,
+      weighted.cost_sum / std::max(1e-9, astar.cost_sum), quantile(with_clearance.cpu, 0.5),
+      quantile(with_clearance.cpu, 0.95), quantile(all_ms, 0.5), full_inflate_ms,
       quantile(map_us, 0.5), quantile(map_us, 0.95), quantile(map_us, 1.0), first_update_us,
       quantile(bare_us, 0.5), quantile(points_us, 0.5), cloud.size(), topo_ms, topo.places.size(),
       quantile(step_us, 0.5), quantile(step_us, 1.0), nav_path.cells.size(), nav_replans);

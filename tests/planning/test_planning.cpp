@@ -706,6 +706,166 @@ TEST_CASE("topology of a T junction leading to a room", "[planning]") {
   CHECK(ends == 2);
 }
 
+TEST_CASE("clearance keeps the path and its shortcuts away from obstacles where there is room",
+          "[planning]") {
+  // A 5 x 3 m free room, a 0.3 m box in the middle; start and goal left and right of the box,
+  // level with its bottom edge: the shortest path grazes the inflated band.
+  cv::Mat occ = empty_mask(60, 100);
+  cv::rectangle(occ, cv::Point(47, 27), cv::Point(52, 32), cv::Scalar(1), cv::FILLED);
+  const PlanningGrid g = known_grid(occ, 0.2);
+  cv::Mat traversable = g.cells <= PlanningGrid::kUnknown, dist;
+  cv::distanceTransform(traversable, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  // Smallest distance to the blocked band along the cell path and along the waypoint polyline.
+  const auto clearance = [&](const Path& path, bool polyline) {
+    float d = std::numeric_limits<float>::infinity();
+    if (!polyline) {
+      for (const cv::Point& c : path.cells) d = std::min(d, dist.at<float>(c));
+      return d;
+    }
+    for (std::size_t i = 1; i < path.waypoints_m.size(); ++i) {
+      cv::LineIterator it(*g.cell_at(path.waypoints_m[i - 1]), *g.cell_at(path.waypoints_m[i]), 8);
+      for (int k = 0; k < it.count; ++k, ++it) d = std::min(d, dist.at<float>(it.pos()));
+    }
+    return d;
+  };
+  const Eigen::Vector2d start = center(g, 10, 22), goal = center(g, 90, 22);
+  PlannerParams plain;
+  PlannerParams kept;
+  kept.clearance_m = 0.3;
+  kept.clearance_cost = 2.0;
+  GridPlanner a(plain), b(kept);
+  const PlanResult ra = a.plan(g, start, goal), rb = b.plan(g, start, goal);
+  REQUIRE(ra.status == PlanStatus::Ok);
+  REQUIRE(rb.status == PlanStatus::Ok);
+  // Without clearance the path touches the band (distance 1 cell); with it, it keeps more
+  // than 4 cells (0.2 m) away, the shortcuts too, for a path at most 10 % longer.
+  CHECK(clearance(ra.path, false) <= 1.5f);
+  CHECK(clearance(rb.path, false) > 4.0f);
+  CHECK(clearance(rb.path, true) >= clearance(rb.path, false) - 1.0f);
+  CHECK(rb.path.length_m <= 1.1 * ra.path.length_m);
+  // cost_from(0) is the path's own cost; blocked cells make it infinite.
+  CHECK(b.cost_from(g, rb.path, 0) == Approx(rb.path.cost).epsilon(1e-4));
+  CHECK(b.cost_from(g, rb.path, rb.path.cells.size() / 2) < rb.path.cost);
+  cv::Mat occ2 = occ.clone();
+  const cv::Point mid = rb.path.cells[rb.path.cells.size() / 2];
+  occ2.at<uint8_t>(mid) = 1;
+  const PlanningGrid g2 = known_grid(occ2, 0.2);
+  b.plan(g2, start, goal);
+  CHECK(std::isinf(b.cost_from(g2, rb.path, 0)));
+}
+
+TEST_CASE("a replan keeps the current path unless the new one is clearly cheaper",
+          "[planning]") {
+  // A wall with one gap near the bottom: the path detours through it. A map change on the
+  // path (a cell of it turns from free to unknown, same cost) triggers a replan after
+  // replan_period_s that finds an equal path: kept. Opening a gap on the direct line (and a
+  // change on the path) gives a much cheaper plan: taken.
+  cv::Mat occ = empty_mask(60, 100);
+  cv::rectangle(occ, cv::Point(50, 8), cv::Point(51, 59), cv::Scalar(1), cv::FILLED);
+  cv::Mat known(occ.size(), CV_8UC1, cv::Scalar(1));
+  const auto grid = [&] { return PlanningGrid::from_masks(occ, known, kRes, {0, 0}, 0.1); };
+  PlanningGrid g = grid();
+  GoalNavigatorParams params;
+  params.planner.unknown_cost = 1.0;  // the drive's: unknown costs as much as free
+  params.replan_min_gain = 0.1;
+  GoalNavigator nav(params);
+  nav.set_goal(center(g, 90, 50));
+  const Pose2D pose{center(g, 10, 50).x(), center(g, 10, 50).y(), 0.0};
+  nav.step(g, pose, clear_ahead(0), 0);
+  const Path first = nav.path();
+  REQUIRE(!first.empty());
+  const cv::Point on_path = first.cells[first.cells.size() / 3];
+  known.at<uint8_t>(on_path) = 0;
+  g = grid();
+  nav.step(g, pose, clear_ahead(3000000000), 3000000000);
+  CHECK(nav.replans() == 1);
+  CHECK(nav.kept_paths() == 1);
+  CHECK(nav.path().cells == first.cells);
+  // The same with replan_min_gain 0: the new (equal) plan is taken.
+  params.replan_min_gain = 0.0;
+  GoalNavigator eager(params);
+  eager.set_goal(center(g, 90, 50));
+  known.at<uint8_t>(on_path) = 1;
+  g = grid();
+  eager.step(g, pose, clear_ahead(0), 0);
+  known.at<uint8_t>(on_path) = 0;
+  g = grid();
+  eager.step(g, pose, clear_ahead(3000000000), 3000000000);
+  CHECK(eager.replans() == 1);
+  CHECK(eager.kept_paths() == 0);
+  // A gap on the direct line: much cheaper, taken.
+  cv::rectangle(occ, cv::Point(50, 45), cv::Point(51, 55), cv::Scalar(0), cv::FILLED);
+  known.at<uint8_t>(first.cells[first.cells.size() / 4]) = 0;
+  g = grid();
+  nav.step(g, pose, clear_ahead(6000000000), 6000000000);
+  CHECK(nav.replans() == 2);
+  CHECK(nav.kept_paths() == 1);
+  CHECK(nav.path().length_m < 0.8 * first.length_m);
+}
+
+TEST_CASE("after a reactive turn the rover drives on along the new heading before the path "
+          "turns it back",
+          "[planning]") {
+  // Straight path east; the reactive layer turns the rover 40 deg left (a blob on the right),
+  // then says Forward. The path would turn it back right at once; the escape drives on
+  // escape_distance_m (0.25 m) first, then the path turns it back.
+  const cv::Mat occ = empty_mask(40, 120);
+  const PlanningGrid g = known_grid(occ, 0.1);
+  for (const double escape_m : {0.25, 0.0}) {
+    GoalNavigatorParams params;
+    params.escape_distance_m = escape_m;
+    GoalNavigator nav(params);
+    nav.set_goal(center(g, 110, 20));
+    Pose2D pose{center(g, 10, 20).x(), center(g, 10, 20).y(), 0.0};
+    int64_t t = 0;
+    CHECK(nav.step(g, pose, clear_ahead(t), t).decision.action == Action::Forward);
+    Decision turn = clear_ahead(t);
+    turn.action = Action::TurnLeft;
+    turn.reason = Reason::BlobRight;
+    for (int k = 0; k < 3; ++k) {
+      t += 100000000;
+      pose.theta_rad += deg_to_rad(40.0 / 3);
+      CHECK(nav.step(g, pose, turn, t).source == CommandSource::Reactive);
+    }
+    // Forward from the reactive layer: 2 cm per frame along the 40 deg heading.
+    int forward_frames = 0;
+    NavCommand c;
+    for (int k = 0; k < 30; ++k) {
+      t += 100000000;
+      c = nav.step(g, pose, clear_ahead(t), t);
+      if (c.decision.action != Action::Forward) break;
+      ++forward_frames;
+      pose.x_m += 0.02 * std::cos(pose.theta_rad);
+      pose.y_m += 0.02 * std::sin(pose.theta_rad);
+    }
+    CHECK(c.decision.action == Action::TurnRight);
+    CHECK(c.source == CommandSource::Path);
+    if (escape_m > 0.0) {
+      CHECK(forward_frames == 13);  // 0.26 m >= 0.25 m
+      CHECK(nav.escapes() == 1);
+    } else {
+      CHECK(forward_frames == 0);
+      CHECK(nav.escapes() == 0);
+    }
+  }
+  // A look turn (BlindScan) avoids nothing: the path turns the rover back at once.
+  GoalNavigatorParams params;
+  params.escape_distance_m = 0.25;
+  GoalNavigator nav(params);
+  nav.set_goal(center(g, 110, 20));
+  Pose2D pose{center(g, 10, 20).x(), center(g, 10, 20).y(), 0.0};
+  nav.step(g, pose, clear_ahead(0), 0);
+  Decision look = clear_ahead(100000000);
+  look.action = Action::TurnLeft;
+  look.reason = Reason::BlindScan;
+  pose.theta_rad = deg_to_rad(40.0);
+  nav.step(g, pose, look, 100000000);
+  const NavCommand c = nav.step(g, pose, clear_ahead(200000000), 200000000);
+  CHECK(c.decision.action == Action::TurnRight);
+  CHECK(c.source == CommandSource::Path);
+  CHECK(nav.escapes() == 0);
+}
+
 TEST_CASE("planning params reject bad values with the field's name", "[planning]") {
   PlannerParams p;
   p.unknown_cost = 0.5;
@@ -716,6 +876,15 @@ TEST_CASE("planning params reject bad values with the field's name", "[planning]
   FollowerParams f;
   f.lookahead_m = -1.0;
   CHECK_THROWS_WITH(PathFollower(f), Catch::Contains("lookahead_m"));
+  PlannerParams c;
+  c.clearance_m = -0.1;
+  CHECK_THROWS_WITH(GridPlanner(c), Catch::Contains("clearance_m"));
+  GoalNavigatorParams n;
+  n.replan_min_gain = 1.0;
+  CHECK_THROWS_WITH(GoalNavigator(n), Catch::Contains("replan_min_gain"));
+  n = GoalNavigatorParams{};
+  n.escape_distance_m = -1.0;
+  CHECK_THROWS_WITH(GoalNavigator(n), Catch::Contains("escape_distance_m"));
   TopologyParams t;
   t.room_radius_m = 0.0;
   CHECK_THROWS_WITH(build_topology(empty_mask(3, 3), kRes, {0, 0}, t),
