@@ -434,11 +434,12 @@ class RecoveryBehaviour {
 /// Parameters of GoalNavigator.
 struct GoalNavigatorParams {
   PlannerParams planner;
-  /// The navigator plans with clearance: its planner's PlannerParams::clearance_m and
-  /// clearance_cost are these (cells within 0.3 m of the blocked band cost up to 2 more per
-  /// metre), so `planner` itself stays the plain shortest-path planner (the simulator's optimal
-  /// path and goal picking use it). 0 = off.
-  double path_clearance_m = 0.3;
+  /// Clearance of the navigator's plans: its planner's PlannerParams::clearance_m and
+  /// clearance_cost are these, so `planner` itself stays the plain shortest-path planner (the
+  /// simulator's optimal path and goal picking use it). 0 = off, the default: 0.3 m with cost 2
+  /// reached no more goals on the tuning worlds and fewer on the evaluation worlds
+  /// (docs/benchmarks.md, "Goal navigation").
+  double path_clearance_m = 0.0;
   double path_clearance_cost = 2.0;
   FollowerParams follower;
   RecoveryParams recovery;

@@ -3,8 +3,8 @@
 // Planner: PLANS full plans (default 21) between random far-apart free cells of a cluttered
 // 20 x 20 m grid at 5 cm (400 x 400 cells; 150 random boxes of 0.1-1 m, a walled border, the
 // top half unknown, inflated by 0.22 m), timed with A* (weight 1), Dijkstra (weight 0) and
-// weighted A* (1.5) on the same pairs, and A* with the goal navigator's clearance cost
-// (clearance_*); the Dijkstra cost-to-all frontier ranking uses.
+// weighted A* (1.5) on the same pairs, and A* with a clearance cost (clearance_m 0.3,
+// clearance_cost 2); the Dijkstra cost-to-all frontier ranking uses.
 // Map: PlanningMap::update_sonar along the map2d benchmark's exploring trajectory (three
 // readings per update) against the bare OccupancyGrid::integrate in the same run, and
 // update_points with a frame of 3000 stereo points.
@@ -83,10 +83,9 @@ int main(int argc, char** argv) {
   auto run = [&](double weight, bool clearance = false) {
     svnav::PlannerParams p;
     p.heuristic_weight = weight;
-    if (clearance) {  // the goal navigator's planner (GoalNavigatorParams::path_clearance_*)
-      const svnav::GoalNavigatorParams np;
-      p.clearance_m = np.path_clearance_m;
-      p.clearance_cost = np.path_clearance_cost;
+    if (clearance) {  // the clearance measured in the drive (docs/benchmarks.md)
+      p.clearance_m = 0.3;
+      p.clearance_cost = 2.0;
     }
     svnav::GridPlanner planner(p);
     planner.plan(grid, pairs[0].first, pairs[0].second);  // warm-up (buffers)
