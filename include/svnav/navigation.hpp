@@ -187,6 +187,21 @@ struct NavigationParams {
   /// m; 0 disables look turns. >= 0.
   double blind_leg_m = 0.4;
   double blind_scan_deg = 30.0;  ///< size of a look turn, deg; in (0, 90)
+  /// Weak vision: an image half above min_confident_fraction but below this is seen only in
+  /// part (dim light, low-contrast walls: the confident pixels lie on textured things, a smooth
+  /// wall beside them is not matched and the band stays empty). While a half has been weak
+  /// within the last weak_hold_ms, forward driving keeps full speed and vision's verdicts but
+  /// adds the blind safeguards: the corridor check of the sonar memory and look turns after
+  /// weak_leg_m. 0 disables. In [min_confident_fraction, 1) or 0.
+  double weak_confident_fraction = 0.4;
+  int weak_hold_ms = 2000;   ///< see weak_confident_fraction, ms; >= 0
+  double weak_leg_m = 0.6;   ///< look-turn leg while vision is weak, m; 0 = no look turns; >= 0
+  /// Blob memory: while a half is weak or unknown, every blob of every frame (confirmed or not)
+  /// is also remembered in the sonar memory, as a piece across its ray this long either side of
+  /// Blob::position_robot_m, m; 0 disables. Under dim light a near obstacle shows up as a blob
+  /// in every second or third frame only, never in confirm_frames consecutive ones, and the
+  /// robot drove into it; remembered, it blocks the corridor check. >= 0.
+  double blob_memory_half_m = 0.05;
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -287,7 +302,9 @@ class NavigationPolicy {
   bool side_blocked(int sonar_mm, int avoid_mm) const;  ///< an echo nearer than avoid_mm
   int free_range_mm(int sonar_mm) const;
   void remember_echoes(const SensorSnapshot& s);
+  void remember_blobs(const std::vector<Blob>& blobs, const SensorSnapshot& s);
   void start_leg(const SensorSnapshot& s);
+  double leg_m(bool blind) const;  ///< look-turn leg: blind_leg_m blind, weak_leg_m weak
   void add_echo(double ax_m, double ay_m, double bx_m, double by_m, int64_t stamp_ns);
   Decision bumped(const VisionVerdict& vision, const SensorSnapshot& s);
   bool forward_stuck(const SensorSnapshot& s);  ///< FORWARD for forward_blocked_ms, no motion
@@ -328,7 +345,6 @@ class NavigationPolicy {
   std::vector<Echo> echoes_;    ///< ring buffer of remembered echoes (capacity fixed at start)
   std::size_t echo_next_ = 0;   ///< ring position of the next echo
   std::size_t echo_count_ = 0;  ///< filled entries of echoes_
-  bool blind_now_ = false;      ///< this frame is blind (set by decide)
   std::array<int, 3> prev_sonar_mm_{kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
   double leg_x_m_ = 0.0, leg_y_m_ = 0.0;  ///< where the current blind leg began
   bool leg_started_ = false;              ///< a blind leg is being measured
@@ -338,6 +354,9 @@ class NavigationPolicy {
   double fwd_x_m_ = 0.0, fwd_y_m_ = 0.0;  ///< where forward progress was last measured
   int64_t fwd_ns_ = 0;                    ///< when
   bool turn_reversed_ = false;            ///< the current turn was blocked and reversed
+  bool guarded_now_ = false;  ///< this frame drives with the blind safeguards (blind or weak)
+  int64_t weak_ns_ = 0;       ///< when a half was last weak (weak_confident_fraction)
+  bool weak_seen_ = false;    ///< a half has been weak at all
 };
 
 }  // namespace svnav

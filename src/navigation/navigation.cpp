@@ -113,6 +113,16 @@ void NavigationParams::validate() const {
           real_rule("blind_leg_m", ">= 0 (0 disables)", blind_leg_m));
   require(std::isfinite(blind_scan_deg) && blind_scan_deg > 0.0 && blind_scan_deg < 90.0,
           real_rule("blind_scan_deg", "in (0, 90)", blind_scan_deg));
+  require(weak_confident_fraction == 0.0 ||
+              (std::isfinite(weak_confident_fraction) &&
+               weak_confident_fraction >= min_confident_fraction && weak_confident_fraction < 1.0),
+          real_rule("weak_confident_fraction", "0 or in [min_confident_fraction, 1)",
+                    weak_confident_fraction));
+  require(weak_hold_ms >= 0, int_rule("weak_hold_ms", ">= 0", weak_hold_ms));
+  require(std::isfinite(weak_leg_m) && weak_leg_m >= 0.0,
+          real_rule("weak_leg_m", ">= 0 (0 disables)", weak_leg_m));
+  require(std::isfinite(blob_memory_half_m) && blob_memory_half_m >= 0.0,
+          real_rule("blob_memory_half_m", ">= 0 (0 disables)", blob_memory_half_m));
   require(turn_blocked_ms >= 0, int_rule("turn_blocked_ms", ">= 0 (0 disables)", turn_blocked_ms));
   require(std::isfinite(turn_blocked_deg) && turn_blocked_deg > 0.0,
           real_rule("turn_blocked_deg", "> 0", turn_blocked_deg));
@@ -249,8 +259,11 @@ std::string describe(const Decision& d) {
 
 NavigationPolicy::NavigationPolicy(const NavigationParams& params) : params_(params) {
   params_.validate();
-  // Three sonars at up to 20 Hz each for memory_ms, allocated once.
-  if (params_.memory_ms > 0) echoes_.resize(3 * (params_.memory_ms / 50 + 1));
+  // Three sonars at up to 20 Hz each for memory_ms, and up to 4 remembered blobs per frame at
+  // 30 frames/s, allocated once (beyond that the oldest entries are overwritten first).
+  if (params_.memory_ms > 0) {
+    echoes_.resize(3 * (params_.memory_ms / 50 + 1) + 4 * (params_.memory_ms / 33 + 1));
+  }
 }
 
 void NavigationPolicy::reset() {
@@ -318,8 +331,19 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   const NearestSonar sonar = nearest_sonar(s);
   const bool sonar_blocked = sonar.index >= 0 && sonar.range_mm < avoid_mm;
   remember_echoes(s);
-  blind_now_ = blind;
-  const bool memory_blocked = blind && corridor_blocked(s, 0.0);
+  // Weak vision: a half seen only in part. Held for weak_hold_ms, so that a coverage that
+  // wavers around the threshold does not switch the safeguards off and on every frame.
+  const double weak_fraction = params_.weak_confident_fraction;
+  if (weak_fraction > 0.0 &&
+      std::min(coverage.left_fraction, coverage.right_fraction) < weak_fraction) {
+    weak_ns_ = s.stamp_ns;
+    weak_seen_ = true;
+  }
+  const bool weak = weak_seen_ &&
+                    s.stamp_ns - weak_ns_ <= static_cast<int64_t>(params_.weak_hold_ms) * 1000000;
+  if (left_unknown || right_unknown || weak) remember_blobs(blobs, s);
+  guarded_now_ = vision.action == VisionAction::Forward && (blind || weak);
+  const bool memory_blocked = guarded_now_ && corridor_blocked(s, 0.0);
   if (vision.action != VisionAction::Forward || sonar_blocked || memory_blocked) {
     ++obstacle_frames_;
     clear_frames_ = 0;
@@ -390,11 +414,12 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     d = choose(vision, s, false, blind);
   } else if (obstacle_frames_ > 0) {
     d = make(Action::Forward, Reason::ObstacleUnconfirmed, true, s);
-  } else if (blind && leg_started_ && params_.blind_leg_m > 0.0 && params_.memory_ms > 0 &&
-             std::hypot(s.x_m - leg_x_m_, s.y_m - leg_y_m_) >= params_.blind_leg_m) {
-    // A look turn: the side sonars sweep the walls a straight blind drive meets at glancing
-    // angles; the memory then holds them for the corridor check. Alternate sides (a zigzag
-    // around the mean direction): the first turn blind_scan_deg, later ones twice that.
+  } else if (guarded_now_ && leg_started_ && leg_m(blind) > 0.0 && params_.memory_ms > 0 &&
+             std::hypot(s.x_m - leg_x_m_, s.y_m - leg_y_m_) >= leg_m(blind)) {
+    // A look turn: the side sonars sweep the walls a straight blind (or weakly seen) drive
+    // meets at glancing angles; the memory then holds them for the corridor check. Alternate
+    // sides (a zigzag around the mean direction): the first turn blind_scan_deg, later ones
+    // twice that.
     const int side = scan_side_ == 0 ? 1 : -scan_side_;
     const double size = deg_to_rad(params_.blind_scan_deg) * (scan_side_ == 0 ? 1.0 : 2.0);
     d = start_turn(side > 0 ? Action::TurnLeft : Action::TurnRight, Reason::BlindScan, Sensor::None,
@@ -405,8 +430,8 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     const Reason now = blind ? Reason::VisionUnknown : Reason::PathClear;
     const bool same = reason_ == now;
     reason_ = now;
-    if (blind && !leg_started_) start_leg(s);
-    if (!blind) leg_started_ = false;
+    if (guarded_now_ && !leg_started_) start_leg(s);
+    if (!guarded_now_) leg_started_ = false;
     d = make(Action::Forward, now, same, s);
   }
   d.vision = vision;
@@ -464,7 +489,7 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     return start_step(Action::TurnLeft, Reason::BlobRight, Sensor::None, 0, s, after_turn);
   }
   int memory_side = 0;
-  if (blind && corridor_blocked(s, 0.0, &memory_side)) {
+  if (guarded_now_ && corridor_blocked(s, 0.0, &memory_side)) {
     // Turn to where the memory's corridor frees first; without a free direction, away from
     // the nearest remembered echo (90 degrees when it is straight ahead).
     const int side = memory_turn_side(s);
@@ -509,8 +534,8 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     fwd_y_m_ = s.y_m;
     fwd_ns_ = s.stamp_ns;
     // A leg runs from turn to turn: a stop (a false short reading, an e-stop) does not restart it.
-    if (!blind) leg_started_ = false;
-    if (blind && !leg_started_) start_leg(s);
+    if (!guarded_now_) leg_started_ = false;
+    if (guarded_now_ && !leg_started_) start_leg(s);
     sensor_ = Sensor::None;
     sensor_value_mm_ = 0;
     target_heading_rad_ = wrap_angle(s.heading_rad);
@@ -614,6 +639,10 @@ int NavigationPolicy::free_range_mm(int sonar_mm) const {
   return std::min(sonar_mm, params_.sonar_max_range_mm);
 }
 
+double NavigationPolicy::leg_m(bool blind) const {
+  return blind ? params_.blind_leg_m : params_.weak_leg_m;
+}
+
 void NavigationPolicy::start_leg(const SensorSnapshot& s) {
   leg_x_m_ = s.x_m;
   leg_y_m_ = s.y_m;
@@ -641,6 +670,21 @@ void NavigationPolicy::remember_echoes(const SensorSnapshot& s) {
     const double half = params_.memory_segment_half_m + range_m * tan_half;
     add_echo(px - half * std::sin(yaw), py + half * std::cos(yaw), px + half * std::sin(yaw),
              py - half * std::cos(yaw), s.stamp_ns);
+  }
+}
+
+void NavigationPolicy::remember_blobs(const std::vector<Blob>& blobs, const SensorSnapshot& s) {
+  if (params_.blob_memory_half_m <= 0.0) return;
+  const double c = std::cos(s.heading_rad), sn = std::sin(s.heading_rad);
+  for (const Blob& b : blobs) {
+    const double x = b.position_robot_m.x(), y = b.position_robot_m.y();
+    const double r = std::hypot(x, y);
+    if (!(r > 1e-6) || r > params_.memory_range_m) continue;
+    // A piece across the ray from the robot origin to the blob, in the odometry frame.
+    const double h = params_.blob_memory_half_m / r;
+    const double ax = x - h * y, ay = y + h * x, bx = x + h * y, by = y - h * x;
+    add_echo(s.x_m + c * ax - sn * ay, s.y_m + sn * ax + c * ay, s.x_m + c * bx - sn * by,
+             s.y_m + sn * bx + c * by, s.stamp_ns);
   }
 }
 
@@ -672,10 +716,10 @@ Decision NavigationPolicy::bumped(const VisionVerdict& vision, const SensorSnaps
   add_echo(s.x_m + c * x + sn * y, s.y_m + sn * x - c * y, s.x_m + c * x - sn * y,
            s.y_m + sn * x + c * y, s.stamp_ns);
   fwd_ns_ = s.stamp_ns;
-  const bool saved = blind_now_;
-  blind_now_ = true;  // the memory decides the side
+  const bool saved = guarded_now_;
+  guarded_now_ = true;  // the memory decides the side
   Decision d = start_turn90(Reason::Bumped, Sensor::None, 0, vision, s, false);
-  blind_now_ = saved;
+  guarded_now_ = saved;
   return d;
 }
 
@@ -745,7 +789,7 @@ bool NavigationPolicy::turn90_left(const VisionVerdict& vision, const SensorSnap
   // 0) blind: the side the remembered echoes leave open; 1) the side sonar with clearly more
   // free range; 2) the image half with less blob area; 3) the previous turn direction (keeps
   // exploring one way, avoids ping-pong in corners).
-  if (blind_now_) {
+  if (guarded_now_) {
     const int side = memory_turn_side(s);
     if (side != 0) return side > 0;
   }

@@ -582,6 +582,12 @@ TEST_CASE("navigation rejects bad parameters", "[navigation][badarg]") {
              "NavigationParams.stall_distance_m");
   fails_with([](NavigationParams& p) { p.escape_turn_deg = 200.0; },
              "NavigationParams.escape_turn_deg");
+  fails_with([](NavigationParams& p) { p.weak_confident_fraction = 0.1; },
+             "NavigationParams.weak_confident_fraction");
+  fails_with([](NavigationParams& p) { p.weak_hold_ms = -1; }, "NavigationParams.weak_hold_ms");
+  fails_with([](NavigationParams& p) { p.weak_leg_m = -0.1; }, "NavigationParams.weak_leg_m");
+  fails_with([](NavigationParams& p) { p.blob_memory_half_m = -0.1; },
+             "NavigationParams.blob_memory_half_m");
   CHECK_NOTHROW(NavigationParams{}.validate());
 }
 
@@ -987,4 +993,127 @@ TEST_CASE("navigation: standing still on the host's command (host_override) is n
   Decision d;
   for (int i = 0; i < 60 && d.reason != Reason::Bumped; ++i) d = drv.move();
   CHECK(d.reason == Reason::Bumped);
+}
+
+// ---- weak vision: a half seen only in part (dim light) -----------------------------------
+
+TEST_CASE("navigation: weak vision drives at full speed but with look turns and the memory",
+          "[navigation][weak]") {
+  NavigationParams p = blind_params();
+  p.weak_leg_m = 0.3;
+  // Both halves above min_confident_fraction (0.15), one below weak_confident_fraction (0.4).
+  BlindDriver drv(p);
+  drv.view = {0.5, 0.3};
+  drv.speed_mps = 0.2;
+  int scans = 0;
+  double first_scan_x = -1.0;
+  for (int i = 0; i < 200; ++i) {
+    const Decision d = drv.move();
+    CHECK_FALSE(d.reduced_speed);  // vision still vouches for what it sees
+    CHECK(d.reason != Reason::VisionUnknown);
+    if (d.reason == Reason::BlindScan && !d.continuing) {
+      if (scans++ == 0) first_scan_x = drv.s.x_m;
+    }
+  }
+  CHECK(scans >= 3);
+  CHECK(first_scan_x == Approx(0.3).margin(0.02));
+
+  // A smooth wall met at a glancing angle: heard once during the drive (two readings of the
+  // centre sonar at 0.6 m), then silent. Weak vision: the corridor check stops the approach.
+  p.weak_leg_m = 0.0;
+  BlindDriver weak(p);
+  weak.view = {0.5, 0.3};
+  weak.speed_mps = 0.2;
+  weak.start_forward();
+  weak.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  weak.move();
+  weak.move();
+  weak.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  Decision d;
+  for (int i = 0; i < 100; ++i) {
+    d = weak.move();
+    if (d.action != Action::Forward) break;
+  }
+  CHECK(d.reason == Reason::MemoryBlocked);
+  CHECK(weak.s.x_m < 0.35);
+
+  // With weak_confident_fraction 0 (the rule off) the same drive goes on into the wall, and so
+  // does a fully confident view: vision is trusted there.
+  for (double weak_fraction : {0.0, 0.4}) {
+    NavigationParams q = p;
+    q.weak_confident_fraction = weak_fraction;
+    BlindDriver off(q);
+    off.view = weak_fraction == 0.0 ? ViewCoverage{0.5, 0.3} : ViewCoverage{0.6, 0.6};
+    off.speed_mps = 0.2;
+    off.start_forward();
+    off.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+    off.move();
+    off.move();
+    off.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+    for (int i = 0; i < 100; ++i) REQUIRE(off.move().action == Action::Forward);
+    CHECK(off.s.x_m > 0.9);
+  }
+}
+
+TEST_CASE("navigation: weak vision is held for weak_hold_ms after the last weak frame",
+          "[navigation][weak]") {
+  NavigationParams p = blind_params();
+  p.weak_leg_m = 0.3;
+  p.weak_hold_ms = 2000;
+  BlindDriver drv(p);
+  drv.speed_mps = 0.2;
+  // Coverage wavering around the threshold: weak on every fifth frame only. The look turns
+  // still come every weak_leg_m (the safeguards stay on between weak frames).
+  int scans = 0;
+  for (int i = 0; i < 200; ++i) {
+    drv.view = i % 5 == 0 ? ViewCoverage{0.3, 0.5} : ViewCoverage{0.5, 0.5};
+    const Decision d = drv.move();
+    if (d.reason == Reason::BlindScan && !d.continuing) ++scans;
+  }
+  CHECK(scans >= 3);
+  // Without the hold the legs restart at every strong frame: no look turn at all.
+  p.weak_hold_ms = 0;
+  BlindDriver unheld(p);
+  unheld.speed_mps = 0.2;
+  for (int i = 0; i < 200; ++i) {
+    unheld.view = i % 5 == 0 ? ViewCoverage{0.3, 0.5} : ViewCoverage{0.5, 0.5};
+    REQUIRE(unheld.move().reason != Reason::BlindScan);
+  }
+}
+
+TEST_CASE("navigation: weak vision remembers blobs that never persist for confirm_frames",
+          "[navigation][weak]") {
+  NavigationParams p;  // the defaults: confirm_frames 2
+  p.stall_timeout_ms = 0;
+  p.weak_leg_m = 0.0;
+  // A dark box 0.45 m ahead of the origin, slightly right, shows up as a blob in every second
+  // frame only (under dim light): never two frames in a row.
+  Blob box = blob(ImageSide::Right, 1000, 0.29);
+  box.position_robot_m = {0.45, -0.05, 0.1};
+  const auto flicker_run = [&](const NavigationParams& q) {
+    BlindDriver drv(q);
+    drv.view = {0.3, 0.3};
+    drv.speed_mps = 0.2;
+    drv.start_forward();
+    Decision d;
+    for (int i = 0; i < 40; ++i) {
+      // The box stays where it is in the odometry frame: its robot-frame x shrinks as the
+      // robot drives on (it is seen on even frames only, while it is in the band).
+      Blob b = box;
+      b.position_robot_m.x() = 0.45 - drv.s.x_m;
+      const bool seen = i % 2 == 0 && b.position_robot_m.x() > 0.2;
+      d = drv.move(seen ? std::vector<Blob>{b} : kNone);
+      if (d.action != Action::Forward) return std::make_pair(d, drv.s.x_m);
+    }
+    return std::make_pair(d, drv.s.x_m);
+  };
+  const auto [d, x] = flicker_run(p);
+  CHECK(d.action != Action::Forward);
+  CHECK(d.reason == Reason::MemoryBlocked);
+  CHECK(x < 0.45 - 0.16);  // before the front edge reaches the box
+  // Without the blob memory the flicker never confirms and the robot drives on.
+  p.blob_memory_half_m = 0.0;
+  const auto [d_off, x_off] = flicker_run(p);
+  CHECK(d_off.action == Action::Forward);
+  CHECK(x_off > 0.45 - 0.16);
 }
