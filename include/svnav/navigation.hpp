@@ -196,12 +196,23 @@ struct NavigationParams {
   double weak_confident_fraction = 0.4;
   int weak_hold_ms = 2000;   ///< see weak_confident_fraction, ms; >= 0
   double weak_leg_m = 0.6;   ///< look-turn leg while vision is weak, m; 0 = no look turns; >= 0
-  /// Blob memory: while a half is weak or unknown, every blob of every frame (confirmed or not)
-  /// is also remembered in the sonar memory, as a piece across its ray this long either side of
-  /// Blob::position_robot_m, m; 0 disables. Under dim light a near obstacle shows up as a blob
-  /// in every second or third frame only, never in confirm_frames consecutive ones, and the
-  /// robot drove into it; remembered, it blocks the corridor check. >= 0.
+  /// Blob memory: while a half is weak or unknown, a blob (of any frame, persistent or not)
+  /// that an earlier blob confirms is remembered in the sonar memory, as a piece across its ray
+  /// this long either side of Blob::position_robot_m, m; 0 disables. Under dim light a near
+  /// obstacle shows up as a blob in every second or third frame only, never in confirm_frames
+  /// consecutive ones, and the robot drove into it; remembered, it blocks the corridor check.
+  /// Confirmed: an earlier blob within blob_confirm_ms lies within blob_confirm_m of it in the
+  /// odometry frame although the robot moved blob_parallax_m or turned blob_parallax_deg in
+  /// between. Noise blobs under dim light (as frequent as real ones) sit at a fixed place in the
+  /// image and move with the robot; a real obstacle stays where it is (a 15 degree turn moves a
+  /// blob 0.3 m away by 8 cm). >= 0.
   double blob_memory_half_m = 0.05;
+  int blob_confirm_ms = 2000;        ///< see blob_memory_half_m, ms; > 0
+  double blob_confirm_m = 0.05;      ///< see blob_memory_half_m, m; > 0
+  /// See blob_memory_half_m, m; > blob_confirm_m (a blob that moves with the robot then moves
+  /// farther than blob_confirm_m in the odometry frame).
+  double blob_parallax_m = 0.08;
+  double blob_parallax_deg = 15.0;   ///< see blob_memory_half_m, deg; > 0
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -315,6 +326,13 @@ class NavigationPolicy {
   /// 45, 90 or 135 degrees; 0 when the memory cannot tell.
   int memory_turn_side(const SensorSnapshot& s) const;
 
+  /// One blob seen while weak or blind, waiting for confirmation (blob memory).
+  struct BlobSighting {
+    double x_m = 0.0, y_m = 0.0;  ///< where the blob was, odometry frame, m
+    double robot_x_m = 0.0, robot_y_m = 0.0, robot_heading_rad = 0.0;  ///< robot pose then
+    int64_t stamp_ns = 0;
+  };
+
   /// One remembered echo: a wall piece in the frame of SensorSnapshot::x_m/y_m.
   struct Echo {
     double ax_m = 0.0, ay_m = 0.0, bx_m = 0.0, by_m = 0.0;  ///< end points, m
@@ -343,6 +361,8 @@ class NavigationPolicy {
   double progress_x_m_ = 0.0, progress_y_m_ = 0.0;  ///< where the stall timer last restarted
   int64_t progress_ns_ = 0;                         ///< when it did
   std::vector<Echo> echoes_;    ///< ring buffer of remembered echoes (capacity fixed at start)
+  std::array<BlobSighting, 64> sightings_{};  ///< ring of recent blob sightings
+  std::size_t sighting_next_ = 0, sighting_count_ = 0;
   std::size_t echo_next_ = 0;   ///< ring position of the next echo
   std::size_t echo_count_ = 0;  ///< filled entries of echoes_
   std::array<int, 3> prev_sonar_mm_{kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};

@@ -123,6 +123,13 @@ void NavigationParams::validate() const {
           real_rule("weak_leg_m", ">= 0 (0 disables)", weak_leg_m));
   require(std::isfinite(blob_memory_half_m) && blob_memory_half_m >= 0.0,
           real_rule("blob_memory_half_m", ">= 0 (0 disables)", blob_memory_half_m));
+  require(blob_confirm_ms > 0, int_rule("blob_confirm_ms", "> 0", blob_confirm_ms));
+  require(std::isfinite(blob_confirm_m) && blob_confirm_m > 0.0,
+          real_rule("blob_confirm_m", "> 0", blob_confirm_m));
+  require(std::isfinite(blob_parallax_m) && blob_parallax_m > blob_confirm_m,
+          real_rule("blob_parallax_m", "> blob_confirm_m", blob_parallax_m));
+  require(std::isfinite(blob_parallax_deg) && blob_parallax_deg > 0.0,
+          real_rule("blob_parallax_deg", "> 0", blob_parallax_deg));
   require(turn_blocked_ms >= 0, int_rule("turn_blocked_ms", ">= 0 (0 disables)", turn_blocked_ms));
   require(std::isfinite(turn_blocked_deg) && turn_blocked_deg > 0.0,
           real_rule("turn_blocked_deg", "> 0", turn_blocked_deg));
@@ -676,10 +683,27 @@ void NavigationPolicy::remember_echoes(const SensorSnapshot& s) {
 void NavigationPolicy::remember_blobs(const std::vector<Blob>& blobs, const SensorSnapshot& s) {
   if (params_.blob_memory_half_m <= 0.0) return;
   const double c = std::cos(s.heading_rad), sn = std::sin(s.heading_rad);
+  const int64_t confirm_ns = static_cast<int64_t>(params_.blob_confirm_ms) * 1000000;
+  const double parallax_rad = deg_to_rad(params_.blob_parallax_deg);
   for (const Blob& b : blobs) {
     const double x = b.position_robot_m.x(), y = b.position_robot_m.y();
     const double r = std::hypot(x, y);
     if (!(r > 1e-6) || r > params_.memory_range_m) continue;
+    const double wx = s.x_m + c * x - sn * y, wy = s.y_m + sn * x + c * y;
+    // Confirmed by an earlier sighting at the same place, seen from elsewhere (parallax).
+    bool confirmed = false;
+    for (std::size_t k = 0; k < sighting_count_ && !confirmed; ++k) {
+      const BlobSighting& o = sightings_[k];
+      if (o.stamp_ns >= s.stamp_ns || s.stamp_ns - o.stamp_ns > confirm_ns) continue;
+      const bool moved =
+          std::hypot(s.x_m - o.robot_x_m, s.y_m - o.robot_y_m) >= params_.blob_parallax_m ||
+          std::abs(wrap_angle(s.heading_rad - o.robot_heading_rad)) >= parallax_rad;
+      confirmed = moved && std::hypot(wx - o.x_m, wy - o.y_m) <= params_.blob_confirm_m;
+    }
+    sightings_[sighting_next_] = {wx, wy, s.x_m, s.y_m, s.heading_rad, s.stamp_ns};
+    sighting_next_ = (sighting_next_ + 1) % sightings_.size();
+    sighting_count_ = std::min(sighting_count_ + 1, sightings_.size());
+    if (!confirmed) continue;
     // A piece across the ray from the robot origin to the blob, in the odometry frame.
     const double h = params_.blob_memory_half_m / r;
     const double ax = x - h * y, ay = y + h * x, bx = x + h * y, by = y - h * x;

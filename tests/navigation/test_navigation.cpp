@@ -588,6 +588,8 @@ TEST_CASE("navigation rejects bad parameters", "[navigation][badarg]") {
   fails_with([](NavigationParams& p) { p.weak_leg_m = -0.1; }, "NavigationParams.weak_leg_m");
   fails_with([](NavigationParams& p) { p.blob_memory_half_m = -0.1; },
              "NavigationParams.blob_memory_half_m");
+  fails_with([](NavigationParams& p) { p.blob_parallax_m = 0.04; },
+             "NavigationParams.blob_parallax_m must be > blob_confirm_m");
   CHECK_NOTHROW(NavigationParams{}.validate());
 }
 
@@ -1116,4 +1118,25 @@ TEST_CASE("navigation: weak vision remembers blobs that never persist for confir
   const auto [d_off, x_off] = flicker_run(p);
   CHECK(d_off.action == Action::Forward);
   CHECK(x_off > 0.45 - 0.16);
+}
+
+TEST_CASE("navigation: weak vision does not remember a noise blob that moves with the robot",
+          "[navigation][weak]") {
+  NavigationParams p;
+  p.stall_timeout_ms = 0;
+  p.weak_leg_m = 0.0;
+  BlindDriver drv(p);
+  drv.view = {0.3, 0.3};
+  drv.speed_mps = 0.2;
+  drv.start_forward();
+  // A noise blob in every second frame, always 0.30 m ahead of the robot (a fixed place in
+  // the image): never confirmed from elsewhere, never remembered, never blocks.
+  Blob noise = blob(ImageSide::Right, 1000, 0.26);
+  noise.position_robot_m = {0.30, -0.05, 0.1};
+  for (int i = 0; i < 100; ++i) {
+    const Decision d = drv.move(i % 2 == 0 ? std::vector<Blob>{noise} : kNone);
+    INFO("frame " << i << ": " << describe(d));
+    REQUIRE(d.action == Action::Forward);
+  }
+  CHECK(drv.s.x_m > 0.9);
 }
