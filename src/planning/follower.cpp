@@ -73,7 +73,10 @@ const char* to_string(RecoveryKind kind) {
 }
 
 bool reactive_overrides(const Decision& reactive) {
-  return reactive.action != Action::Forward;
+  // A look turn (Reason::BlindScan) sweeps the sonars for walls vision cannot see; it is not
+  // evidence of an obstacle. On a path the follower's own heading changes sweep them, and the
+  // corridor check on the sonar memory (MemoryBlocked) still overrides.
+  return reactive.action != Action::Forward && reactive.reason != Reason::BlindScan;
 }
 
 void FollowerParams::validate() const {
