@@ -10,7 +10,7 @@
 //  - PathFollower: turns a path into the navigation policy's Decision (Action + target heading,
 //    navigation.hpp) with the policy's reactive decision as an input that always wins.
 //  - RecoveryBehaviour: back off, rotate, replan, with counts.
-//  - Frontiers (find_frontiers / nearest_frontier) for exploration.
+//  - Frontiers (find_frontiers / ranked_frontiers / select_frontier_goal) for exploration.
 //  - TopologicalMap (build_topology): places (rooms, junctions, corners, corridor ends) and the
 //    corridors between them from the skeleton of the inflated free space, with JSON I/O.
 //  - GoalNavigator: the above composed for one goal (plan, replan on a blocked path, follow,
@@ -85,6 +85,20 @@ struct PlanningMapParams {
   /// Fused log-odds below which an observed cell is free (<= occupied_log_odds); between the
   /// two an observed cell stays unknown.
   double free_log_odds = -0.2;
+  /// Wall evidence (PlanningMap::confirmed, the goal navigator's unreachable proof): a cell is a
+  /// confirmed obstacle once readings from this many distinct viewpoints each raised its fused
+  /// log-odds above occupied_log_odds, >= 1. One spurious reading (or many from one place)
+  /// never confirms a cell.
+  int confirm_viewpoints = 3;
+  /// Readings are from distinct viewpoints when the rover moved at least this far between
+  /// them, metres (> 0) ...
+  double viewpoint_spacing_m = 0.10;
+  /// ... or turned at least this much, degrees (> 0).
+  double viewpoint_turn_deg = 15.0;
+  /// Sonar echoes farther than this add no wall evidence, metres (> 0): the arc an echo is
+  /// spread over is 2 r tan(beam / 2) wide (0.21 m at 0.8 m, 0.39 m at 1.5 m), so a far echo
+  /// does not say which of its cells is the wall (it would smear a doorway shut).
+  double confirm_max_sonar_range_m = 0.8;
 
   /// Inflation radius, metres.
   double inflation_radius_m() const { return robot_radius_m + inflation_margin_m; }
@@ -121,8 +135,29 @@ class PlanningMap {
   /// the last update; empty when none.
   const cv::Rect& last_changed() const { return changed_; }
 
+  /// Wall evidence per planning cell (CV_8UC1, the planning grid's layout; empty without a
+  /// grid): the number of distinct viewpoints (viewpoint_spacing_m / viewpoint_turn_deg apart)
+  /// from which a reading raised the cell's fused log-odds above occupied_log_odds (sonar
+  /// echoes up to confirm_max_sonar_range_m, stereo frames at the last sonar update's pose);
+  /// a hit counts for its cell and the 8 around it (drift and depth noise put one wall a cell
+  /// this way or that from different viewpoints); saturating at 255. Unlike the log-odds it never
+  /// falls: a no-echo reading or a floor point does not erase it; only the rover's own footprint
+  /// (cells within robot_radius_m minus a cell of a pose given to update_sonar) resets it to 0.
+  const cv::Mat& wall_evidence() const { return evidence_; }
+  /// true when the cell (planning grid) has wall evidence from >= confirm_viewpoints viewpoints.
+  bool confirmed(const cv::Point& cell) const {
+    return planning_.contains(cell) && !evidence_.empty() &&
+           evidence_.at<uint8_t>(cell) >= params_.confirm_viewpoints;
+  }
+
  private:
   void sync_extent();
+  // Wall evidence (see wall_evidence()).
+  void next_viewpoint(const Pose2D& pose);
+  void count_hit(const Eigen::Vector2d& cell_centre_m);
+  void count_sonar_arc(const Pose2D& sensor, double range_m);
+  void count_point_hits();
+  void clear_footprint(const Pose2D& pose);
   void refresh(const cv::Rect& touched_planning_cells);
   cv::Rect window_around(double min_x, double min_y, double max_x, double max_y) const;
 
@@ -139,6 +174,11 @@ class PlanningMap {
   Eigen::Vector2d occ_origin_m_ = Eigen::Vector2d::Zero();
   uint64_t version_ = 0;
   cv::Rect changed_;
+  cv::Mat evidence_;     // CV_8UC1, planning layout: distinct viewpoints with a hit
+  cv::Mat evidence_vp_;  // CV_32SC1, planning layout: viewpoint of the last counted hit
+  int32_t viewpoint_ = 0;
+  Pose2D viewpoint_pose_;
+  bool has_viewpoint_ = false;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -383,6 +423,18 @@ struct GoalNavigatorParams {
   /// seconds (> 0).
   double stuck_time_s = 10.0;
   double progress_distance_m = 0.15;  ///< progress that counts, metres (> 0)
+  /// With a PlanningMap (step(const PlanningMap&, ...)): while a plan exists, the unreachable
+  /// proof (a plan on the confirmed walls alone) is tried this often, seconds (> 0).
+  double proof_period_s = 3.0;
+  /// With a PlanningMap, when the planning grid's plan fails but the proof does not hold: true =
+  /// follow the plan on the confirmed walls (through the unconfirmed obstacles, the reactive
+  /// layer winning: driving there sees them from new viewpoints), false = start the next
+  /// recovery (back off, rotate, replan: each a look from a new viewpoint) and plan again; the
+  /// recoveries count towards max_recoveries. For a `no_path` (an obstacle closes the way) ...
+  bool follow_confirmed_plan = false;
+  /// ... and for a `goal_blocked` (the goal lies in an obstacle of the grid, not confirmed):
+  /// driving towards it looks at it, where the recoveries turn away from it.
+  bool follow_confirmed_plan_to_blocked_goal = true;
 
   /// Throws Error naming the first field out of range (including the nested params).
   void validate() const;
@@ -404,6 +456,20 @@ const char* to_string(NavStatus status);
 /// already updated and the policy's reactive decision for this frame. Replans when the path is
 /// blocked, when the map changed on it (at most every replan_period_s), and when the grid grew
 /// or moved its origin (PlanningMap growth).
+///
+/// Unreachable goals. Given only a PlanningGrid, a failed plan (no_path, goal_blocked, ...) ends
+/// the goal Unreachable at once: the proof is only as good as that map, where one false obstacle
+/// can close a way. Given the PlanningMap (step(const PlanningMap&, ...)), the proof is a plan
+/// on the map's confirmed walls alone (PlanningMap::confirmed: obstacle evidence from
+/// confirm_viewpoints distinct viewpoints, which no-echo readings and floor points cannot
+/// erase), inflated by the rover's radius (no margin: a gap its body fits through counts as a
+/// way), with every other cell traversable and a ring of unknown cells round the grid: no path
+/// there (or the goal cell itself confirmed) = Unreachable. It is tried when the normal plan fails
+/// and every proof_period_s while one exists (a wall the no-echo readings erased from the
+/// normal map stays confirmed). When the normal plan fails but the proof does not hold, the
+/// obstacles that close the way are seen again (recoveries, or with follow_confirmed_plan the
+/// plan on the confirmed walls) until they are confirmed (proof) or cleared (a plan again);
+/// never Unreachable without the proof.
 class GoalNavigator {
  public:
   /// Throws Error for invalid params.
@@ -411,9 +477,17 @@ class GoalNavigator {
 
   /// Sets a new goal (world frame, metres); counts restart.
   void set_goal(const Eigen::Vector2d& goal_m);
-  /// The command for this frame.
+  /// The command for this frame, planning on `grid` alone (a failed plan is Unreachable).
   NavCommand step(const PlanningGrid& grid, const Pose2D& pose, const Decision& reactive,
                   int64_t stamp_ns);
+  /// The command for this frame on map.grid(), with the confirmed-wall proof for unreachable
+  /// goals (see the class comment).
+  NavCommand step(const PlanningMap& map, const Pose2D& pose, const Decision& reactive,
+                  int64_t stamp_ns);
+  /// true when the goal ended Unreachable by the confirmed-wall proof (step with a PlanningMap).
+  bool proven_by_confirmed_walls() const { return proven_by_walls_; }
+  /// true while the path is the fallback plan on the confirmed walls alone.
+  bool following_confirmed_plan() const { return relaxed_; }
   /// Restarts the no-progress timer at `stamp_ns` (the rover was held still on purpose, e.g.
   /// an operator stop: that time does not count towards stuck_time_s).
   void restart_progress_timer(int64_t stamp_ns) { progress_ns_ = stamp_ns; }
@@ -429,6 +503,12 @@ class GoalNavigator {
 
  private:
   bool replan(const PlanningGrid& grid, const Pose2D& pose);
+  // The plan on map_'s confirmed walls alone (confirmed_grid_), from pose; inflated by the
+  // rover's radius for the proof, by the planning grid's radius + margin for a path to follow.
+  PlanResult plan_on_confirmed(const Pose2D& pose, double tolerance_m, bool proof);
+  // After a failed plan: ends the goal (true; Unreachable when proven, else Failed) or starts a
+  // back-off recovery (false).
+  bool plan_failed(const Pose2D& pose, int64_t stamp_ns);
   NavCommand stopped(const Pose2D& pose, const Decision& reactive, CommandSource source) const;
 
   GoalNavigatorParams params_;
@@ -447,14 +527,31 @@ class GoalNavigator {
   uint64_t planned_cells_hash_ = 0;
   Eigen::Vector2d path_origin_m_ = Eigen::Vector2d::Zero();  // grid the path was planned on
   cv::Size path_grid_size_;
+  const PlanningMap* map_ = nullptr;  // during step(const PlanningMap&, ...)
+  bool relaxed_ = false;              // path_ is the plan on the confirmed walls
+  bool proven_by_walls_ = false;
+  int64_t last_proof_ns_ = 0;
+  PlanningGrid confirmed_grid_;
+  cv::Mat confirmed_mask_, confirmed_dilated_, confirmed_kernel_, proof_kernel_;
 };
 
 // ---------------------------------------------------------------------------------------------
 // Frontiers
 
-/// Parameters of find_frontiers.
+/// Parameters of find_frontiers and select_frontier_goal.
 struct FrontierParams {
   int min_cluster_cells = 6;  ///< smaller frontier clusters are ignored (noise), cells (>= 1)
+  /// select_frontier_goal: a goal cell must be at least this path cost from the robot, metres
+  /// (>= 0): a cluster's cheapest cell is often next to the rover (the fan it just cleared),
+  /// and driving there observes nothing new.
+  double min_goal_cost_m = 0.5;
+  /// select_frontier_goal: cells within this distance of an excluded point (a frontier goal
+  /// already reached or abandoned) are not chosen, metres (>= 0).
+  double exclusion_radius_m = 0.75;
+  /// select_frontier_goal: a cell's score is its path cost minus this many metres per metre
+  /// of its cluster's extent (cells × resolution), so a long opening is preferred to a
+  /// slightly nearer speck; 0 = nearest cell first (>= 0).
+  double gain_weight = 0.0;
   /// Throws Error naming the first field out of range.
   void validate() const;
 };
@@ -476,6 +573,27 @@ std::vector<Frontier> find_frontiers(const PlanningGrid& grid, const FrontierPar
 /// unreachable ones last. The first, when reachable, is exploration's next goal.
 std::vector<Frontier> ranked_frontiers(const PlanningGrid& grid, const Eigen::Vector2d& robot_m,
                                        GridPlanner& planner, const FrontierParams& params = {});
+
+/// Exploration's next goal: a frontier cell.
+struct FrontierGoal {
+  Eigen::Vector2d goal_m = Eigen::Vector2d::Zero();  ///< the cell's centre, world metres
+  double path_cost_m = 0.0;                          ///< its path cost from the robot, metres
+  int cluster_cells = 0;                             ///< cells of its frontier cluster
+};
+
+/// The frontier cell of `frontiers` with the lowest score (path cost in `cost`, a
+/// GridPlanner::cost_to_all map of `grid`, minus gain_weight × the cluster's extent) among the
+/// reachable cells at least min_goal_cost_m away and farther than exclusion_radius_m from every
+/// point of `excluded`; nullopt when there is none.
+std::optional<FrontierGoal> select_frontier_goal(const PlanningGrid& grid, const cv::Mat& cost,
+                                                 const std::vector<Frontier>& frontiers,
+                                                 const std::vector<Eigen::Vector2d>& excluded,
+                                                 const FrontierParams& params = {});
+
+/// true when a frontier cell (kFree with a 4-neighbour kUnknown) lies within `radius_m` of
+/// `point_m`: the frontier a goal was chosen on is still there (it recedes as the sensors
+/// see past it).
+bool frontier_near(const PlanningGrid& grid, const Eigen::Vector2d& point_m, double radius_m);
 
 // ---------------------------------------------------------------------------------------------
 // Topological map
