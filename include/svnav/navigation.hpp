@@ -202,17 +202,18 @@ struct NavigationParams {
   /// obstacle shows up as a blob in every second or third frame only, never in confirm_frames
   /// consecutive ones, and the robot drove into it; remembered, it blocks the corridor check.
   /// Confirmed: an earlier blob within blob_confirm_ms lies within blob_confirm_m of it in the
-  /// odometry frame although the robot moved blob_parallax_m or turned blob_parallax_deg in
-  /// between. Noise blobs under dim light (as frequent as real ones) sit at a fixed place in the
-  /// image and move with the robot; a real obstacle stays where it is (a 15 degree turn moves a
-  /// blob 0.3 m away by 8 cm). >= 0.
+  /// odometry frame although the robot drove blob_parallax_m in between (a turn in place does
+  /// not count: noise blobs at one depth then lie on a circle round the robot and can meet).
+  /// Noise blobs under dim light (as frequent as real ones) sit at a fixed place in the image
+  /// and move with the robot; a real obstacle stays where it is. While weak is held the forward
+  /// legs end in look turns; the memory's corridor check applies to the frames that are weak
+  /// (or blind) themselves. >= 0.
   double blob_memory_half_m = 0.05;
   int blob_confirm_ms = 2000;        ///< see blob_memory_half_m, ms; > 0
   double blob_confirm_m = 0.05;      ///< see blob_memory_half_m, m; > 0
   /// See blob_memory_half_m, m; > blob_confirm_m (a blob that moves with the robot then moves
   /// farther than blob_confirm_m in the odometry frame).
   double blob_parallax_m = 0.08;
-  double blob_parallax_deg = 15.0;   ///< see blob_memory_half_m, deg; > 0
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -329,7 +330,7 @@ class NavigationPolicy {
   /// One blob seen while weak or blind, waiting for confirmation (blob memory).
   struct BlobSighting {
     double x_m = 0.0, y_m = 0.0;  ///< where the blob was, odometry frame, m
-    double robot_x_m = 0.0, robot_y_m = 0.0, robot_heading_rad = 0.0;  ///< robot pose then
+    double robot_x_m = 0.0, robot_y_m = 0.0;  ///< robot position then
     int64_t stamp_ns = 0;
   };
 
@@ -374,7 +375,8 @@ class NavigationPolicy {
   double fwd_x_m_ = 0.0, fwd_y_m_ = 0.0;  ///< where forward progress was last measured
   int64_t fwd_ns_ = 0;                    ///< when
   bool turn_reversed_ = false;            ///< the current turn was blocked and reversed
-  bool guarded_now_ = false;  ///< this frame drives with the blind safeguards (blind or weak)
+  bool guarded_now_ = false;  ///< this frame checks the memory's corridor (blind or weak now)
+  bool looking_now_ = false;  ///< this frame's forward legs end in look turns (blind or weak held)
   int64_t weak_ns_ = 0;       ///< when a half was last weak (weak_confident_fraction)
   bool weak_seen_ = false;    ///< a half has been weak at all
 };

@@ -128,8 +128,6 @@ void NavigationParams::validate() const {
           real_rule("blob_confirm_m", "> 0", blob_confirm_m));
   require(std::isfinite(blob_parallax_m) && blob_parallax_m > blob_confirm_m,
           real_rule("blob_parallax_m", "> blob_confirm_m", blob_parallax_m));
-  require(std::isfinite(blob_parallax_deg) && blob_parallax_deg > 0.0,
-          real_rule("blob_parallax_deg", "> 0", blob_parallax_deg));
   require(turn_blocked_ms >= 0, int_rule("turn_blocked_ms", ">= 0 (0 disables)", turn_blocked_ms));
   require(std::isfinite(turn_blocked_deg) && turn_blocked_deg > 0.0,
           real_rule("turn_blocked_deg", "> 0", turn_blocked_deg));
@@ -349,7 +347,13 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   const bool weak = weak_seen_ &&
                     s.stamp_ns - weak_ns_ <= static_cast<int64_t>(params_.weak_hold_ms) * 1000000;
   if (left_unknown || right_unknown || weak) remember_blobs(blobs, s);
-  guarded_now_ = vision.action == VisionAction::Forward && (blind || weak);
+  const bool weak_now = weak_seen_ && weak_ns_ == s.stamp_ns;
+  // Look-turn legs run while weak is held; the memory's corridor check applies to the frames
+  // that are weak (or blind) themselves: a frame that sees both halves well decides on vision
+  // (after clear_frames clear frames once something blocked), so that a rover turning in a
+  // tight spot, where the memory holds echoes all round, drives out where vision sees free.
+  looking_now_ = vision.action == VisionAction::Forward && (blind || weak);
+  guarded_now_ = vision.action == VisionAction::Forward && (blind || weak_now);
   const bool memory_blocked = guarded_now_ && corridor_blocked(s, 0.0);
   if (vision.action != VisionAction::Forward || sonar_blocked || memory_blocked) {
     ++obstacle_frames_;
@@ -421,7 +425,7 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     d = choose(vision, s, false, blind);
   } else if (obstacle_frames_ > 0) {
     d = make(Action::Forward, Reason::ObstacleUnconfirmed, true, s);
-  } else if (guarded_now_ && leg_started_ && leg_m(blind) > 0.0 && params_.memory_ms > 0 &&
+  } else if (looking_now_ && leg_started_ && leg_m(blind) > 0.0 && params_.memory_ms > 0 &&
              std::hypot(s.x_m - leg_x_m_, s.y_m - leg_y_m_) >= leg_m(blind)) {
     // A look turn: the side sonars sweep the walls a straight blind (or weakly seen) drive
     // meets at glancing angles; the memory then holds them for the corridor check. Alternate
@@ -437,8 +441,8 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     const Reason now = blind ? Reason::VisionUnknown : Reason::PathClear;
     const bool same = reason_ == now;
     reason_ = now;
-    if (guarded_now_ && !leg_started_) start_leg(s);
-    if (!guarded_now_) leg_started_ = false;
+    if (looking_now_ && !leg_started_) start_leg(s);
+    if (!looking_now_) leg_started_ = false;
     d = make(Action::Forward, now, same, s);
   }
   d.vision = vision;
@@ -541,8 +545,8 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
     fwd_y_m_ = s.y_m;
     fwd_ns_ = s.stamp_ns;
     // A leg runs from turn to turn: a stop (a false short reading, an e-stop) does not restart it.
-    if (!guarded_now_) leg_started_ = false;
-    if (guarded_now_ && !leg_started_) start_leg(s);
+    if (!looking_now_) leg_started_ = false;
+    if (looking_now_ && !leg_started_) start_leg(s);
     sensor_ = Sensor::None;
     sensor_value_mm_ = 0;
     target_heading_rad_ = wrap_angle(s.heading_rad);
@@ -684,7 +688,6 @@ void NavigationPolicy::remember_blobs(const std::vector<Blob>& blobs, const Sens
   if (params_.blob_memory_half_m <= 0.0) return;
   const double c = std::cos(s.heading_rad), sn = std::sin(s.heading_rad);
   const int64_t confirm_ns = static_cast<int64_t>(params_.blob_confirm_ms) * 1000000;
-  const double parallax_rad = deg_to_rad(params_.blob_parallax_deg);
   for (const Blob& b : blobs) {
     const double x = b.position_robot_m.x(), y = b.position_robot_m.y();
     const double r = std::hypot(x, y);
@@ -695,12 +698,14 @@ void NavigationPolicy::remember_blobs(const std::vector<Blob>& blobs, const Sens
     for (std::size_t k = 0; k < sighting_count_ && !confirmed; ++k) {
       const BlobSighting& o = sightings_[k];
       if (o.stamp_ns >= s.stamp_ns || s.stamp_ns - o.stamp_ns > confirm_ns) continue;
+      // Driven, not only turned: a turn in place moves the cameras a little, but a noise blob
+      // at a fixed depth then lies on a circle round the robot, and two sightings on it can
+      // fall within blob_confirm_m of each other.
       const bool moved =
-          std::hypot(s.x_m - o.robot_x_m, s.y_m - o.robot_y_m) >= params_.blob_parallax_m ||
-          std::abs(wrap_angle(s.heading_rad - o.robot_heading_rad)) >= parallax_rad;
+          std::hypot(s.x_m - o.robot_x_m, s.y_m - o.robot_y_m) >= params_.blob_parallax_m;
       confirmed = moved && std::hypot(wx - o.x_m, wy - o.y_m) <= params_.blob_confirm_m;
     }
-    sightings_[sighting_next_] = {wx, wy, s.x_m, s.y_m, s.heading_rad, s.stamp_ns};
+    sightings_[sighting_next_] = {wx, wy, s.x_m, s.y_m, s.stamp_ns};
     sighting_next_ = (sighting_next_ + 1) % sightings_.size();
     sighting_count_ = std::min(sighting_count_ + 1, sightings_.size());
     if (!confirmed) continue;

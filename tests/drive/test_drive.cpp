@@ -273,7 +273,9 @@ TEST_CASE("drive session: an operator hold stops the rover, a release resumes, b
   int frame = 0, held_frames = 0, stop_commands_held = 0;
   double moved_while_held = 0.0, moved_after = 0.0;
   Pose2D at_hold, at_release;
-  robot.drive(9.0, [&](const FrameResult& r, const StereoFrame&) {
+  // 6.5 s after the release: under `real` the corridor is driven blind (reduced speed, 0.1 m/s)
+  // with a look turn of about 1 s after every blind_leg_m.
+  robot.drive(12.0, [&](const FrameResult& r, const StereoFrame&) {
     ++frame;
     if (robot.session.held()) {
       ++held_frames;

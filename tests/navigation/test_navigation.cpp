@@ -999,6 +999,25 @@ TEST_CASE("navigation: standing still on the host's command (host_override) is n
 
 // ---- weak vision: a half seen only in part (dim light) -----------------------------------
 
+namespace {
+
+// A smooth wall met at a glancing angle: the centre sonar hears it twice at 0.6 m while the
+// robot drives at 0.2 m/s seeing `view`, then it is silent and the view becomes `after`.
+BlindDriver glancing_wall(const NavigationParams& p, ViewCoverage view, ViewCoverage after) {
+  BlindDriver drv(p);
+  drv.view = view;
+  drv.speed_mps = 0.2;
+  drv.start_forward();
+  drv.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  drv.move();
+  drv.move();
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  drv.view = after;
+  return drv;
+}
+
+}  // namespace
+
 TEST_CASE("navigation: weak vision drives at full speed but with look turns and the memory",
           "[navigation][weak]") {
   NavigationParams p = blind_params();
@@ -1023,14 +1042,7 @@ TEST_CASE("navigation: weak vision drives at full speed but with look turns and 
   // A smooth wall met at a glancing angle: heard once during the drive (two readings of the
   // centre sonar at 0.6 m), then silent. Weak vision: the corridor check stops the approach.
   p.weak_leg_m = 0.0;
-  BlindDriver weak(p);
-  weak.view = {0.5, 0.3};
-  weak.speed_mps = 0.2;
-  weak.start_forward();
-  weak.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
-  weak.move();
-  weak.move();
-  weak.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  BlindDriver weak = glancing_wall(p, {0.5, 0.3}, {0.5, 0.3});
   Decision d;
   for (int i = 0; i < 100; ++i) {
     d = weak.move();
@@ -1044,14 +1056,9 @@ TEST_CASE("navigation: weak vision drives at full speed but with look turns and 
   for (double weak_fraction : {0.0, 0.4}) {
     NavigationParams q = p;
     q.weak_confident_fraction = weak_fraction;
-    BlindDriver off(q);
-    off.view = weak_fraction == 0.0 ? ViewCoverage{0.5, 0.3} : ViewCoverage{0.6, 0.6};
-    off.speed_mps = 0.2;
-    off.start_forward();
-    off.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
-    off.move();
-    off.move();
-    off.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+    const ViewCoverage view =
+        weak_fraction == 0.0 ? ViewCoverage{0.5, 0.3} : ViewCoverage{0.6, 0.6};
+    BlindDriver off = glancing_wall(q, view, view);
     for (int i = 0; i < 100; ++i) REQUIRE(off.move().action == Action::Forward);
     CHECK(off.s.x_m > 0.9);
   }
@@ -1139,4 +1146,68 @@ TEST_CASE("navigation: weak vision does not remember a noise blob that moves wit
     REQUIRE(d.action == Action::Forward);
   }
   CHECK(drv.s.x_m > 0.9);
+}
+
+TEST_CASE("navigation: weak vision, a turn in place does not confirm a blob, driving does",
+          "[navigation][weak]") {
+  // Two sightings at the same place in the odometry frame: W, 0.30 m out at 7.5 degrees left.
+  // Turned 15 degrees in place between them, they are two noise blobs at one depth, 7.5 degrees
+  // either side of the image centre; driven 0.10 m between them, a real thing that stayed put.
+  const auto memory_blocks = [](bool drive_between) {
+    NavigationParams p;
+    p.confirm_frames = 5;  // single blobs stay unconfirmed: only the memory can block
+    p.stall_timeout_ms = 0;
+    p.forward_blocked_ms = 0;
+    p.weak_leg_m = 0.0;
+    Driver drv(p);
+    drv.view = {0.3, 0.3};  // weak
+    REQUIRE(drv.start_forward() > 0);
+    const Eigen::Vector2d w(0.30 * std::cos(deg(7.5)), 0.30 * std::sin(deg(7.5)));
+    Blob a = blob(ImageSide::Left, 1000, 0.30);
+    a.position_robot_m = {w.x(), w.y(), 0.1};
+    drv.step({a});
+    Blob b = a;
+    if (drive_between) {
+      drv.s.x_m = 0.10;
+      b.position_robot_m = {w.x() - 0.10, w.y(), 0.1};
+    } else {
+      drv.s.heading_rad = deg(15.0);
+      b.side = ImageSide::Right;
+      b.position_robot_m = {w.x() * std::cos(deg(15.0)) + w.y() * std::sin(deg(15.0)),
+                            -w.x() * std::sin(deg(15.0)) + w.y() * std::cos(deg(15.0)), 0.1};
+    }
+    drv.step({b});
+    drv.s.heading_rad = 0.0;
+    for (int i = 0; i < 20; ++i) {
+      if (drv.step(kNone).reason == Reason::MemoryBlocked) return true;
+    }
+    return false;
+  };
+  CHECK_FALSE(memory_blocks(false));
+  CHECK(memory_blocks(true));
+}
+
+TEST_CASE("navigation: weak vision, the memory's corridor check applies to weak frames only",
+          "[navigation][weak]") {
+  // The smooth wall of the first weak-vision case, heard twice at 0.6 m, then silent; the view
+  // turns good (both halves 0.6) within weak_hold_ms of the last weak frame.
+  const auto run = [](ViewCoverage after) {
+    NavigationParams p = blind_params();
+    p.weak_leg_m = 0.0;
+    p.weak_hold_ms = 2000;
+    BlindDriver drv = glancing_wall(p, {0.5, 0.3}, after);
+    Decision d;
+    for (int i = 0; i < 40; ++i) {
+      d = drv.move();
+      if (d.action != Action::Forward) break;
+    }
+    return std::make_pair(d, drv.s.x_m);
+  };
+  const auto [weak_d, weak_x] = run({0.5, 0.3});
+  CHECK(weak_d.reason == Reason::MemoryBlocked);
+  CHECK(weak_x < 0.35);
+  // Seen well: vision decides (the hold keeps only the look-turn legs going).
+  const auto [good_d, good_x] = run({0.6, 0.6});
+  CHECK(good_d.action == Action::Forward);
+  CHECK(good_x > 0.35);
 }
