@@ -193,7 +193,7 @@ struct NavigationParams {
   /// within the last weak_hold_ms, forward driving keeps full speed and vision's verdicts but
   /// adds the blind safeguards: the corridor check of the sonar memory and look turns after
   /// weak_leg_m. 0 disables. In [min_confident_fraction, 1) or 0.
-  double weak_confident_fraction = 0.4;
+  double weak_confident_fraction = 0.3;
   int weak_hold_ms = 2000;   ///< see weak_confident_fraction, ms; >= 0
   double weak_leg_m = 0.6;   ///< look-turn leg while vision is weak, m; 0 = no look turns; >= 0
   /// Blob memory: while a half is weak or unknown, a blob (of any frame, persistent or not)

@@ -1022,9 +1022,9 @@ TEST_CASE("navigation: weak vision drives at full speed but with look turns and 
           "[navigation][weak]") {
   NavigationParams p = blind_params();
   p.weak_leg_m = 0.3;
-  // Both halves above min_confident_fraction (0.15), one below weak_confident_fraction (0.4).
+  // Both halves above min_confident_fraction (0.15), one below weak_confident_fraction (0.3).
   BlindDriver drv(p);
-  drv.view = {0.5, 0.3};
+  drv.view = {0.5, 0.25};
   drv.speed_mps = 0.2;
   int scans = 0;
   double first_scan_x = -1.0;
@@ -1042,7 +1042,7 @@ TEST_CASE("navigation: weak vision drives at full speed but with look turns and 
   // A smooth wall met at a glancing angle: heard once during the drive (two readings of the
   // centre sonar at 0.6 m), then silent. Weak vision: the corridor check stops the approach.
   p.weak_leg_m = 0.0;
-  BlindDriver weak = glancing_wall(p, {0.5, 0.3}, {0.5, 0.3});
+  BlindDriver weak = glancing_wall(p, {0.5, 0.25}, {0.5, 0.25});
   Decision d;
   for (int i = 0; i < 100; ++i) {
     d = weak.move();
@@ -1057,7 +1057,7 @@ TEST_CASE("navigation: weak vision drives at full speed but with look turns and 
     NavigationParams q = p;
     q.weak_confident_fraction = weak_fraction;
     const ViewCoverage view =
-        weak_fraction == 0.0 ? ViewCoverage{0.5, 0.3} : ViewCoverage{0.6, 0.6};
+        weak_fraction == 0.0 ? ViewCoverage{0.5, 0.25} : ViewCoverage{0.6, 0.6};
     BlindDriver off = glancing_wall(q, view, view);
     for (int i = 0; i < 100; ++i) REQUIRE(off.move().action == Action::Forward);
     CHECK(off.s.x_m > 0.9);
@@ -1075,7 +1075,7 @@ TEST_CASE("navigation: weak vision is held for weak_hold_ms after the last weak 
   // still come every weak_leg_m (the safeguards stay on between weak frames).
   int scans = 0;
   for (int i = 0; i < 200; ++i) {
-    drv.view = i % 5 == 0 ? ViewCoverage{0.3, 0.5} : ViewCoverage{0.5, 0.5};
+    drv.view = i % 5 == 0 ? ViewCoverage{0.25, 0.5} : ViewCoverage{0.5, 0.5};
     const Decision d = drv.move();
     if (d.reason == Reason::BlindScan && !d.continuing) ++scans;
   }
@@ -1085,7 +1085,7 @@ TEST_CASE("navigation: weak vision is held for weak_hold_ms after the last weak 
   BlindDriver unheld(p);
   unheld.speed_mps = 0.2;
   for (int i = 0; i < 200; ++i) {
-    unheld.view = i % 5 == 0 ? ViewCoverage{0.3, 0.5} : ViewCoverage{0.5, 0.5};
+    unheld.view = i % 5 == 0 ? ViewCoverage{0.25, 0.5} : ViewCoverage{0.5, 0.5};
     REQUIRE(unheld.move().reason != Reason::BlindScan);
   }
 }
@@ -1101,7 +1101,7 @@ TEST_CASE("navigation: weak vision remembers blobs that never persist for confir
   box.position_robot_m = {0.45, -0.05, 0.1};
   const auto flicker_run = [&](const NavigationParams& q) {
     BlindDriver drv(q);
-    drv.view = {0.3, 0.3};
+    drv.view = {0.25, 0.25};
     drv.speed_mps = 0.2;
     drv.start_forward();
     Decision d;
@@ -1133,7 +1133,7 @@ TEST_CASE("navigation: weak vision does not remember a noise blob that moves wit
   p.stall_timeout_ms = 0;
   p.weak_leg_m = 0.0;
   BlindDriver drv(p);
-  drv.view = {0.3, 0.3};
+  drv.view = {0.25, 0.25};
   drv.speed_mps = 0.2;
   drv.start_forward();
   // A noise blob in every second frame, always 0.30 m ahead of the robot (a fixed place in
@@ -1160,7 +1160,7 @@ TEST_CASE("navigation: weak vision, a turn in place does not confirm a blob, dri
     p.forward_blocked_ms = 0;
     p.weak_leg_m = 0.0;
     Driver drv(p);
-    drv.view = {0.3, 0.3};  // weak
+    drv.view = {0.25, 0.25};  // weak
     REQUIRE(drv.start_forward() > 0);
     const Eigen::Vector2d w(0.30 * std::cos(deg(7.5)), 0.30 * std::sin(deg(7.5)));
     Blob a = blob(ImageSide::Left, 1000, 0.30);
@@ -1195,7 +1195,7 @@ TEST_CASE("navigation: weak vision, the memory's corridor check applies to weak 
     NavigationParams p = blind_params();
     p.weak_leg_m = 0.0;
     p.weak_hold_ms = 2000;
-    BlindDriver drv = glancing_wall(p, {0.5, 0.3}, after);
+    BlindDriver drv = glancing_wall(p, {0.5, 0.25}, after);
     Decision d;
     for (int i = 0; i < 40; ++i) {
       d = drv.move();
@@ -1203,7 +1203,7 @@ TEST_CASE("navigation: weak vision, the memory's corridor check applies to weak 
     }
     return std::make_pair(d, drv.s.x_m);
   };
-  const auto [weak_d, weak_x] = run({0.5, 0.3});
+  const auto [weak_d, weak_x] = run({0.5, 0.25});
   CHECK(weak_d.reason == Reason::MemoryBlocked);
   CHECK(weak_x < 0.35);
   // Seen well: vision decides (the hold keeps only the look-turn legs going).
