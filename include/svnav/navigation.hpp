@@ -187,6 +187,33 @@ struct NavigationParams {
   /// m; 0 disables look turns. >= 0.
   double blind_leg_m = 0.4;
   double blind_scan_deg = 30.0;  ///< size of a look turn, deg; in (0, 90)
+  /// Weak vision: an image half above min_confident_fraction but below this is seen only in
+  /// part (dim light, low-contrast walls: the confident pixels lie on textured things, a smooth
+  /// wall beside them is not matched and the band stays empty). While a half has been weak
+  /// within the last weak_hold_ms, forward driving keeps full speed and vision's verdicts but
+  /// adds the blind safeguards: the corridor check of the sonar memory and look turns after
+  /// weak_leg_m. 0 disables. In [min_confident_fraction, 1) or 0.
+  double weak_confident_fraction = 0.3;
+  int weak_hold_ms = 2000;   ///< see weak_confident_fraction, ms; >= 0
+  double weak_leg_m = 0.6;   ///< look-turn leg while vision is weak, m; 0 = no look turns; >= 0
+  /// Blob memory: while a half is weak or unknown, a blob (of any frame, persistent or not)
+  /// that an earlier blob confirms is remembered in the sonar memory, as a piece across its ray
+  /// this long either side of Blob::position_robot_m, m; 0 disables. Under dim light a near
+  /// obstacle shows up as a blob in every second or third frame only, never in confirm_frames
+  /// consecutive ones, and the robot drove into it; remembered, it blocks the corridor check.
+  /// Confirmed: an earlier blob within blob_confirm_ms lies within blob_confirm_m of it in the
+  /// odometry frame although the robot drove blob_parallax_m in between (a turn in place does
+  /// not count: noise blobs at one depth then lie on a circle round the robot and can meet).
+  /// Noise blobs under dim light (as frequent as real ones) sit at a fixed place in the image
+  /// and move with the robot; a real obstacle stays where it is. While weak is held the forward
+  /// legs end in look turns; the memory's corridor check applies to the frames that are weak
+  /// (or blind) themselves. >= 0.
+  double blob_memory_half_m = 0.05;
+  int blob_confirm_ms = 2000;        ///< see blob_memory_half_m, ms; > 0
+  double blob_confirm_m = 0.05;      ///< see blob_memory_half_m, m; > 0
+  /// See blob_memory_half_m, m; > blob_confirm_m (a blob that moves with the robot then moves
+  /// farther than blob_confirm_m in the odometry frame).
+  double blob_parallax_m = 0.08;
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -287,7 +314,9 @@ class NavigationPolicy {
   bool side_blocked(int sonar_mm, int avoid_mm) const;  ///< an echo nearer than avoid_mm
   int free_range_mm(int sonar_mm) const;
   void remember_echoes(const SensorSnapshot& s);
+  void remember_blobs(const std::vector<Blob>& blobs, const SensorSnapshot& s);
   void start_leg(const SensorSnapshot& s);
+  double leg_m(bool blind) const;  ///< look-turn leg: blind_leg_m blind, weak_leg_m weak
   void add_echo(double ax_m, double ay_m, double bx_m, double by_m, int64_t stamp_ns);
   Decision bumped(const VisionVerdict& vision, const SensorSnapshot& s);
   bool forward_stuck(const SensorSnapshot& s);  ///< FORWARD for forward_blocked_ms, no motion
@@ -297,6 +326,13 @@ class NavigationPolicy {
   /// Whether to turn left, from the remembered echoes: the side whose corridor frees first at
   /// 45, 90 or 135 degrees; 0 when the memory cannot tell.
   int memory_turn_side(const SensorSnapshot& s) const;
+
+  /// One blob seen while weak or blind, waiting for confirmation (blob memory).
+  struct BlobSighting {
+    double x_m = 0.0, y_m = 0.0;  ///< where the blob was, odometry frame, m
+    double robot_x_m = 0.0, robot_y_m = 0.0;  ///< robot position then
+    int64_t stamp_ns = 0;
+  };
 
   /// One remembered echo: a wall piece in the frame of SensorSnapshot::x_m/y_m.
   struct Echo {
@@ -326,9 +362,10 @@ class NavigationPolicy {
   double progress_x_m_ = 0.0, progress_y_m_ = 0.0;  ///< where the stall timer last restarted
   int64_t progress_ns_ = 0;                         ///< when it did
   std::vector<Echo> echoes_;    ///< ring buffer of remembered echoes (capacity fixed at start)
+  std::array<BlobSighting, 64> sightings_{};  ///< ring of recent blob sightings
+  std::size_t sighting_next_ = 0, sighting_count_ = 0;
   std::size_t echo_next_ = 0;   ///< ring position of the next echo
   std::size_t echo_count_ = 0;  ///< filled entries of echoes_
-  bool blind_now_ = false;      ///< this frame is blind (set by decide)
   std::array<int, 3> prev_sonar_mm_{kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
   double leg_x_m_ = 0.0, leg_y_m_ = 0.0;  ///< where the current blind leg began
   bool leg_started_ = false;              ///< a blind leg is being measured
@@ -338,6 +375,10 @@ class NavigationPolicy {
   double fwd_x_m_ = 0.0, fwd_y_m_ = 0.0;  ///< where forward progress was last measured
   int64_t fwd_ns_ = 0;                    ///< when
   bool turn_reversed_ = false;            ///< the current turn was blocked and reversed
+  bool guarded_now_ = false;  ///< this frame checks the memory's corridor (blind or weak now)
+  bool looking_now_ = false;  ///< this frame's forward legs end in look turns (blind or weak held)
+  int64_t weak_ns_ = 0;       ///< when a half was last weak (weak_confident_fraction)
+  bool weak_seen_ = false;    ///< a half has been weak at all
 };
 
 }  // namespace svnav

@@ -582,6 +582,14 @@ TEST_CASE("navigation rejects bad parameters", "[navigation][badarg]") {
              "NavigationParams.stall_distance_m");
   fails_with([](NavigationParams& p) { p.escape_turn_deg = 200.0; },
              "NavigationParams.escape_turn_deg");
+  fails_with([](NavigationParams& p) { p.weak_confident_fraction = 0.1; },
+             "NavigationParams.weak_confident_fraction");
+  fails_with([](NavigationParams& p) { p.weak_hold_ms = -1; }, "NavigationParams.weak_hold_ms");
+  fails_with([](NavigationParams& p) { p.weak_leg_m = -0.1; }, "NavigationParams.weak_leg_m");
+  fails_with([](NavigationParams& p) { p.blob_memory_half_m = -0.1; },
+             "NavigationParams.blob_memory_half_m");
+  fails_with([](NavigationParams& p) { p.blob_parallax_m = 0.04; },
+             "NavigationParams.blob_parallax_m must be > blob_confirm_m");
   CHECK_NOTHROW(NavigationParams{}.validate());
 }
 
@@ -987,4 +995,219 @@ TEST_CASE("navigation: standing still on the host's command (host_override) is n
   Decision d;
   for (int i = 0; i < 60 && d.reason != Reason::Bumped; ++i) d = drv.move();
   CHECK(d.reason == Reason::Bumped);
+}
+
+// ---- weak vision: a half seen only in part (dim light) -----------------------------------
+
+namespace {
+
+// A smooth wall met at a glancing angle: the centre sonar hears it twice at 0.6 m while the
+// robot drives at 0.2 m/s seeing `view`, then it is silent and the view becomes `after`.
+BlindDriver glancing_wall(const NavigationParams& p, ViewCoverage view, ViewCoverage after) {
+  BlindDriver drv(p);
+  drv.view = view;
+  drv.speed_mps = 0.2;
+  drv.start_forward();
+  drv.s.sonar_mm = {kSonarNoEcho, 600, kSonarNoEcho};
+  drv.move();
+  drv.move();
+  drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+  drv.view = after;
+  return drv;
+}
+
+}  // namespace
+
+TEST_CASE("navigation: weak vision drives at full speed but with look turns and the memory",
+          "[navigation][weak]") {
+  NavigationParams p = blind_params();
+  p.weak_leg_m = 0.3;
+  // Both halves above min_confident_fraction (0.15), one below weak_confident_fraction (0.3).
+  BlindDriver drv(p);
+  drv.view = {0.5, 0.25};
+  drv.speed_mps = 0.2;
+  int scans = 0;
+  double first_scan_x = -1.0;
+  for (int i = 0; i < 200; ++i) {
+    const Decision d = drv.move();
+    CHECK_FALSE(d.reduced_speed);  // vision still vouches for what it sees
+    CHECK(d.reason != Reason::VisionUnknown);
+    if (d.reason == Reason::BlindScan && !d.continuing) {
+      if (scans++ == 0) first_scan_x = drv.s.x_m;
+    }
+  }
+  CHECK(scans >= 3);
+  CHECK(first_scan_x == Approx(0.3).margin(0.02));
+
+  // A smooth wall met at a glancing angle: heard once during the drive (two readings of the
+  // centre sonar at 0.6 m), then silent. Weak vision: the corridor check stops the approach.
+  p.weak_leg_m = 0.0;
+  BlindDriver weak = glancing_wall(p, {0.5, 0.25}, {0.5, 0.25});
+  Decision d;
+  for (int i = 0; i < 100; ++i) {
+    d = weak.move();
+    if (d.action != Action::Forward) break;
+  }
+  CHECK(d.reason == Reason::MemoryBlocked);
+  CHECK(weak.s.x_m < 0.35);
+
+  // With weak_confident_fraction 0 (the rule off) the same drive goes on into the wall, and so
+  // does a fully confident view: vision is trusted there.
+  for (double weak_fraction : {0.0, 0.4}) {
+    NavigationParams q = p;
+    q.weak_confident_fraction = weak_fraction;
+    const ViewCoverage view =
+        weak_fraction == 0.0 ? ViewCoverage{0.5, 0.25} : ViewCoverage{0.6, 0.6};
+    BlindDriver off = glancing_wall(q, view, view);
+    for (int i = 0; i < 100; ++i) REQUIRE(off.move().action == Action::Forward);
+    CHECK(off.s.x_m > 0.9);
+  }
+}
+
+TEST_CASE("navigation: weak vision is held for weak_hold_ms after the last weak frame",
+          "[navigation][weak]") {
+  NavigationParams p = blind_params();
+  p.weak_leg_m = 0.3;
+  p.weak_hold_ms = 2000;
+  BlindDriver drv(p);
+  drv.speed_mps = 0.2;
+  // Coverage wavering around the threshold: weak on every fifth frame only. The look turns
+  // still come every weak_leg_m (the safeguards stay on between weak frames).
+  int scans = 0;
+  for (int i = 0; i < 200; ++i) {
+    drv.view = i % 5 == 0 ? ViewCoverage{0.25, 0.5} : ViewCoverage{0.5, 0.5};
+    const Decision d = drv.move();
+    if (d.reason == Reason::BlindScan && !d.continuing) ++scans;
+  }
+  CHECK(scans >= 3);
+  // Without the hold the legs restart at every strong frame: no look turn at all.
+  p.weak_hold_ms = 0;
+  BlindDriver unheld(p);
+  unheld.speed_mps = 0.2;
+  for (int i = 0; i < 200; ++i) {
+    unheld.view = i % 5 == 0 ? ViewCoverage{0.25, 0.5} : ViewCoverage{0.5, 0.5};
+    REQUIRE(unheld.move().reason != Reason::BlindScan);
+  }
+}
+
+TEST_CASE("navigation: weak vision remembers blobs that never persist for confirm_frames",
+          "[navigation][weak]") {
+  NavigationParams p;  // the defaults: confirm_frames 2
+  p.stall_timeout_ms = 0;
+  p.weak_leg_m = 0.0;
+  // A dark box 0.45 m ahead of the origin, slightly right, shows up as a blob in every second
+  // frame only (under dim light): never two frames in a row.
+  Blob box = blob(ImageSide::Right, 1000, 0.29);
+  box.position_robot_m = {0.45, -0.05, 0.1};
+  const auto flicker_run = [&](const NavigationParams& q) {
+    BlindDriver drv(q);
+    drv.view = {0.25, 0.25};
+    drv.speed_mps = 0.2;
+    drv.start_forward();
+    Decision d;
+    for (int i = 0; i < 40; ++i) {
+      // The box stays where it is in the odometry frame: its robot-frame x shrinks as the
+      // robot drives on (it is seen on even frames only, while it is in the band).
+      Blob b = box;
+      b.position_robot_m.x() = 0.45 - drv.s.x_m;
+      const bool seen = i % 2 == 0 && b.position_robot_m.x() > 0.2;
+      d = drv.move(seen ? std::vector<Blob>{b} : kNone);
+      if (d.action != Action::Forward) return std::make_pair(d, drv.s.x_m);
+    }
+    return std::make_pair(d, drv.s.x_m);
+  };
+  const auto [d, x] = flicker_run(p);
+  CHECK(d.action != Action::Forward);
+  CHECK(d.reason == Reason::MemoryBlocked);
+  CHECK(x < 0.45 - 0.16);  // before the front edge reaches the box
+  // Without the blob memory the flicker never confirms and the robot drives on.
+  p.blob_memory_half_m = 0.0;
+  const auto [d_off, x_off] = flicker_run(p);
+  CHECK(d_off.action == Action::Forward);
+  CHECK(x_off > 0.45 - 0.16);
+}
+
+TEST_CASE("navigation: weak vision does not remember a noise blob that moves with the robot",
+          "[navigation][weak]") {
+  NavigationParams p;
+  p.stall_timeout_ms = 0;
+  p.weak_leg_m = 0.0;
+  BlindDriver drv(p);
+  drv.view = {0.25, 0.25};
+  drv.speed_mps = 0.2;
+  drv.start_forward();
+  // A noise blob in every second frame, always 0.30 m ahead of the robot (a fixed place in
+  // the image): never confirmed from elsewhere, never remembered, never blocks.
+  Blob noise = blob(ImageSide::Right, 1000, 0.26);
+  noise.position_robot_m = {0.30, -0.05, 0.1};
+  for (int i = 0; i < 100; ++i) {
+    const Decision d = drv.move(i % 2 == 0 ? std::vector<Blob>{noise} : kNone);
+    INFO("frame " << i << ": " << describe(d));
+    REQUIRE(d.action == Action::Forward);
+  }
+  CHECK(drv.s.x_m > 0.9);
+}
+
+TEST_CASE("navigation: weak vision, a turn in place does not confirm a blob, driving does",
+          "[navigation][weak]") {
+  // Two sightings at the same place in the odometry frame: W, 0.30 m out at 7.5 degrees left.
+  // Turned 15 degrees in place between them, they are two noise blobs at one depth, 7.5 degrees
+  // either side of the image centre; driven 0.10 m between them, a real thing that stayed put.
+  const auto memory_blocks = [](bool drive_between) {
+    NavigationParams p;
+    p.confirm_frames = 5;  // single blobs stay unconfirmed: only the memory can block
+    p.stall_timeout_ms = 0;
+    p.forward_blocked_ms = 0;
+    p.weak_leg_m = 0.0;
+    Driver drv(p);
+    drv.view = {0.25, 0.25};  // weak
+    REQUIRE(drv.start_forward() > 0);
+    const Eigen::Vector2d w(0.30 * std::cos(deg(7.5)), 0.30 * std::sin(deg(7.5)));
+    Blob a = blob(ImageSide::Left, 1000, 0.30);
+    a.position_robot_m = {w.x(), w.y(), 0.1};
+    drv.step({a});
+    Blob b = a;
+    if (drive_between) {
+      drv.s.x_m = 0.10;
+      b.position_robot_m = {w.x() - 0.10, w.y(), 0.1};
+    } else {
+      drv.s.heading_rad = deg(15.0);
+      b.side = ImageSide::Right;
+      b.position_robot_m = {w.x() * std::cos(deg(15.0)) + w.y() * std::sin(deg(15.0)),
+                            -w.x() * std::sin(deg(15.0)) + w.y() * std::cos(deg(15.0)), 0.1};
+    }
+    drv.step({b});
+    drv.s.heading_rad = 0.0;
+    for (int i = 0; i < 20; ++i) {
+      if (drv.step(kNone).reason == Reason::MemoryBlocked) return true;
+    }
+    return false;
+  };
+  CHECK_FALSE(memory_blocks(false));
+  CHECK(memory_blocks(true));
+}
+
+TEST_CASE("navigation: weak vision, the memory's corridor check applies to weak frames only",
+          "[navigation][weak]") {
+  // The smooth wall of the first weak-vision case, heard twice at 0.6 m, then silent; the view
+  // turns good (both halves 0.6) within weak_hold_ms of the last weak frame.
+  const auto run = [](ViewCoverage after) {
+    NavigationParams p = blind_params();
+    p.weak_leg_m = 0.0;
+    p.weak_hold_ms = 2000;
+    BlindDriver drv = glancing_wall(p, {0.5, 0.25}, after);
+    Decision d;
+    for (int i = 0; i < 40; ++i) {
+      d = drv.move();
+      if (d.action != Action::Forward) break;
+    }
+    return std::make_pair(d, drv.s.x_m);
+  };
+  const auto [weak_d, weak_x] = run({0.5, 0.25});
+  CHECK(weak_d.reason == Reason::MemoryBlocked);
+  CHECK(weak_x < 0.35);
+  // Seen well: vision decides (the hold keeps only the look-turn legs going).
+  const auto [good_d, good_x] = run({0.6, 0.6});
+  CHECK(good_d.action == Action::Forward);
+  CHECK(good_x > 0.35);
 }
