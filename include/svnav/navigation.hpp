@@ -194,8 +194,8 @@ struct NavigationParams {
   /// adds the blind safeguards: the corridor check of the sonar memory and look turns after
   /// weak_leg_m. 0 disables. In [min_confident_fraction, 1) or 0.
   double weak_confident_fraction = 0.3;
-  int weak_hold_ms = 2000;   ///< see weak_confident_fraction, ms; >= 0
-  double weak_leg_m = 0.6;   ///< look-turn leg while vision is weak, m; 0 = no look turns; >= 0
+  int weak_hold_ms = 2000;  ///< see weak_confident_fraction, ms; >= 0
+  double weak_leg_m = 0.6;  ///< look-turn leg while vision is weak, m; 0 = no look turns; >= 0
   /// Blob memory: while a half is weak or unknown, a blob (of any frame, persistent or not)
   /// that an earlier blob confirms is remembered in the sonar memory, as a piece across its ray
   /// this long either side of Blob::position_robot_m, m; 0 disables. Under dim light a near
@@ -209,8 +209,8 @@ struct NavigationParams {
   /// legs end in look turns; the memory's corridor check applies to the frames that are weak
   /// (or blind) themselves. >= 0.
   double blob_memory_half_m = 0.05;
-  int blob_confirm_ms = 2000;        ///< see blob_memory_half_m, ms; > 0
-  double blob_confirm_m = 0.05;      ///< see blob_memory_half_m, m; > 0
+  int blob_confirm_ms = 2000;    ///< see blob_memory_half_m, ms; > 0
+  double blob_confirm_m = 0.05;  ///< see blob_memory_half_m, m; > 0
   /// See blob_memory_half_m, m; > blob_confirm_m (a blob that moves with the robot then moves
   /// farther than blob_confirm_m in the odometry frame).
   double blob_parallax_m = 0.08;
@@ -329,7 +329,7 @@ class NavigationPolicy {
 
   /// One blob seen while weak or blind, waiting for confirmation (blob memory).
   struct BlobSighting {
-    double x_m = 0.0, y_m = 0.0;  ///< where the blob was, odometry frame, m
+    double x_m = 0.0, y_m = 0.0;              ///< where the blob was, odometry frame, m
     double robot_x_m = 0.0, robot_y_m = 0.0;  ///< robot position then
     int64_t stamp_ns = 0;
   };

@@ -344,8 +344,8 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
     weak_ns_ = s.stamp_ns;
     weak_seen_ = true;
   }
-  const bool weak = weak_seen_ &&
-                    s.stamp_ns - weak_ns_ <= static_cast<int64_t>(params_.weak_hold_ms) * 1000000;
+  const bool weak =
+      weak_seen_ && s.stamp_ns - weak_ns_ <= static_cast<int64_t>(params_.weak_hold_ms) * 1000000;
   if (left_unknown || right_unknown || weak) remember_blobs(blobs, s);
   const bool weak_now = weak_seen_ && weak_ns_ == s.stamp_ns;
   // Look-turn legs run while weak is held; the memory's corridor check applies to the frames

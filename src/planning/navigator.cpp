@@ -105,9 +105,9 @@ void GoalNavigatorParams::validate() const {
   require(std::isfinite(escape_distance_m) && escape_distance_m >= 0.0 && escape_distance_m <= 5.0,
           "GoalNavigatorParams.escape_distance_m must be in [0, 5], got " +
               std::to_string(escape_distance_m));
-  require(std::isfinite(escape_timeout_s) && escape_timeout_s > 0.0,
-          "GoalNavigatorParams.escape_timeout_s must be > 0, got " +
-              std::to_string(escape_timeout_s));
+  require(
+      std::isfinite(escape_timeout_s) && escape_timeout_s > 0.0,
+      "GoalNavigatorParams.escape_timeout_s must be > 0, got " + std::to_string(escape_timeout_s));
 }
 
 GoalNavigator::GoalNavigator(const GoalNavigatorParams& params)

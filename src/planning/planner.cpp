@@ -64,8 +64,9 @@ void PlannerParams::validate() const {
           "PlannerParams.start_escape_m must be in [0, 10], got " + std::to_string(start_escape_m));
   require(std::isfinite(clearance_m) && clearance_m >= 0.0 && clearance_m <= 5.0,
           "PlannerParams.clearance_m must be in [0, 5], got " + std::to_string(clearance_m));
-  require(std::isfinite(clearance_cost) && clearance_cost >= 0.0 && clearance_cost <= 100.0,
-          "PlannerParams.clearance_cost must be in [0, 100], got " + std::to_string(clearance_cost));
+  require(
+      std::isfinite(clearance_cost) && clearance_cost >= 0.0 && clearance_cost <= 100.0,
+      "PlannerParams.clearance_cost must be in [0, 100], got " + std::to_string(clearance_cost));
 }
 
 GridPlanner::GridPlanner(const PlannerParams& params) : params_(params) {
@@ -249,8 +250,7 @@ void GridPlanner::search(const PlanningGrid& grid, int start, int goal, double t
   path.waypoints_m.push_back(grid.cell_center(path.cells[n - 1]));
 }
 
-double GridPlanner::cost_from(const PlanningGrid& grid, const Path& path,
-                              std::size_t from) const {
+double GridPlanner::cost_from(const PlanningGrid& grid, const Path& path, std::size_t from) const {
   const int w = grid.cols() + 2;
   if (step_cost_.size() != static_cast<std::size_t>(w) * (grid.rows() + 2))
     return std::numeric_limits<double>::infinity();
@@ -271,8 +271,7 @@ PlanResult GridPlanner::plan(const PlanningGrid& grid, const Eigen::Vector2d& st
                              const Eigen::Vector2d& goal_m, double goal_tolerance_m) {
   require(std::isfinite(goal_tolerance_m) && goal_tolerance_m >= 0.0,
           "GridPlanner::plan: goal_tolerance_m must be >= 0");
-  require(grid.cells.type() == CV_8UC1,
-          "GridPlanner::plan: the grid must be CV_8UC1");
+  require(grid.cells.type() == CV_8UC1, "GridPlanner::plan: the grid must be CV_8UC1");
   PlanResult result;
   const std::optional<cv::Point> start_raw = grid.cell_at(start_m);
   if (!start_raw) {
@@ -309,8 +308,7 @@ PlanResult GridPlanner::plan(const PlanningGrid& grid, const Eigen::Vector2d& st
 }
 
 const cv::Mat& GridPlanner::cost_to_all(const PlanningGrid& grid, const Eigen::Vector2d& start_m) {
-  require(grid.cells.type() == CV_8UC1,
-          "GridPlanner::cost_to_all: the grid must be CV_8UC1");
+  require(grid.cells.type() == CV_8UC1, "GridPlanner::cost_to_all: the grid must be CV_8UC1");
   const std::optional<cv::Point> start = start_cell(grid, start_m);
   require(start.has_value(),
           "GridPlanner::cost_to_all: the start is outside the grid or inside an obstacle");

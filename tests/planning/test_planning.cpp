@@ -271,9 +271,9 @@ TEST_CASE("the online map grows inside its reserve without copying, as a full re
     const OccupancyGrid& og = m4.occupancy();
     cv::Mat fused;
     og.fused_log_odds(fused);
-    const PlanningGrid ref =
-        PlanningGrid::from_masks(fused > thr, (fused < free_thr) & (og.observed() | og.point_observed()),
-                                 kRes, og.origin_m(), p4.inflation_radius_m());
+    const PlanningGrid ref = PlanningGrid::from_masks(
+        fused > thr, (fused < free_thr) & (og.observed() | og.point_observed()), kRes,
+        og.origin_m(), p4.inflation_radius_m());
     REQUIRE(m4.grid().cells.size() == ref.cells.size());
     REQUIRE(m0.grid().cells.size() == ref.cells.size());
     CHECK(m4.grid().origin_m.isApprox(ref.origin_m));
@@ -754,8 +754,7 @@ TEST_CASE("clearance keeps the path and its shortcuts away from obstacles where 
   CHECK(std::isinf(b.cost_from(g2, rb.path, 0)));
 }
 
-TEST_CASE("a replan keeps the current path unless the new one is clearly cheaper",
-          "[planning]") {
+TEST_CASE("a replan keeps the current path unless the new one is clearly cheaper", "[planning]") {
   // A wall with one gap near the bottom: the path detours through it. A map change on the
   // path (a cell of it turns from free to unknown, same cost) triggers a replan after
   // replan_period_s that finds an equal path: kept. Opening a gap on the direct line (and a
@@ -803,9 +802,10 @@ TEST_CASE("a replan keeps the current path unless the new one is clearly cheaper
   CHECK(nav.path().length_m < 0.8 * first.length_m);
 }
 
-TEST_CASE("after a reactive turn the rover drives on along the new heading before the path "
-          "turns it back",
-          "[planning]") {
+TEST_CASE(
+    "after a reactive turn the rover drives on along the new heading before the path "
+    "turns it back",
+    "[planning]") {
   // Straight path east; the reactive layer turns the rover 40 deg left (a blob on the right),
   // then says Forward. The path would turn it back right at once; the escape drives on
   // escape_distance_m (0.25 m) first, then the path turns it back.
