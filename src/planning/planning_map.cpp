@@ -202,9 +202,9 @@ void PlanningMap::sync_extent() {
     store_vp_ = vp;
     store_c0_ = s_c0;
     store_r0_ = s_r0;
-    store_occupied_.create(s_rows, s_cols, CV_8UC1);
-    store_dilated_.create(s_rows, s_cols, CV_8UC1);
-    store_class_.create(s_rows, s_cols, CV_8UC1);
+    store_occupied_ = cv::Mat::zeros(s_rows, s_cols, CV_8UC1);
+    store_dilated_ = cv::Mat::zeros(s_rows, s_cols, CV_8UC1);
+    store_class_ = cv::Mat::zeros(s_rows, s_cols, CV_8UC1);
   }
   const cv::Rect view(static_cast<int>(c0 - store_c0_), static_cast<int>(r0 - store_r0_), cols,
                       rows);
@@ -273,8 +273,10 @@ void PlanningMap::refresh(const cv::Rect& touched) {
     }
   }
   cv::Mat dst = dilated_scratch_(read);
-  cv::dilate(occupied_scratch_(read), dst, kernel_, {-1, -1}, 1, cv::BORDER_CONSTANT,
-             cv::Scalar(0));
+  // BORDER_ISOLATED: the scratch is a view into a larger store, and without it OpenCV reads the
+  // store's cells beyond the view's edge (never written) instead of the constant border.
+  cv::dilate(occupied_scratch_(read), dst, kernel_, {-1, -1}, 1,
+             cv::BORDER_CONSTANT | cv::BORDER_ISOLATED, cv::Scalar(0));
   int cx0 = INT32_MAX, cy0 = INT32_MAX, cx1 = -1, cy1 = -1;
   for (int r = window.y; r < window.y + window.height; ++r) {
     const uint8_t* occ = occupied_scratch_.ptr<uint8_t>(r);
