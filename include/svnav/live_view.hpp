@@ -70,12 +70,12 @@ struct LiveServerParams {
   /// empty = a random 128-bit token (LiveServer::token()). If given: >= 8 characters, no
   /// whitespace.
   std::string token;
-  int max_clients = 4;         ///< event streams (open pages) at once; more get 503; 1..64
-  double max_fps = 10.0;       ///< frames encoded and pushed per second at most, Hz; (0, 60]
-  int jpeg_quality = 80;       ///< JPEG quality of the decision view, 10..100
-  int max_body_bytes = 4096;   ///< larger request bodies are refused with 413, bytes; >= 64
-  double io_timeout_s = 2.0;   ///< a socket read or write that waits longer drops it, s; (0, 60]
-  int max_map_points = 20000;  ///< trajectory points kept for the map (then every 2nd); >= 100
+  int max_clients = 4;           ///< event streams (open pages) at once; more get 503; 1..64
+  double max_fps = 10.0;         ///< frames encoded and pushed per second at most, Hz; (0, 60]
+  int jpeg_quality = 80;         ///< JPEG quality of the decision view, 10..100
+  int max_body_bytes = 4096;     ///< larger request bodies are refused with 413, bytes; >= 64
+  double io_timeout_s = 2.0;     ///< a socket read or write that waits longer drops it, s; (0, 60]
+  int max_map_points = 20000;    ///< trajectory points kept for the map (then every 2nd); >= 100
   double map_min_step_m = 0.01;  ///< a pose closer than this to the last map point is skipped, m
   /// How the encoder thread (annotation, JPEG, status JSON: the server's CPU work) yields the
   /// CPU to the loop: Idle (default) runs it under SCHED_IDLE (Linux; no privilege needed), so it

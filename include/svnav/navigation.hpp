@@ -361,7 +361,7 @@ class NavigationPolicy {
   bool blind_ = false;  ///< the current forward run is on the sonars (VisionUnknown)
   double progress_x_m_ = 0.0, progress_y_m_ = 0.0;  ///< where the stall timer last restarted
   int64_t progress_ns_ = 0;                         ///< when it did
-  std::vector<Echo> echoes_;    ///< ring buffer of remembered echoes (capacity fixed at start)
+  std::vector<Echo> echoes_;  ///< ring buffer of remembered echoes (capacity fixed at start)
   std::array<BlobSighting, 64> sightings_{};  ///< ring of recent blob sightings
   std::size_t sighting_next_ = 0, sighting_count_ = 0;
   std::size_t echo_next_ = 0;   ///< ring position of the next echo

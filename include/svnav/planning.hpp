@@ -288,7 +288,7 @@ class GridPlanner {
     float g;      // cost so far (tie-break)
     int32_t idx;  // padded cell index
   };
-  std::vector<float> step_cost_;  // per padded cell: 0 blocked, else cost per metre
+  std::vector<float> step_cost_;    // per padded cell: 0 blocked, else cost per metre
   cv::Mat traversable_, distance_;  // clearance: traversable mask and its distance transform
   std::vector<HeapEntry> heap_;
   cv::Mat cost_;
