@@ -26,11 +26,48 @@
 //   over all scored frames (positives, negatives and frames with in-band pixels but no true
 //   blob). Also reported without the plain positives (the figure before plain paint counted).
 // - unknown: frames with an image half below min_confident_fraction (reported apart).
+//
+// The figures above judge VISION ALONE. The rover decides on vision and sonars together
+// (NavigationPolicy: ultrasound and cliff priority, unknown halves driven on the sonars), so
+// each scored frame is also scored as the WHOLE DECISION (whole_decision() below):
+// - estimated: svnav-drive's policy (a fresh NavigationPolicy with the perception's
+//   NavigationParams) on the estimated blobs and view coverage, and the sensor readings the
+//   rover has at that pose under the `real` profile: the simulator's own sonar model (missed
+//   echoes from smooth surfaces at glancing incidence, dropouts, false short readings,
+//   crosstalk; sim::RealismParams) and cliff sensors, read afresh for every policy frame.
+// - ground truth: the same procedure on the TRUE blobs (above) with full view coverage and
+//   IDEAL readings: a second Simulator at the same pose under Realism::kIdeal with no range or
+//   cliff noise, no dropouts and echoes up to 89 degrees incidence (the true range to the
+//   nearest surface in each beam, no misses).
+// A fresh policy has state (startup stop, confirmation counters, stop holds), so the policy is
+// first brought to steady forward driving by clear_frames clear frames (no blob, full
+// coverage, no echo), then given the frame confirm_frames times (100 ms apart, the frame's
+// blobs and coverage held, the sensors read again each time: the confirmation window the
+// policy applies to every obstacle, which also filters a single false short reading as on the
+// rover); the last Decision is the frame's whole decision. No stateless per-frame rule of the
+// whole policy exists (vision_rule() is the vision part only), and a second copy of decide()'s
+// priorities in the test would drift from the drive's: the drive's decide() itself is scored.
+// - whole positive: the ground-truth whole decision is not FORWARD (every frame with a true
+//   blob is one: the policy turns on it; so are frames whose ideal sonar or cliff reading makes
+//   it turn or stop). Whole recall: the estimated whole decision is not FORWARD either (STOP or
+//   any turn). Slowed: a missed whole positive the policy drives into at reduced speed on the
+//   sonars (VisionUnknown, Decision::reduced_speed); whole safe = (avoided + slowed) /
+//   positives. The blob positives (the vision figures' positives) are also reported apart.
+// - whole negative: a vision negative (not one true in-band pixel) whose ideal sonar ranges
+//   are all at least blind_avoid_distance_mm (the farthest range the policy reacts to) or no
+//   echo, and no ideal cliff; its ground-truth whole decision is FORWARD. False STOP/turn: the
+//   estimated whole decision is STOP or a turn (FORWARD at reduced speed is not false, it is
+//   counted as slowed).
+// - whole agreement: the estimated whole decision's Action equals the ground truth's (the six
+//   Actions; TURN_90 left and right differ), over all scored frames.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -61,6 +98,18 @@ struct DqScore {
   int negatives_unknown = 0;   // negatives among them (slowed down without need)
   int too_near = 0;            // frames skipped: a true surface nearer than the band
   double confident_sum = 0.0;  // sum over frames of the mean confident fraction of both halves
+  // Whole decision (vision + sonars + cliff through the policy; see the header comment).
+  int w_positives = 0;       // frames whose ground-truth whole decision is not FORWARD
+  int w_avoided = 0;         // ... whose estimated whole decision is not FORWARD either
+  int w_slowed = 0;          // ... missed, estimated FORWARD at reduced speed (on the sonars)
+  int w_blob_positives = 0;  // frames with a true blob (the vision positives)
+  int w_blob_avoided = 0;    // ... whose estimated whole decision is not FORWARD
+  int w_blob_slowed = 0;     // ... missed, estimated FORWARD at reduced speed
+  int w_negatives = 0;       // vision negatives with every ideal sonar and cliff clear
+  int w_false = 0;           // ... whose estimated whole decision is STOP or a turn
+  int w_false_stop = 0;      // ... of them STOP
+  int w_neg_slowed = 0;      // ... FORWARD at reduced speed (slowed without need)
+  int w_agree = 0;           // frames: estimated whole Action == ground-truth whole Action
 
   void add(const DqScore& o) {
     frames += o.frames;
@@ -81,6 +130,17 @@ struct DqScore {
     negatives_unknown += o.negatives_unknown;
     too_near += o.too_near;
     confident_sum += o.confident_sum;
+    w_positives += o.w_positives;
+    w_avoided += o.w_avoided;
+    w_slowed += o.w_slowed;
+    w_blob_positives += o.w_blob_positives;
+    w_blob_avoided += o.w_blob_avoided;
+    w_blob_slowed += o.w_blob_slowed;
+    w_negatives += o.w_negatives;
+    w_false += o.w_false;
+    w_false_stop += o.w_false_stop;
+    w_neg_slowed += o.w_neg_slowed;
+    w_agree += o.w_agree;
   }
   /// STRICT recall: detected / all positives (plain ones and unknown halves included).
   double recall() const { return positives ? double(detected) / positives : 0.0; }
@@ -102,6 +162,18 @@ struct DqScore {
   double thin_recall() const {
     return thin_positives ? double(thin_detected) / thin_positives : 0.0;
   }
+  /// Whole decision: STOP/turn over the frames whose ground-truth whole decision is not FORWARD.
+  double whole_recall() const { return w_positives ? double(w_avoided) / w_positives : 0.0; }
+  /// Whole decision: STOP/turn or reduced-speed FORWARD over the same frames.
+  double whole_safe_rate() const {
+    return w_positives ? double(w_avoided + w_slowed) / w_positives : 0.0;
+  }
+  /// Whole decision: STOP/turn over the frames with a true blob.
+  double whole_blob_recall() const {
+    return w_blob_positives ? double(w_blob_avoided) / w_blob_positives : 0.0;
+  }
+  double whole_false_rate() const { return w_negatives ? double(w_false) / w_negatives : 1.0; }
+  double whole_agreement() const { return frames ? double(w_agree) / frames : 0.0; }
 };
 
 /// In-band pixels an estimated blob must share with the true blobs' region to be a hit.
@@ -122,6 +194,54 @@ inline void matchable_mask(const cv::Mat& gt_disparity_px16, int window, cv::Mat
       if (x - dx - half < 0 || x + half >= mask.cols || x - half < 0) m[x] = 0;
     }
   }
+}
+
+/// Policy frames are this far apart in whole_decision() (svnav-drive's frame period), ns.
+inline constexpr int64_t kPolicyFramePeriodNs = 100'000'000;
+
+/// The sensors of the simulated rover at its current pose as the host's SensorSnapshot holds
+/// them: each sonar's echo pulse converted as the motion firmware does (us * 10 / 58 mm, no echo
+/// beyond 4 m), the cliff sensors' digital outputs. Draws fresh readings (the sim's model).
+inline SensorSnapshot read_sensors(sim::Simulator& sim) {
+  SensorSnapshot s;
+  for (int i = 0; i < 3; ++i) {
+    const sim::SonarReading r = sim.sonar(i);
+    const long mm = std::lround(r.echo_pulse_us) * 10 / 58;
+    s.sonar_mm[static_cast<std::size_t>(i)] = r.echo && mm <= 4000 ? int(mm) : kSonarNoEcho;
+  }
+  s.cliff_left = sim.cliff(0).cliff;
+  s.cliff_right = sim.cliff(1).cliff;
+  return s;
+}
+
+/// The policy's whole decision on one frame (see the header comment): a fresh NavigationPolicy
+/// brought to forward driving by clear_frames clear frames, then given `blobs` and `view`
+/// confirm_frames times with the snapshot read_snapshot() returns each time; returns the last
+/// decision and, in *last, the last snapshot.
+template <class ReadSensors>
+Decision whole_decision(const NavigationParams& params, const std::vector<Blob>& blobs,
+                        const ViewCoverage& view, ReadSensors&& read_snapshot,
+                        SensorSnapshot* last = nullptr) {
+  NavigationPolicy policy(params);
+  SensorSnapshot clear;
+  int64_t t = 0;
+  Decision d;
+  for (int i = 0; i < params.clear_frames; ++i, t += kPolicyFramePeriodNs) {
+    clear.stamp_ns = t;
+    d = policy.decide({}, clear, ViewCoverage{});
+  }
+  if (d.action != Action::Forward) {
+    throw std::runtime_error("whole_decision: the policy does not drive forward after " +
+                             std::to_string(params.clear_frames) + " clear frames");
+  }
+  SensorSnapshot s;
+  for (int i = 0; i < std::max(1, params.confirm_frames); ++i, t += kPolicyFramePeriodNs) {
+    s = read_snapshot();
+    s.stamp_ns = t;
+    d = policy.decide(blobs, s, view);
+  }
+  if (last) *last = s;
+  return d;
 }
 
 /// What to score: a world (built-in name or YAML path), how many frames of each class, the seed
@@ -170,7 +290,17 @@ inline DqScore score_world(const DqSetup& setup) {
   // and real materials; ideal renders the world as given.
   sp.realism = setup.real_camera ? sim::Realism::kReal : sim::Realism::kIdeal;
   sim::Simulator sim(sim::resolve_world(setup.world), sp);
+  // The ground truth's sensors: the same world and pose, exact ranges, no misses.
+  sim::SimParams ideal_params = setup.sim;
+  ideal_params.seed = setup.seed;
+  ideal_params.realism = sim::Realism::kIdeal;
+  ideal_params.sonar.glancing_deg = 89.0;
+  ideal_params.sonar.noise_m = 0.0;
+  ideal_params.sonar.dropout_probability = 0.0;
+  ideal_params.cliff.noise_m = 0.0;
+  sim::Simulator ideal(sim::resolve_world(setup.world), ideal_params);
   const PerceptionParams& pp = setup.perception;
+  const NavigationParams& np = pp.navigation;
   Perception perception(sim.rig(), pp);
   Segmenter truth_segmenter(sim.rig(), pp.segmenter);
   const std::vector<sim::ObjectInfo>& objects = sim.renderer().objects();
@@ -250,11 +380,26 @@ inline DqScore score_world(const DqSetup& setup) {
         break;
       }
     }
+    // The whole decision, estimated and true.
+    ideal.teleport(p);
+    const SensorSnapshot ideal_sensors = read_sensors(ideal);
+    const Decision whole_truth =
+        whole_decision(np, truth, ViewCoverage{}, [&] { return ideal_sensors; });
+    SensorSnapshot real_sensors;
+    const Decision whole_est =
+        whole_decision(np, est_blobs, view, [&] { return read_sensors(sim); }, &real_sensors);
+    bool sensors_clear = !ideal_sensors.cliff_left && !ideal_sensors.cliff_right;
+    for (const int mm : ideal_sensors.sonar_mm) {
+      sensors_clear &= mm == kSonarNoEcho || mm >= np.blind_avoid_distance_mm;
+    }
+    const bool whole_avoids = whole_est.action != Action::Forward;
+    const bool whole_slowed = whole_est.action == Action::Forward && whole_est.reduced_speed;
     bool truth_in_known_half = false;
     for (const Blob& b : truth) {
       truth_in_known_half |= b.side == ImageSide::Left ? !left_unknown : !right_unknown;
     }
-    if (setup.verbose && (est.action != truth_verdict.action || (positive && !hit))) {
+    if (setup.verbose && (est.action != truth_verdict.action || (positive && !hit) ||
+                          whole_est.action != whole_truth.action)) {
       std::printf(
           "  %s pose (%.2f %.2f %.0f) truth %s est %s%s view %.2f %.2f%s:", setup.world.c_str(),
           p.x_m, p.y_m, rad_to_deg(p.theta_rad), to_string(truth_verdict.action),
@@ -270,6 +415,12 @@ inline DqScore score_world(const DqSetup& setup) {
                     b.bbox_px.x + b.bbox_px.width, b.bbox_px.y, b.bbox_px.y + b.bbox_px.height,
                     b.median_depth_m, b.side == ImageSide::Left ? 'L' : 'R');
       }
+      std::printf(" | whole truth %s (%s) est %s (%s)%s sonar ideal %d %d %d real %d %d %d",
+                  to_string(whole_truth.action), to_string(whole_truth.reason),
+                  to_string(whole_est.action), to_string(whole_est.reason),
+                  whole_slowed ? " slowed" : "", ideal_sensors.sonar_mm[0],
+                  ideal_sensors.sonar_mm[1], ideal_sensors.sonar_mm[2], real_sensors.sonar_mm[0],
+                  real_sensors.sonar_mm[1], real_sensors.sonar_mm[2]);
       std::printf(" [#%d]\n", s.frames);
       if (!setup.dump_dir.empty()) {
         dump_frame(setup.dump_dir, setup.world, s.frames, perception.rectified_left(),
@@ -299,6 +450,23 @@ inline DqScore score_world(const DqSetup& setup) {
       s.false_actions += est.action != VisionAction::Forward ? 1 : 0;
       s.negatives_unknown += left_unknown || right_unknown ? 1 : 0;
     }
+    if (whole_truth.action != Action::Forward) {
+      ++s.w_positives;
+      s.w_avoided += whole_avoids ? 1 : 0;
+      s.w_slowed += whole_slowed ? 1 : 0;
+    }
+    if (positive) {
+      ++s.w_blob_positives;
+      s.w_blob_avoided += whole_avoids ? 1 : 0;
+      s.w_blob_slowed += whole_slowed ? 1 : 0;
+    }
+    if (negative && sensors_clear) {
+      ++s.w_negatives;
+      s.w_false += whole_avoids ? 1 : 0;
+      s.w_false_stop += whole_est.action == Action::Stop ? 1 : 0;
+      s.w_neg_slowed += whole_slowed ? 1 : 0;
+    }
+    s.w_agree += whole_est.action == whole_truth.action ? 1 : 0;
     s.agree_all += est.action == truth_verdict.action ? 1 : 0;
     if (!positive || any_textured) {
       ++s.scored;
@@ -311,7 +479,15 @@ inline DqScore score_world(const DqSetup& setup) {
 inline void print_score(const char* what, const DqScore& s) {
   const int textured = s.positives - s.plain_positives;
   std::printf(
-      "decision quality %-10s frames %4d (too near %3d) | recall %4d/%4d = %.4f | safe %4d/%4d = "
+      "whole decision   %-10s frames %4d | recall (STOP/turn) %4d/%4d = %.4f (true blob %4d/%4d "
+      "= %.4f) | safe (or slowed) %4d/%4d = %.4f | false STOP/turn %3d/%4d = %.4f (STOP %d, "
+      "slowed %d) | agree %4d/%4d = %.4f\n",
+      what, s.frames, s.w_avoided, s.w_positives, s.whole_recall(), s.w_blob_avoided,
+      s.w_blob_positives, s.whole_blob_recall(), s.w_avoided + s.w_slowed, s.w_positives,
+      s.whole_safe_rate(), s.w_false, s.w_negatives, s.whole_false_rate(), s.w_false_stop,
+      s.w_neg_slowed, s.w_agree, s.frames, s.whole_agreement());
+  std::printf(
+      "vision only      %-10s frames %4d (too near %3d) | recall %4d/%4d = %.4f | safe %4d/%4d = "
       "%.4f | false %3d/%4d = %.4f | agree %4d/%4d = %.4f | textured recall %4d/%4d = %.4f, thin "
       "%3d/%3d, plain %3d/%3d covered, to sonar %3d, agree w/o plain %4d/%4d = %.4f, unknown %3d "
       "(negatives %3d), confident %.3f\n",

@@ -7,6 +7,8 @@
 //         min_area=N  dilation=N  support=F  support_window=N  cell_valid=F  strips=N
 //         min_fraction=F real_camera=0|1  verbose=0|1  dump=DIR (with verbose: PNGs of the printed
 //         frames) latency=1 (Perception against cv::StereoBM instead of quality)
+// Each world gets two lines: the whole decision (vision + sonars + cliff through the policy)
+// and vision alone (decision_quality.hpp defines both); then the same two for all worlds.
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
