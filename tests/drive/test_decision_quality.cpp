@@ -9,6 +9,10 @@
 // sensor noise): svnav-drive's perception defaults were chosen with tune_perception on seeds 11
 // and 12 (docs/navigation.md, "Perception that copes"); this test asserts on seed 23, which was
 // not used for tuning.
+// Two sets of figures: the WHOLE decision (the drive's NavigationPolicy on vision and the
+// simulator's `real` sonar and cliff readings, against the same policy on the true blobs and
+// ideal readings) and VISION ALONE (the paper's vision rule on the blobs); both are defined in
+// decision_quality.hpp.
 // SVNAV_DQ_VERBOSE=1 prints every frame whose decision differs or whose obstacle is missed.
 #include <catch2/catch.hpp>
 
@@ -41,7 +45,24 @@ TEST_CASE("decision quality: recall, false turns and agreement with the true dec
     all.add(s);
   }
   test::print_score("all", all);
-  // The targets are judged on the strict figures (decision_quality.hpp): recall >= 99 % of all
+  // WHOLE decision. Measured on this seed with svnav-drive's defaults: recall (STOP/turn over
+  // the frames whose true whole decision is not FORWARD) 292/366 = 79.8 %, of the frames with a
+  // true blob 289/360 = 80.3 %; safe (STOP/turn, or FORWARD at reduced speed on the sonars)
+  // 353/366 = 96.4 %; false STOP/turn 6/321 = 1.9 % (0 of them STOP); agreement with the true
+  // whole decision 553/721 = 76.7 %. Targets (99 %, <= 1 %, 95 %) NOT met. Floors a little
+  // below the measured values:
+  CHECK(all.w_negatives >= 300);
+  CHECK(all.w_positives >= all.w_blob_positives);
+  CHECK(all.whole_recall() >= 0.77);
+  CHECK(all.whole_blob_recall() >= 0.78);
+  CHECK(all.whole_safe_rate() >= 0.95);
+  CHECK(all.whole_false_rate() <= 0.025);
+  CHECK(all.whole_agreement() >= 0.74);
+  // The sonars carry the fusion: with every real sonar reading replaced by "no echo" the whole
+  // recall falls to vision's (measured 165/366 = 45.1 %, true-blob frames 45.6 %, agreement
+  // 61.4 %) and the recall, agreement and this check fail; with them 80.3 %.
+  CHECK(all.whole_blob_recall() >= all.recall() + 0.25);
+  // VISION ALONE. The targets are judged on the strict figures (decision_quality.hpp): recall >= 99 % of all
   // positives, false STOP/turn <= 1 % of the obstacle-free frames, agreement >= 95 % of all
   // scored frames. NOT met under the real profile. Measured on this seed with svnav-drive's
   // defaults (presmoothing sigma 2 px, 3 coverage strips per half): recall 164/360 = 45.6 %,
