@@ -60,6 +60,9 @@
 //   counted as slowed).
 // - whole agreement: the estimated whole decision's Action equals the ground truth's (the six
 //   Actions; TURN_90 left and right differ), over all scored frames.
+// - too-near frames (a true surface nearer than the band; not scored above) are scored for the
+//   whole decision apart, up to want / 2 per world, after all other frames: STOP/turn over them
+//   and over those whose ground-truth whole decision is not FORWARD.
 #pragma once
 
 #include <algorithm>
@@ -110,6 +113,12 @@ struct DqScore {
   int w_false_stop = 0;      // ... of them STOP
   int w_neg_slowed = 0;      // ... FORWARD at reduced speed (slowed without need)
   int w_agree = 0;           // frames: estimated whole Action == ground-truth whole Action
+  // Too-near frames (a true surface nearer than the band), scored for the whole decision only.
+  int near_frames = 0;
+  int near_avoided = 0;    // ... whose estimated whole decision is not FORWARD
+  int near_slowed = 0;     // ... estimated FORWARD at reduced speed
+  int near_positives = 0;  // ... whose ground-truth whole decision is not FORWARD
+  int near_positives_avoided = 0;  // ... and the estimated one is not FORWARD either
 
   void add(const DqScore& o) {
     frames += o.frames;
@@ -141,6 +150,11 @@ struct DqScore {
     w_false_stop += o.w_false_stop;
     w_neg_slowed += o.w_neg_slowed;
     w_agree += o.w_agree;
+    near_frames += o.near_frames;
+    near_avoided += o.near_avoided;
+    near_slowed += o.near_slowed;
+    near_positives += o.near_positives;
+    near_positives_avoided += o.near_positives_avoided;
   }
   /// STRICT recall: detected / all positives (plain ones and unknown halves included).
   double recall() const { return positives ? double(detected) / positives : 0.0; }
@@ -313,6 +327,7 @@ inline DqScore score_world(const DqSetup& setup) {
   int neutral = 0;
   const int want = setup.want;
   const std::vector<Pose2D> poses = sim.random_free_poses(want * 12, setup.seed);
+  std::vector<Pose2D> near_poses;  // too-near frames, scored after the others (up to want / 2)
   for (const Pose2D& p : poses) {
     if (s.positives >= want && s.negatives >= want) break;
     sim.teleport(p);
@@ -324,6 +339,7 @@ inline DqScore score_world(const DqSetup& setup) {
     if (cv::countNonZero(truth_disparity > truth_segmenter.band_max_disparity_px16()) >=
         pp.segmenter.min_area_px) {
       ++s.too_near;
+      if (static_cast<int>(near_poses.size()) < want / 2) near_poses.push_back(p);
       continue;
     }
     const std::vector<Blob> truth = truth_segmenter.segment(truth_disparity);
@@ -473,6 +489,35 @@ inline DqScore score_world(const DqSetup& setup) {
       s.agree += est.action == truth_verdict.action ? 1 : 0;
     }
   }
+  // Too-near frames: the matcher cannot see the surface (nearer than its disparity range); the
+  // sonars must. Scored for the whole decision only, after all the frames above, so that those
+  // draw the same camera and sonar noise as without them. Ground truth as above: the true band
+  // blobs (matchable pixels) and ideal readings.
+  for (const Pose2D& p : near_poses) {
+    sim.teleport(p);
+    ideal.teleport(p);
+    sim.render(r);
+    matchable_mask(r.disparity_px16, pp.matcher.window, visible);
+    truth_disparity.setTo(kInvalidDisparity16);
+    r.disparity_px16.copyTo(truth_disparity, visible);
+    const std::vector<Blob> truth = truth_segmenter.segment(truth_disparity);
+    f.left = r.left_bgr;
+    f.right = r.right_bgr;
+    const std::vector<Blob>& est_blobs = perception.perceive(f);
+    const SensorSnapshot ideal_sensors = read_sensors(ideal);
+    const Decision whole_truth =
+        whole_decision(np, truth, ViewCoverage{}, [&] { return ideal_sensors; });
+    const Decision whole_est = whole_decision(np, est_blobs, perception.segmenter().coverage(),
+                                              [&] { return read_sensors(sim); });
+    const bool avoids = whole_est.action != Action::Forward;
+    ++s.near_frames;
+    s.near_avoided += avoids ? 1 : 0;
+    s.near_slowed += !avoids && whole_est.reduced_speed ? 1 : 0;
+    if (whole_truth.action != Action::Forward) {
+      ++s.near_positives;
+      s.near_positives_avoided += avoids ? 1 : 0;
+    }
+  }
   return s;
 }
 
@@ -481,11 +526,13 @@ inline void print_score(const char* what, const DqScore& s) {
   std::printf(
       "whole decision   %-10s frames %4d | recall (STOP/turn) %4d/%4d = %.4f (true blob %4d/%4d "
       "= %.4f) | safe (or slowed) %4d/%4d = %.4f | false STOP/turn %3d/%4d = %.4f (STOP %d, "
-      "slowed %d) | agree %4d/%4d = %.4f\n",
+      "slowed %d) | agree %4d/%4d = %.4f | too near: STOP/turn %3d/%3d, slowed %3d, true "
+      "decision not FORWARD %3d (STOP/turn %3d)\n",
       what, s.frames, s.w_avoided, s.w_positives, s.whole_recall(), s.w_blob_avoided,
       s.w_blob_positives, s.whole_blob_recall(), s.w_avoided + s.w_slowed, s.w_positives,
       s.whole_safe_rate(), s.w_false, s.w_negatives, s.whole_false_rate(), s.w_false_stop,
-      s.w_neg_slowed, s.w_agree, s.frames, s.whole_agreement());
+      s.w_neg_slowed, s.w_agree, s.frames, s.whole_agreement(), s.near_avoided, s.near_frames,
+      s.near_slowed, s.near_positives, s.near_positives_avoided);
   std::printf(
       "vision only      %-10s frames %4d (too near %3d) | recall %4d/%4d = %.4f | safe %4d/%4d = "
       "%.4f | false %3d/%4d = %.4f | agree %4d/%4d = %.4f | textured recall %4d/%4d = %.4f, thin "

@@ -58,6 +58,11 @@ TEST_CASE("decision quality: recall, false turns and agreement with the true dec
   CHECK(all.whole_safe_rate() >= 0.95);
   CHECK(all.whole_false_rate() <= 0.025);
   CHECK(all.whole_agreement() >= 0.74);
+  // Too-near frames (nearer than the band, beyond the matcher's range; the sonars must see
+  // them), whole decision only: measured STOP/turn 95/101 = 94.1 % of those whose true whole
+  // decision is not FORWARD (95/105 of all); with deaf sonars 43/101.
+  CHECK(all.near_positives >= 80);
+  CHECK(all.near_positives_avoided >= 0.91 * all.near_positives);
   // The sonars carry the fusion: with every real sonar reading replaced by "no echo" the whole
   // recall falls to vision's (measured 165/366 = 45.1 %, true-blob frames 45.6 %, agreement
   // 61.4 %) and the recall, agreement and this check fail; with them 80.3 %.
