@@ -115,9 +115,9 @@ struct DqScore {
   int w_agree = 0;           // frames: estimated whole Action == ground-truth whole Action
   // Too-near frames (a true surface nearer than the band), scored for the whole decision only.
   int near_frames = 0;
-  int near_avoided = 0;    // ... whose estimated whole decision is not FORWARD
-  int near_slowed = 0;     // ... estimated FORWARD at reduced speed
-  int near_positives = 0;  // ... whose ground-truth whole decision is not FORWARD
+  int near_avoided = 0;            // ... whose estimated whole decision is not FORWARD
+  int near_slowed = 0;             // ... estimated FORWARD at reduced speed
+  int near_positives = 0;          // ... whose ground-truth whole decision is not FORWARD
   int near_positives_avoided = 0;  // ... and the estimated one is not FORWARD either
 
   void add(const DqScore& o) {
@@ -402,8 +402,8 @@ inline DqScore score_world(const DqSetup& setup) {
     const Decision whole_truth =
         whole_decision(np, truth, ViewCoverage{}, [&] { return ideal_sensors; });
     SensorSnapshot real_sensors;
-    const Decision whole_est =
-        whole_decision(np, est_blobs, view, [&] { return read_sensors(sim); }, &real_sensors);
+    const Decision whole_est = whole_decision(
+        np, est_blobs, view, [&] { return read_sensors(sim); }, &real_sensors);
     bool sensors_clear = !ideal_sensors.cliff_left && !ideal_sensors.cliff_right;
     for (const int mm : ideal_sensors.sonar_mm) {
       sensors_clear &= mm == kSonarNoEcho || mm >= np.blind_avoid_distance_mm;

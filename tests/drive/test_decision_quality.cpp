@@ -67,13 +67,14 @@ TEST_CASE("decision quality: recall, false turns and agreement with the true dec
   // recall falls to vision's (measured 165/366 = 45.1 %, true-blob frames 45.6 %, agreement
   // 61.4 %) and the recall, agreement and this check fail; with them 80.3 %.
   CHECK(all.whole_blob_recall() >= all.recall() + 0.25);
-  // VISION ALONE. The targets are judged on the strict figures (decision_quality.hpp): recall >= 99 % of all
-  // positives, false STOP/turn <= 1 % of the obstacle-free frames, agreement >= 95 % of all
-  // scored frames. NOT met under the real profile. Measured on this seed with svnav-drive's
-  // defaults (presmoothing sigma 2 px, 3 coverage strips per half): recall 164/360 = 45.6 %,
-  // false 7/360 = 1.9 %, agreement 495/721 = 68.7 %, safe (detected, or handed to the sonars in
-  // an unknown half) 345/360 = 95.8 %; before those two rules 30.3 %, 1.1 %, 62.3 %, 96.7 %
-  // (docs/navigation.md). Floors a little below the measured values, so a regression fails:
+  // VISION ALONE. The targets are judged on the strict figures (decision_quality.hpp): recall
+  // >= 99 % of all positives, false STOP/turn <= 1 % of the obstacle-free frames, agreement
+  // >= 95 % of all scored frames. NOT met under the real profile. Measured on this seed with
+  // svnav-drive's defaults (presmoothing sigma 2 px, 3 coverage strips per half): recall
+  // 164/360 = 45.6 %, false 7/360 = 1.9 %, agreement 495/721 = 68.7 %, safe (detected, or handed
+  // to the sonars in an unknown half) 345/360 = 95.8 %; before those two rules 30.3 %, 1.1 %,
+  // 62.3 %, 96.7 % (docs/navigation.md). Floors a little below the measured values, so a
+  // regression fails:
   CHECK(all.recall() >= 0.43);
   CHECK(all.safe_rate() >= 0.94);
   CHECK(all.false_rate() <= 0.025);
