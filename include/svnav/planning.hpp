@@ -476,6 +476,19 @@ struct GoalNavigatorParams {
   /// two layers turning the rover to and fro beside an obstacle.
   double escape_distance_m = 0.0;
   double escape_timeout_s = 4.0;  ///< an escape ends after this long anyway, seconds (> 0)
+  /// Final approach, metres (>= 0; 0 = off): within this distance of the goal, a sonar
+  /// avoidance turn or a remembered-echo turn of the reactive layer (Reason::SonarAvoid,
+  /// Reason::MemoryBlocked) does not override when the straight line from the rover to the
+  /// goal's tolerance disk crosses only traversable cells of the planning grid (the echo is on
+  /// the map, inflated by the rover's radius + margin, so it lies beside or beyond the stretch
+  /// still to drive): the rover turns to the goal and drives straight in. Stops (sonar stop,
+  /// cliff, e-stop, link), vision's blob turns and every other reactive decision still win.
+  /// Why: a goal beside a wall or an obstacle lies inside the sonars' avoid distance of it
+  /// (blind: 0.45 m from the sensor), so the reactive layer turned the rover away on every
+  /// approach and the path turned it back, until the run's time was up. Off by default: 0.8 m
+  /// changed no outcome on the tuning worlds (docs/benchmarks.md, "Goal navigation"): where the
+  /// rover dithered near a goal, sonar arcs on the planning grid blocked the line too.
+  double final_approach_m = 0.0;
 
   /// Throws Error naming the first field out of range (including the nested params).
   void validate() const;
@@ -534,6 +547,9 @@ class GoalNavigator {
   void restart_progress_timer(int64_t stamp_ns) { progress_ns_ = stamp_ns; }
   /// Escapes along the reactive layer's heading started for this goal (escape_distance_m).
   int escapes() const { return escapes_; }
+  /// Frames of this goal on which the final approach (final_approach_m) drove instead of a
+  /// reactive sonar or memory turn.
+  int final_approach_frames() const { return final_approach_frames_; }
   /// Replans whose new path was not taken (replan_min_gain) for this goal.
   int kept_paths() const { return kept_paths_; }
   /// Plans made for the current goal (the first one included).
@@ -559,6 +575,9 @@ class GoalNavigator {
   // back-off recovery (false).
   bool plan_failed(const Pose2D& pose, int64_t stamp_ns);
   NavCommand stopped(const Pose2D& pose, const Decision& reactive, CommandSource source) const;
+  // The final approach's command (final_approach_m), when it applies this frame.
+  std::optional<NavCommand> final_approach(const PlanningGrid& grid, const Pose2D& pose,
+                                           const Decision& reactive);
 
   GoalNavigatorParams params_;
   GridPlanner planner_;
@@ -586,6 +605,7 @@ class GoalNavigator {
   Eigen::Vector2d escape_from_m_ = Eigen::Vector2d::Zero();
   int64_t escape_since_ns_ = 0;
   int escapes_ = 0;
+  int final_approach_frames_ = 0;
   int kept_paths_ = 0;
   PlanningGrid confirmed_grid_;
   cv::Mat confirmed_mask_, confirmed_dilated_, confirmed_kernel_, proof_kernel_;

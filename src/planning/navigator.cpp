@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include "svnav/error.hpp"
@@ -108,6 +109,9 @@ void GoalNavigatorParams::validate() const {
   require(
       std::isfinite(escape_timeout_s) && escape_timeout_s > 0.0,
       "GoalNavigatorParams.escape_timeout_s must be > 0, got " + std::to_string(escape_timeout_s));
+  require(std::isfinite(final_approach_m) && final_approach_m >= 0.0 && final_approach_m <= 5.0,
+          "GoalNavigatorParams.final_approach_m must be in [0, 5], got " +
+              std::to_string(final_approach_m));
 }
 
 GoalNavigator::GoalNavigator(const GoalNavigatorParams& params)
@@ -144,6 +148,7 @@ void GoalNavigator::set_goal(const Eigen::Vector2d& goal_m) {
   escape_active_ = false;
   escapes_ = 0;
   kept_paths_ = 0;
+  final_approach_frames_ = 0;
 }
 
 NavCommand GoalNavigator::step(const PlanningMap& map, const Pose2D& pose, const Decision& reactive,
@@ -387,7 +392,50 @@ NavCommand GoalNavigator::step(const PlanningGrid& grid, const Pose2D& pose,
       return recovery_.command(pose, stamp_ns);
     }
   }
+  if (const std::optional<NavCommand> c = final_approach(grid, pose, reactive)) return *c;
   return escape(follower_.follow(pose, reactive), pose, reactive, stamp_ns);
+}
+
+std::optional<NavCommand> GoalNavigator::final_approach(const PlanningGrid& grid,
+                                                        const Pose2D& pose,
+                                                        const Decision& reactive) {
+  if (params_.final_approach_m <= 0.0 || !goal_) return std::nullopt;
+  if (!avoidance_turn(reactive) ||
+      (reactive.reason != Reason::SonarAvoid && reactive.reason != Reason::MemoryBlocked))
+    return std::nullopt;
+  const Eigen::Vector2d p(pose.x_m, pose.y_m);
+  const Eigen::Vector2d to_goal = *goal_ - p;
+  const double d = to_goal.norm();
+  if (d > params_.final_approach_m) return std::nullopt;
+  // The stretch still to drive: to a point well inside the tolerance disk (a cell short of
+  // its edge), on the straight line to the goal.
+  const double drive_m =
+      std::max(0.0, d - params_.follower.goal_tolerance_m + 2.0 * grid.resolution_m);
+  const std::optional<cv::Point> a = grid.cell_at(p);
+  const std::optional<cv::Point> b = grid.cell_at(p + to_goal * (std::min(drive_m, d) / d));
+  if (!a || !b) return std::nullopt;
+  cv::LineIterator it(*a, *b, 8);
+  for (int i = 0; i < it.count; ++i, ++it)
+    if (!grid.traversable(it.pos())) return std::nullopt;
+  ++final_approach_frames_;
+  const double bearing = std::atan2(to_goal.y(), to_goal.x());
+  const double err = wrap_angle(bearing - pose.theta_rad);
+  Decision dec = reactive;
+  dec.continuing = false;
+  dec.turn_angle_rad = 0.0;
+  dec.sensor = Sensor::None;
+  dec.sensor_value_mm = 0;
+  if (std::abs(err) > deg_to_rad(params_.follower.align_tolerance_deg)) {
+    dec.action = err >= 0.0 ? Action::TurnLeft : Action::TurnRight;
+    dec.turn_angle_rad = err;
+  } else {
+    dec.action = Action::Forward;
+  }
+  // Sonar-only driving where vision cannot vouch for the way (the policy's own rule).
+  dec.reduced_speed =
+      dec.action == Action::Forward && (reactive.left_unknown || reactive.right_unknown);
+  dec.target_heading_rad = wrap_angle(bearing);
+  return NavCommand{dec, CommandSource::Path};
 }
 
 NavCommand GoalNavigator::escape(const NavCommand& path_command, const Pose2D& pose,

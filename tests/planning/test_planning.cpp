@@ -866,6 +866,89 @@ TEST_CASE(
   CHECK(nav.escapes() == 0);
 }
 
+TEST_CASE(
+    "near the goal a sonar or memory turn away from a wall beyond it does not stop the final "
+    "approach, but stops, blob turns and an obstacle on the way do",
+    "[planning]") {
+  // A 3 x 2 m room at 5 cm, a wall from x = 2.75 m, inflated by 0.22 m (blocked from
+  // x = 2.55 m); the goal 0.275 m from the wall's face, the rover 0.6 m west of it facing it.
+  cv::Mat occ = empty_mask(40, 60);
+  cv::rectangle(occ, cv::Point(55, 0), cv::Point(59, 39), cv::Scalar(1), cv::FILLED);
+  const PlanningGrid g = known_grid(occ, 0.22);
+  const Eigen::Vector2d goal = center(g, 49, 20);
+  REQUIRE(g.traversable({49, 20}));
+  Decision avoid = clear_ahead();
+  avoid.action = Action::TurnRight;
+  avoid.reason = Reason::SonarAvoid;
+  avoid.sensor = Sensor::SonarCentre;
+  avoid.sensor_value_mm = 420;
+  avoid.left_unknown = avoid.right_unknown = true;
+  const auto drive = [&](double final_approach_m, const Decision& reactive, const cv::Mat& o,
+                         int* frames) {
+    GoalNavigatorParams params;
+    params.final_approach_m = final_approach_m;
+    GoalNavigator nav(params);
+    nav.set_goal(goal);
+    const PlanningGrid grid = known_grid(o, 0.22);
+    Pose2D pose{center(g, 37, 20).x(), center(g, 37, 20).y(), 0.0};
+    int64_t t = 0;
+    nav.step(grid, pose, clear_ahead(t), t);  // the plan
+    NavCommand c;
+    *frames = 0;
+    for (int k = 0; k < 40 && nav.status() != NavStatus::Reached; ++k) {
+      t += 100000000;
+      Decision r = reactive;
+      r.stamp_ns = t;
+      c = nav.step(grid, pose, r, t);
+      if (c.decision.action != Action::Forward) break;
+      ++*frames;
+      pose.x_m += 0.02;  // 2 cm per frame, east
+    }
+    return std::make_pair(c, nav);
+  };
+  int frames = 0;
+  {
+    auto [c, nav] = drive(0.8, avoid, occ, &frames);
+    CHECK(nav.status() == NavStatus::Reached);
+    CHECK(frames >= 15);  // 0.3 m: from 0.6 m to 0.3 m of the goal
+    CHECK(frames <= 16);
+    CHECK(nav.final_approach_frames() == frames);
+  }
+  {
+    // Off: the reactive turn wins at once.
+    auto [c, nav] = drive(0.0, avoid, occ, &frames);
+    CHECK(frames == 0);
+    CHECK(c.source == CommandSource::Reactive);
+    CHECK(c.decision.action == Action::TurnRight);
+    CHECK(nav.final_approach_frames() == 0);
+  }
+  {
+    // A remembered-echo turn (Turn90) is treated the same way.
+    Decision memory = avoid;
+    memory.action = Action::Turn90Left;
+    memory.reason = Reason::MemoryBlocked;
+    auto [c, nav] = drive(0.8, memory, occ, &frames);
+    CHECK(nav.status() == NavStatus::Reached);
+  }
+  for (const Reason reason : {Reason::BlobLeft, Reason::SonarStop, Reason::Escape}) {
+    Decision other = avoid;
+    other.reason = reason;
+    if (reason == Reason::SonarStop) other.action = Action::Stop;
+    auto [c, nav] = drive(0.8, other, occ, &frames);
+    CHECK(frames == 0);
+    CHECK(c.source == CommandSource::Reactive);
+    CHECK(c.decision.action == other.action);
+  }
+  {
+    // A box on the straight line to the goal (inflated across it): the reactive turn wins.
+    cv::Mat boxed = occ.clone();
+    cv::rectangle(boxed, cv::Point(42, 12), cv::Point(43, 19), cv::Scalar(1), cv::FILLED);
+    auto [c, nav] = drive(0.8, avoid, boxed, &frames);
+    CHECK(frames == 0);
+    CHECK(c.source == CommandSource::Reactive);
+  }
+}
+
 TEST_CASE("planning params reject bad values with the field's name", "[planning]") {
   PlannerParams p;
   p.unknown_cost = 0.5;
@@ -885,6 +968,9 @@ TEST_CASE("planning params reject bad values with the field's name", "[planning]
   n = GoalNavigatorParams{};
   n.escape_distance_m = -1.0;
   CHECK_THROWS_WITH(GoalNavigator(n), Catch::Contains("escape_distance_m"));
+  n = GoalNavigatorParams{};
+  n.final_approach_m = -0.1;
+  CHECK_THROWS_WITH(GoalNavigator(n), Catch::Contains("final_approach_m"));
   TopologyParams t;
   t.room_radius_m = 0.0;
   CHECK_THROWS_WITH(build_topology(empty_mask(3, 3), kRes, {0, 0}, t),
