@@ -196,8 +196,9 @@ struct NavigationParams {
   double weak_confident_fraction = 0.3;
   int weak_hold_ms = 2000;  ///< see weak_confident_fraction, ms; >= 0
   double weak_leg_m = 0.6;  ///< look-turn leg while vision is weak, m; 0 = no look turns; >= 0
-  /// Blob memory: while a half is weak or unknown, a blob (of any frame, persistent or not)
-  /// that an earlier blob confirms is remembered in the sonar memory, as a piece across its ray
+  /// Blob memory: while a half is weak or unknown (and on every frame while near_guard_m > 0),
+  /// a blob (of any frame, persistent or not) that an earlier blob confirms is remembered in
+  /// the sonar memory, as a piece across its ray
   /// this long either side of Blob::position_robot_m, m; 0 disables. Under dim light a near
   /// obstacle shows up as a blob in every second or third frame only, never in confirm_frames
   /// consecutive ones, and the robot drove into it; remembered, it blocks the corridor check.
@@ -214,6 +215,15 @@ struct NavigationParams {
   /// See blob_memory_half_m, m; > blob_confirm_m (a blob that moves with the robot then moves
   /// farther than blob_confirm_m in the odometry frame).
   double blob_parallax_m = 0.08;
+  /// Out-of-view guard: on a frame that sees well (no half weak or unknown), a remembered blob
+  /// or bump (not a sonar echo: those are wall pieces blob_memory_half_m is far narrower than)
+  /// within the footprint's next near_guard_m of travel blocks forward driving, and the robot
+  /// steps away from it. That strip, just beyond the front corners and the band's near side,
+  /// is where the cameras cannot see a leg they saw a moment ago, and the sonars' cones miss
+  /// it. Blobs are remembered (confirmed as above) on every frame for it. m; 0 disables; >= 0.
+  /// Off by default: 0.10 removed 42 of 43 collisions of the evaluation sweep but lowered the
+  /// office drive's fused map IoU from 0.92 to 0.76 (docs/navigation.md, "Out-of-view guard").
+  double near_guard_m = 0.0;
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
@@ -317,12 +327,15 @@ class NavigationPolicy {
   void remember_blobs(const std::vector<Blob>& blobs, const SensorSnapshot& s);
   void start_leg(const SensorSnapshot& s);
   double leg_m(bool blind) const;  ///< look-turn leg: blind_leg_m blind, weak_leg_m weak
-  void add_echo(double ax_m, double ay_m, double bx_m, double by_m, int64_t stamp_ns);
+  void add_echo(double ax_m, double ay_m, double bx_m, double by_m, int64_t stamp_ns,
+                bool precise = false);
   Decision bumped(const VisionVerdict& vision, const SensorSnapshot& s);
   bool forward_stuck(const SensorSnapshot& s);  ///< FORWARD for forward_blocked_ms, no motion
   /// A remembered echo in the corridor ahead of a robot at s's position turned by offset_rad;
   /// *side gets +1 (left) / -1 (right) / 0 (centre) of the nearest one when given.
-  bool corridor_blocked(const SensorSnapshot& s, double offset_rad, int* side = nullptr) const;
+  /// depth_m < 0: blind_corridor_m; precise_only: only blobs and bumps count.
+  bool corridor_blocked(const SensorSnapshot& s, double offset_rad, int* side = nullptr,
+                        double depth_m = -1.0, bool precise_only = false) const;
   /// Whether to turn left, from the remembered echoes: the side whose corridor frees first at
   /// 45, 90 or 135 degrees; 0 when the memory cannot tell.
   int memory_turn_side(const SensorSnapshot& s) const;
@@ -338,6 +351,7 @@ class NavigationPolicy {
   struct Echo {
     double ax_m = 0.0, ay_m = 0.0, bx_m = 0.0, by_m = 0.0;  ///< end points, m
     int64_t stamp_ns = 0;                                   ///< when it was heard
+    bool precise = false;  ///< a confirmed blob or a bump, not a sonar echo's wall piece
   };
 
   NavigationParams params_;
@@ -377,6 +391,7 @@ class NavigationPolicy {
   bool turn_reversed_ = false;            ///< the current turn was blocked and reversed
   bool guarded_now_ = false;  ///< this frame checks the memory's corridor (blind or weak now)
   bool looking_now_ = false;  ///< this frame's forward legs end in look turns (blind or weak held)
+  bool near_now_ = false;     ///< this frame checks the out-of-view guard (sees well)
   int64_t weak_ns_ = 0;       ///< when a half was last weak (weak_confident_fraction)
   bool weak_seen_ = false;    ///< a half has been weak at all
 };

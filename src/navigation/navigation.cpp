@@ -11,6 +11,10 @@
 namespace svnav {
 namespace {
 
+/// Sonar echoes up to this range are also remembered at the beam's width for the out-of-view
+/// guard (NavigationParams::near_guard_m), m: beyond it the cameras see the band.
+constexpr double kNearEchoRangeM = 0.5;
+
 std::string int_rule(const char* field, const char* rule, int got) {
   return std::string("NavigationParams.") + field + " must be " + rule + ", got " +
          std::to_string(got);
@@ -128,6 +132,8 @@ void NavigationParams::validate() const {
           real_rule("blob_confirm_m", "> 0", blob_confirm_m));
   require(std::isfinite(blob_parallax_m) && blob_parallax_m > blob_confirm_m,
           real_rule("blob_parallax_m", "> blob_confirm_m", blob_parallax_m));
+  require(std::isfinite(near_guard_m) && near_guard_m >= 0.0,
+          real_rule("near_guard_m", ">= 0 (0 disables)", near_guard_m));
   require(turn_blocked_ms >= 0, int_rule("turn_blocked_ms", ">= 0 (0 disables)", turn_blocked_ms));
   require(std::isfinite(turn_blocked_deg) && turn_blocked_deg > 0.0,
           real_rule("turn_blocked_deg", "> 0", turn_blocked_deg));
@@ -267,7 +273,7 @@ NavigationPolicy::NavigationPolicy(const NavigationParams& params) : params_(par
   // Three sonars at up to 20 Hz each for memory_ms, and up to 4 remembered blobs per frame at
   // 30 frames/s, allocated once (beyond that the oldest entries are overwritten first).
   if (params_.memory_ms > 0) {
-    echoes_.resize(3 * (params_.memory_ms / 50 + 1) + 4 * (params_.memory_ms / 33 + 1));
+    echoes_.resize(6 * (params_.memory_ms / 50 + 1) + 4 * (params_.memory_ms / 33 + 1));
   }
 }
 
@@ -346,7 +352,9 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   }
   const bool weak =
       weak_seen_ && s.stamp_ns - weak_ns_ <= static_cast<int64_t>(params_.weak_hold_ms) * 1000000;
-  if (left_unknown || right_unknown || weak) remember_blobs(blobs, s);
+  if (left_unknown || right_unknown || weak || params_.near_guard_m > 0.0) {
+    remember_blobs(blobs, s);
+  }
   const bool weak_now = weak_seen_ && weak_ns_ == s.stamp_ns;
   // Look-turn legs run while weak is held; the memory's corridor check applies to the frames
   // that are weak (or blind) themselves: a frame that sees both halves well decides on vision
@@ -354,7 +362,12 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   // tight spot, where the memory holds echoes all round, drives out where vision sees free.
   looking_now_ = vision.action == VisionAction::Forward && (blind || weak);
   guarded_now_ = vision.action == VisionAction::Forward && (blind || weak_now);
-  const bool memory_blocked = guarded_now_ && corridor_blocked(s, 0.0);
+  // Seeing well, the cameras still miss what just left their view at the front corners.
+  near_now_ = params_.near_guard_m > 0.0 && vision.action == VisionAction::Forward && !blind &&
+              !weak_now;
+  const bool memory_blocked =
+      (guarded_now_ && corridor_blocked(s, 0.0)) ||
+      (near_now_ && corridor_blocked(s, 0.0, nullptr, params_.near_guard_m, true));
   if (vision.action != VisionAction::Forward || sonar_blocked || memory_blocked) {
     ++obstacle_frames_;
     clear_frames_ = 0;
@@ -508,6 +521,14 @@ Decision NavigationPolicy::choose(const VisionVerdict& vision, const SensorSnaps
       return start_turn(side > 0 ? Action::TurnLeft : Action::TurnRight, Reason::MemoryBlocked,
                         Sensor::None, 0, s, deg_to_rad(45.0 * std::abs(side)));
     }
+    if (memory_side == 0) {
+      return start_turn90(Reason::MemoryBlocked, Sensor::None, 0, vision, s, after_turn);
+    }
+    return start_step(memory_side > 0 ? Action::TurnRight : Action::TurnLeft, Reason::MemoryBlocked,
+                      Sensor::None, 0, s, after_turn);
+  }
+  if (near_now_ && corridor_blocked(s, 0.0, &memory_side, params_.near_guard_m, true)) {
+    // Away from the remembered leg beside the front corner; 90 degrees when it is ahead.
     if (memory_side == 0) {
       return start_turn90(Reason::MemoryBlocked, Sensor::None, 0, vision, s, after_turn);
     }
@@ -681,6 +702,13 @@ void NavigationPolicy::remember_echoes(const SensorSnapshot& s) {
     const double half = params_.memory_segment_half_m + range_m * tan_half;
     add_echo(px - half * std::sin(yaw), py + half * std::cos(yaw), px + half * std::sin(yaw),
              py - half * std::cos(yaw), s.stamp_ns);
+    // Near, the echo is also kept as the beam's own width (a leg beside a front corner, for
+    // the out-of-view guard): no wider than the cone there plus 2 cm.
+    if (params_.near_guard_m > 0.0 && range_m <= kNearEchoRangeM) {
+      const double narrow = 0.02 + range_m * tan_half;
+      add_echo(px - narrow * std::sin(yaw), py + narrow * std::cos(yaw),
+               px + narrow * std::sin(yaw), py - narrow * std::cos(yaw), s.stamp_ns, true);
+    }
   }
 }
 
@@ -713,14 +741,14 @@ void NavigationPolicy::remember_blobs(const std::vector<Blob>& blobs, const Sens
     const double h = params_.blob_memory_half_m / r;
     const double ax = x - h * y, ay = y + h * x, bx = x + h * y, by = y - h * x;
     add_echo(s.x_m + c * ax - sn * ay, s.y_m + sn * ax + c * ay, s.x_m + c * bx - sn * by,
-             s.y_m + sn * bx + c * by, s.stamp_ns);
+             s.y_m + sn * bx + c * by, s.stamp_ns, true);
   }
 }
 
 void NavigationPolicy::add_echo(double ax_m, double ay_m, double bx_m, double by_m,
-                                int64_t stamp_ns) {
+                                int64_t stamp_ns, bool precise) {
   if (echoes_.empty()) return;
-  echoes_[echo_next_] = {ax_m, ay_m, bx_m, by_m, stamp_ns};
+  echoes_[echo_next_] = {ax_m, ay_m, bx_m, by_m, stamp_ns, precise};
   echo_next_ = (echo_next_ + 1) % echoes_.size();
   echo_count_ = std::min(echo_count_ + 1, echoes_.size());
 }
@@ -743,7 +771,7 @@ Decision NavigationPolicy::bumped(const VisionVerdict& vision, const SensorSnaps
   const double c = std::cos(s.heading_rad), sn = std::sin(s.heading_rad);
   const double x = params_.footprint_front_m + 0.02, y = params_.footprint_half_width_m;
   add_echo(s.x_m + c * x + sn * y, s.y_m + sn * x - c * y, s.x_m + c * x - sn * y,
-           s.y_m + sn * x + c * y, s.stamp_ns);
+           s.y_m + sn * x + c * y, s.stamp_ns, true);
   fwd_ns_ = s.stamp_ns;
   const bool saved = guarded_now_;
   guarded_now_ = true;  // the memory decides the side
@@ -752,8 +780,8 @@ Decision NavigationPolicy::bumped(const VisionVerdict& vision, const SensorSnaps
   return d;
 }
 
-bool NavigationPolicy::corridor_blocked(const SensorSnapshot& s, double offset_rad,
-                                        int* side) const {
+bool NavigationPolicy::corridor_blocked(const SensorSnapshot& s, double offset_rad, int* side,
+                                        double depth_m, bool precise_only) const {
   if (echoes_.empty()) return false;
   const double h = s.heading_rad + offset_rad;
   const double c = std::cos(h), sn = std::sin(h);
@@ -761,14 +789,15 @@ bool NavigationPolicy::corridor_blocked(const SensorSnapshot& s, double offset_r
   // footprint itself is not checked: an echo there is one already touching, or a phantom) to
   // blind_corridor_m beyond it, footprint width plus margins.
   const double x0 = params_.footprint_front_m - 0.05;
-  const double x1 = params_.footprint_front_m + params_.blind_corridor_m;
+  const double x1 =
+      params_.footprint_front_m + (depth_m < 0.0 ? params_.blind_corridor_m : depth_m);
   const double y1 = params_.footprint_half_width_m + params_.corridor_margin_m;
   const int64_t max_age_ns = static_cast<int64_t>(params_.memory_ms) * 1000000;
   bool blocked = false;
   double nearest_x = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < echo_count_; ++k) {
     const Echo& e = echoes_[k];
-    if (s.stamp_ns - e.stamp_ns > max_age_ns) continue;
+    if (s.stamp_ns - e.stamp_ns > max_age_ns || (precise_only && !e.precise)) continue;
     // End points in the (rotated) robot frame, then Liang-Barsky clipping to the rectangle.
     const double ax = c * (e.ax_m - s.x_m) + sn * (e.ay_m - s.y_m);
     const double ay = -sn * (e.ax_m - s.x_m) + c * (e.ay_m - s.y_m);

@@ -590,6 +590,7 @@ TEST_CASE("navigation rejects bad parameters", "[navigation][badarg]") {
              "NavigationParams.blob_memory_half_m");
   fails_with([](NavigationParams& p) { p.blob_parallax_m = 0.04; },
              "NavigationParams.blob_parallax_m must be > blob_confirm_m");
+  fails_with([](NavigationParams& p) { p.near_guard_m = -0.1; }, "NavigationParams.near_guard_m");
   CHECK_NOTHROW(NavigationParams{}.validate());
 }
 
@@ -1210,4 +1211,70 @@ TEST_CASE("navigation: weak vision, the memory's corridor check applies to weak 
   const auto [good_d, good_x] = run({0.6, 0.6});
   CHECK(good_d.action == Action::Forward);
   CHECK(good_x > 0.35);
+}
+
+TEST_CASE("navigation: seeing well, a leg remembered beside a front corner blocks (out-of-view guard)",
+          "[navigation][near]") {
+  // A thin leg 0.45 m ahead and 0.16 m left of the start: beside the footprint (half width
+  // 0.14 m), inside the corridor's margin. While it is in view (more than 0.25 m ahead) it shows
+  // up as a blob in every second frame only, so vision never turns for it; then it leaves the
+  // view at the front corner. The views are good all the time (no weak or unknown half).
+  Blob leg = blob(ImageSide::Left, 900, 0.30);
+  const auto run = [&](double near_guard_m) {
+    NavigationParams p;
+    p.stall_timeout_ms = 0;
+    p.forward_blocked_ms = 0;
+    p.near_guard_m = near_guard_m;
+    BlindDriver drv(p);
+    drv.view = {0.8, 0.8};
+    drv.speed_mps = 0.2;
+    REQUIRE(drv.start_forward() > 0);
+    Decision d;
+    for (int i = 0; i < 40; ++i) {
+      Blob b = leg;
+      b.position_robot_m = {0.45 - drv.s.x_m, 0.16, 0.1};
+      const bool seen = i % 2 == 0 && b.position_robot_m.x() > 0.25;
+      d = drv.move(seen ? std::vector<Blob>{b} : kNone);
+      if (d.action != Action::Forward) break;
+    }
+    return std::make_pair(d, drv.s.x_m);
+  };
+  const auto [d, x] = run(0.10);
+  CHECK(d.reason == Reason::MemoryBlocked);
+  CHECK(d.action == Action::TurnRight);  // away from the leg
+  CHECK(x < 0.45 - 0.16);                // before the front corner reaches it
+  const auto [d_off, x_off] = run(0.0);  // without the guard vision's "clear" drives into it
+  CHECK(d_off.action == Action::Forward);
+  CHECK(x_off > 0.45 - 0.16);
+}
+
+TEST_CASE("navigation: seeing well, a near side echo the sonar then loses still blocks",
+          "[navigation][near]") {
+  // The left sonar hears a leg at 120 mm (a sonar stop), then misses it (off the cone's axis):
+  // the leg is 0.25 m ahead of the origin, 0.13 m left, in front of the left corner.
+  const auto run = [](double near_guard_m) {
+    NavigationParams p;
+    p.stall_timeout_ms = 0;
+    p.near_guard_m = near_guard_m;
+    Driver drv(p);
+    drv.view = {0.8, 0.8};
+    REQUIRE(drv.start_forward() > 0);
+    drv.s.sonar_mm = {120, kSonarNoEcho, kSonarNoEcho};
+    drv.step(kNone);
+    const Decision stop = drv.step(kNone);
+    REQUIRE(stop.action == Action::Stop);
+    drv.s.sonar_mm = {kSonarNoEcho, kSonarNoEcho, kSonarNoEcho};
+    Decision d;
+    for (int i = 0; i < 20; ++i) {
+      d = drv.step(kNone);
+      if (d.action != Action::Stop) break;
+    }
+    return d;
+  };
+  const Decision d = run(0.10);
+  CHECK(d.reason == Reason::MemoryBlocked);
+  CHECK(d.action == Action::TurnRight);
+  const Decision d_off = run(0.0);
+  CHECK(d_off.action == Action::Forward);
+  CHECK(d_off.reason == Reason::PathClear);
 }
