@@ -363,8 +363,8 @@ Decision NavigationPolicy::decide(const std::vector<Blob>& blobs, const SensorSn
   looking_now_ = vision.action == VisionAction::Forward && (blind || weak);
   guarded_now_ = vision.action == VisionAction::Forward && (blind || weak_now);
   // Seeing well, the cameras still miss what just left their view at the front corners.
-  near_now_ = params_.near_guard_m > 0.0 && vision.action == VisionAction::Forward && !blind &&
-              !weak_now;
+  near_now_ =
+      params_.near_guard_m > 0.0 && vision.action == VisionAction::Forward && !blind && !weak_now;
   const bool memory_blocked =
       (guarded_now_ && corridor_blocked(s, 0.0)) ||
       (near_now_ && corridor_blocked(s, 0.0, nullptr, params_.near_guard_m, true));

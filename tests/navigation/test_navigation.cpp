@@ -1213,8 +1213,9 @@ TEST_CASE("navigation: weak vision, the memory's corridor check applies to weak 
   CHECK(good_x > 0.35);
 }
 
-TEST_CASE("navigation: seeing well, a leg remembered beside a front corner blocks (out-of-view guard)",
-          "[navigation][near]") {
+TEST_CASE(
+    "navigation: seeing well, a leg remembered beside a front corner blocks (out-of-view guard)",
+    "[navigation][near]") {
   // A thin leg 0.45 m ahead and 0.16 m left of the start: beside the footprint (half width
   // 0.14 m), inside the corridor's margin. While it is in view (more than 0.25 m ahead) it shows
   // up as a blob in every second frame only, so vision never turns for it; then it leaves the
