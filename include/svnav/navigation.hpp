@@ -215,9 +215,10 @@ struct NavigationParams {
   /// See blob_memory_half_m, m; > blob_confirm_m (a blob that moves with the robot then moves
   /// farther than blob_confirm_m in the odometry frame).
   double blob_parallax_m = 0.08;
-  /// Out-of-view guard: on a frame that sees well (no half weak or unknown), a remembered blob
-  /// or bump (not a sonar echo: those are wall pieces blob_memory_half_m is far narrower than)
-  /// within the footprint's next near_guard_m of travel blocks forward driving, and the robot
+  /// Out-of-view guard: on a frame that sees well (no half weak or unknown), a remembered blob,
+  /// bump or sonar echo heard within 0.5 m (kept for it at the beam's own width as well; the
+  /// wide wall pieces of sonar echoes do not count) within the footprint's next near_guard_m of
+  /// travel blocks forward driving, and the robot
   /// steps away from it. That strip, just beyond the front corners and the band's near side,
   /// is where the cameras cannot see a leg they saw a moment ago, and the sonars' cones miss
   /// it. Blobs are remembered (confirmed as above) on every frame for it. m; 0 disables; >= 0.
@@ -351,7 +352,7 @@ class NavigationPolicy {
   struct Echo {
     double ax_m = 0.0, ay_m = 0.0, bx_m = 0.0, by_m = 0.0;  ///< end points, m
     int64_t stamp_ns = 0;                                   ///< when it was heard
-    bool precise = false;  ///< a confirmed blob or a bump, not a sonar echo's wall piece
+    bool precise = false;  ///< a blob, a bump or a near echo at beam width (not a wall piece)
   };
 
   NavigationParams params_;

@@ -270,10 +270,13 @@ std::string describe(const Decision& d) {
 
 NavigationPolicy::NavigationPolicy(const NavigationParams& params) : params_(params) {
   params_.validate();
-  // Three sonars at up to 20 Hz each for memory_ms, and up to 4 remembered blobs per frame at
-  // 30 frames/s, allocated once (beyond that the oldest entries are overwritten first).
+  // Three sonars at up to 20 Hz each for memory_ms (twice that with the out-of-view guard,
+  // which also keeps near echoes at the beam's width), and up to 4 remembered blobs per frame
+  // at 30 frames/s, allocated once (beyond that the oldest entries are overwritten first).
   if (params_.memory_ms > 0) {
-    echoes_.resize(6 * (params_.memory_ms / 50 + 1) + 4 * (params_.memory_ms / 33 + 1));
+    const int per_sonar_reading = params_.near_guard_m > 0.0 ? 2 : 1;
+    echoes_.resize(3 * per_sonar_reading * (params_.memory_ms / 50 + 1) +
+                   4 * (params_.memory_ms / 33 + 1));
   }
 }
 
