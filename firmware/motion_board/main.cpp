@@ -237,16 +237,21 @@ bool compass_init() {
   return ok;
 }
 
-// Heading in centidegrees, or kHeadingInvalid.
-uint16_t compass_heading() {
+// Reads the compass into the controller: heading in centidegrees (kHeadingInvalid on a fault)
+// and the horizontal field's strength. Returns whether the heading is valid.
+bool read_compass(bool compass_ok, uint32_t now_ms) {
   uint8_t d[6];
-  if (!compass_read(fw::hmc5883l::kRegDataXMsb, d, 6)) return proto::kHeadingInvalid;
-  const int16_t x = static_cast<int16_t>((d[0] << 8) | d[1]);
-  const int16_t y = static_cast<int16_t>((d[4] << 8) | d[5]);  // register order X, Z, Y
-  if (x == fw::hmc5883l::kOverflow || y == fw::hmc5883l::kOverflow) {
-    return proto::kHeadingInvalid;
+  uint16_t heading = proto::kHeadingInvalid, field = 0;
+  if (compass_ok && compass_read(fw::hmc5883l::kRegDataXMsb, d, 6)) {
+    const int16_t x = static_cast<int16_t>((d[0] << 8) | d[1]);
+    const int16_t y = static_cast<int16_t>((d[4] << 8) | d[5]);  // register order X, Z, Y
+    if (x != fw::hmc5883l::kOverflow && y != fw::hmc5883l::kOverflow) {
+      heading = fw::heading_from_field(x, y);
+      field = fw::field_strength(x, y);
+    }
   }
-  return fw::heading_from_field(x, y);
+  g_ctrl.set_heading(heading, now_ms, field);
+  return heading != proto::kHeadingInvalid;
 }
 
 void io_init() {
@@ -286,7 +291,7 @@ int main() {
   bool compass_ok = compass_init();
   uint32_t last_compass = fw::hal::millis();
   uint32_t last_compass_init = last_compass;
-  g_ctrl.set_heading(compass_ok ? compass_heading() : proto::kHeadingInvalid, last_compass);
+  read_compass(compass_ok, last_compass);
 
   for (;;) {
     fw::hal::watchdog_feed();
@@ -304,9 +309,7 @@ int main() {
         last_compass_init = now;
         compass_ok = compass_init();
       }
-      const uint16_t h = compass_ok ? compass_heading() : proto::kHeadingInvalid;
-      compass_ok = h != proto::kHeadingInvalid;
-      g_ctrl.set_heading(h, now);
+      compass_ok = read_compass(compass_ok, now);
     }
     g_ctrl.update(now);
     const int8_t s = g_ctrl.take_sonar_trigger();

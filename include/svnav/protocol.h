@@ -170,7 +170,7 @@ constexpr uint32_t kFnvBasis = 2166136261u;
   "STATUS=0x20:u32 board_ms,u16 sonar_left_mm,u16 sonar_centre_mm,u16 sonar_right_mm,"     \
   "u8 cliff,u8 state,u8 flags,u8 action,u16 heading_cdeg,u16 target_heading_cdeg,"         \
   "i16 pwm_left,i16 pwm_right,u16 command_id,u16 event_count,u16 rx_frames,u16 rx_errors," \
-  "u32 last_host_ms;"
+  "u32 last_host_ms,u16 compass_field;"
 #define SVNAV_SCHEMA_EVENT \
   "EVENT=0x21:u32 board_ms,u8 kind,u8 detail,u16 value,u16 event_count,u8 state;"
 #define SVNAV_SCHEMA_CONFIG_ACK "CONFIG_ACK=0x22:u8 result,u8 reserved,CONFIG config;"
@@ -418,7 +418,7 @@ struct ConfigAck {
 /// STATUS [motion -> host], every status_period_ms (default 50 ms).
 struct Status {
   static constexpr uint8_t kId = kMsgStatus;
-  static constexpr uint8_t kSize = 34;
+  static constexpr uint8_t kSize = 36;
   uint32_t board_ms;               ///< board clock
   uint16_t sonar_mm[kSonarCount];  ///< left, centre, right; kRangeNoEcho / kRangeNone
   uint8_t cliff;                   ///< CliffBit mask, 1 = no floor
@@ -434,6 +434,9 @@ struct Status {
   uint16_t rx_frames;     ///< valid frames received since reset (wraps)
   uint16_t rx_errors;     ///< damaged frames received since reset (wraps)
   uint32_t last_host_ms;  ///< host_ms of the last HEARTBEAT
+  /// Strength of the horizontal magnetic field with the heading, in the compass's counts
+  /// (HMC5883L at its default gain: 1090 per gauss); 0 = not measured (compass fault).
+  uint16_t compass_field;
   /// The fields in wire order (see encode()/decode()).
   template <class V, class Self>
   static void visit(V& v, Self& m) {
@@ -454,6 +457,7 @@ struct Status {
     v(m.rx_frames);
     v(m.rx_errors);
     v(m.last_host_ms);
+    v(m.compass_field);
   }
 };
 

@@ -169,7 +169,8 @@ struct SimulatedBoards::Impl {
     motion.set_cliff(cliff, now_ms);
     if (t >= next_compass_ns) {
       next_compass_ns += kCompassPeriodNs;
-      motion.set_heading(heading_from_registers(sim.compass().raw), now_ms);
+      const std::array<int16_t, 3> raw = sim.compass().raw;
+      motion.set_heading(heading_from_registers(raw), now_ms, fw::field_strength(raw[0], raw[1]));
       ++stats.compass_reads;
     }
     motion.update(now_ms);

@@ -109,6 +109,7 @@ TEST_CASE("DRIVE forward sets PWM on both motors and the heading PID steers the 
   CHECK(st.pwm_left == b.board.motor(Side::kLeft).signed_pwm());
   CHECK(st.pwm_right == b.board.motor(Side::kRight).signed_pwm());
   CHECK(st.heading_cdeg == Approx(10000).margin(30));  // 240-count field: +-0.2 deg
+  CHECK(st.compass_field == Approx(240).margin(1));    // its strength, from the same registers
   CHECK(st.state == proto::kStateForward);
 }
 
@@ -342,6 +343,7 @@ TEST_CASE("missing compass or sonar sets fault flags and heading turns are refus
   b.run_until(300 * kMs);
   const proto::Status st = b.received<proto::Status>().back();
   CHECK(st.heading_cdeg == proto::kHeadingInvalid);
+  CHECK(st.compass_field == 0);  // no strength without a heading
   CHECK((st.flags & proto::kFlagCompassFault) != 0);
   CHECK((st.flags & proto::kFlagSonarFault) != 0);
   CHECK(st.sonar_mm[2] == proto::kRangeNone);
@@ -356,6 +358,7 @@ TEST_CASE("missing compass or sonar sets fault flags and heading turns are refus
   b.board.set_heading_deg(45.0);
   b.run_for(1200 * kMs);
   CHECK(b.received<proto::Status>().back().heading_cdeg == Approx(4500).margin(30));
+  CHECK(b.received<proto::Status>().back().compass_field == Approx(240).margin(1));
   CHECK(b.events(proto::kEventCompassOk).size() == 1);
 }
 

@@ -98,6 +98,22 @@ TEST_CASE("heading_from_field matches atan2 within 0.02 deg over the full circle
   CHECK(fw::heading_from_field(0, -100) == 27000);
 }
 
+TEST_CASE("field_strength is the rounded-down length of (x, y) over the whole register range",
+          "[fwlogic]") {
+  for (int x = -2048; x <= 2047; x += 7) {
+    for (int y = -2048; y <= 2047; y += 13) {
+      const double length = std::sqrt(static_cast<double>(x) * x + static_cast<double>(y) * y);
+      const auto got =
+          fw::field_strength(static_cast<std::int16_t>(x), static_cast<std::int16_t>(y));
+      REQUIRE(got == static_cast<std::uint16_t>(std::floor(length)));
+    }
+  }
+  CHECK(fw::field_strength(0, 0) == 0);
+  CHECK(fw::field_strength(3, 4) == 5);
+  CHECK(fw::field_strength(-2048, -2048) == 2896);
+  CHECK(fw::field_strength(-4096, -4096) == 5792);  // overflow values: still exact
+}
+
 TEST_CASE("heading_error_cdeg takes the short way round and heading_add_cdeg wraps", "[fwlogic]") {
   CHECK(fw::heading_error_cdeg(1000, 35000) == 2000);
   CHECK(fw::heading_error_cdeg(35000, 1000) == -2000);

@@ -67,7 +67,8 @@ bool same(const proto::Status& a, const proto::Status& b) {
          a.heading_cdeg == b.heading_cdeg && a.target_heading_cdeg == b.target_heading_cdeg &&
          a.pwm_left == b.pwm_left && a.pwm_right == b.pwm_right && a.command_id == b.command_id &&
          a.event_count == b.event_count && a.rx_frames == b.rx_frames &&
-         a.rx_errors == b.rx_errors && a.last_host_ms == b.last_host_ms;
+         a.rx_errors == b.rx_errors && a.last_host_ms == b.last_host_ms &&
+         a.compass_field == b.compass_field;
 }
 
 int schema_id(const std::string& schema) {
@@ -155,7 +156,8 @@ TEST_CASE("every message survives encode then decode", "[protocol]") {
                     r16(),
                     r16(),
                     r16(),
-                    static_cast<std::uint32_t>(rng())};
+                    static_cast<std::uint32_t>(rng()),
+                    r16()};
     CHECK(same(round_trip(s), s));
 
     proto::Event e{static_cast<std::uint32_t>(rng()), r8(), r8(), r16(), r16(), r8()};
@@ -213,6 +215,7 @@ TEST_CASE("fields are little-endian at the documented byte offsets", "[protocol]
   s.pwm_left = -2;  // 0xFFFE
   s.pwm_right = 0x1234;
   s.last_host_ms = 0xDDCCBBAA;
+  s.compass_field = 0x0123;
   std::uint8_t p[proto::Status::kSize];
   proto::encode(s, p);
   CHECK(p[0] == 0x01);
@@ -227,6 +230,8 @@ TEST_CASE("fields are little-endian at the documented byte offsets", "[protocol]
   CHECK(p[21] == 0x12);
   CHECK(p[30] == 0xAA);
   CHECK(p[33] == 0xDD);
+  CHECK(p[34] == 0x23);
+  CHECK(p[35] == 0x01);
 
   proto::Odometry o{0, -1, 0x7FFFFFFF};
   std::uint8_t q[proto::Odometry::kSize];

@@ -54,5 +54,24 @@ uint16_t heading_from_field(int16_t x, int16_t y) {
   return static_cast<uint16_t>(cdeg);
 }
 
+uint16_t field_strength(int16_t x, int16_t y) {
+  // Integer square root, bit by bit (no floating point on the AVR): 16 iterations.
+  uint32_t n = static_cast<uint32_t>(static_cast<int32_t>(x) * x) +
+               static_cast<uint32_t>(static_cast<int32_t>(y) * y);
+  uint32_t root = 0;
+  uint32_t bit = 1ul << 30;
+  while (bit > n) bit >>= 2;
+  while (bit != 0) {
+    if (n >= root + bit) {
+      n -= root + bit;
+      root = (root >> 1) + bit;
+    } else {
+      root >>= 1;
+    }
+    bit >>= 2;
+  }
+  return static_cast<uint16_t>(root);
+}
+
 }  // namespace fw
 }  // namespace svnav

@@ -21,6 +21,11 @@ uint16_t heading_add_cdeg(uint16_t h_cdeg, int32_t delta_cdeg);
 /// integers, error < 0.02 deg. Returns proto::kHeadingInvalid for a zero vector.
 uint16_t heading_from_field(int16_t x, int16_t y);
 
+/// Strength of the horizontal field (x, y): sqrt(x^2 + y^2) rounded down, in the magnetometer's
+/// counts (0..2897 for axes within +-2048). The host compares it with the field it usually
+/// measures: steel furniture and radiators bend the heading and change the strength with it.
+uint16_t field_strength(int16_t x, int16_t y);
+
 /// HMC5883L register map (datasheet rev. E) and the settings the motion board uses.
 namespace hmc5883l {
 constexpr uint8_t kRegConfigA = 0x00;

@@ -289,10 +289,11 @@ void MotionController::set_cliff(uint8_t mask, uint32_t now_ms) {
   }
 }
 
-void MotionController::set_heading(uint16_t heading_cdeg, uint32_t now_ms) {
+void MotionController::set_heading(uint16_t heading_cdeg, uint32_t now_ms, uint16_t field_counts) {
   if (heading_cdeg >= proto::kFullTurnCdeg) heading_cdeg = proto::kHeadingInvalid;
   const bool was_valid = heading_valid();
   heading_ = heading_cdeg;
+  field_ = heading_valid() ? field_counts : 0;
   if (was_valid == heading_valid()) return;
   emit(heading_valid() ? proto::kEventCompassOk : proto::kEventCompassLost, 0, heading_, now_ms);
   if (!heading_valid() && target_ != proto::kHeadingInvalid &&
@@ -437,6 +438,7 @@ void MotionController::send_status(uint32_t now_ms) {
   s.rx_frames = link_.rx_frames();
   s.rx_errors = link_.rx_errors();
   s.last_host_ms = last_host_ms_;
+  s.compass_field = field_;
   link_.send(s);
 }
 

@@ -77,8 +77,9 @@ class MotionController {
   /// Current cliff sensor states (proto::CliffBit mask, 1 = no floor).
   void set_cliff(uint8_t mask, uint32_t now_ms);
 
-  /// Latest compass heading in centidegrees, or proto::kHeadingInvalid when the compass failed.
-  void set_heading(uint16_t heading_cdeg, uint32_t now_ms);
+  /// Latest compass heading in centidegrees, or proto::kHeadingInvalid when the compass failed,
+  /// with the horizontal field's strength in counts (fw::field_strength; 0 = not measured).
+  void set_heading(uint16_t heading_cdeg, uint32_t now_ms, uint16_t field_counts = 0);
 
   /// Runs watchdog, control step, sonar schedule and STATUS timing.
   void update(uint32_t now_ms);
@@ -139,6 +140,7 @@ class MotionController {
   uint16_t turn_remaining_;  ///< last remaining rotation of a heading turn, centidegrees
 
   uint16_t heading_;
+  uint16_t field_ = 0;  ///< horizontal field strength of the heading, counts (0 = none)
   uint8_t cliff_raw_;
   uint8_t cliff_;  ///< debounced
   uint32_t cliff_seen_ms_;
