@@ -20,7 +20,10 @@
 #include <Eigen/Core>
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <limits>
+#include <vector>
 
 #include "svnav/geometry.hpp"
 
@@ -66,6 +69,21 @@ struct OdometryParams {
   /// Compass readings whose innovation exceeds this many sigmas of its predicted spread are
   /// rejected as magnetic disturbances; 0 disables the gate; >= 0.
   double compass_gate_sigmas = 3.0;
+  /// Magnetic disturbances by field strength: steel furniture and radiators bend the field the
+  /// compass measures, and a bend slow enough passes the innovation gate (the filter follows it
+  /// a reading at a time). When the horizontal field strength (update_compass's
+  /// `field_strength`, averaged over the last compass_field_smoothing readings against the noise)
+  /// differs from the usual one by more than this fraction, readings are rejected as
+  /// CompassStatus::Disturbed until it is back within half of it. The usual strength is the median
+  /// of the strengths sampled every compass_field_sample_m of path over the last
+  /// compass_field_window samples, disturbed ones included, so that a start inside a disturbance
+  /// heals once the robot drove out of it. A bend at right angles to the earth's field changes the
+  /// strength least (a 10 degree bend by 1.5 %), so this catches most disturbances, not all. Needs
+  /// the robot's own (hard-iron) field calibrated out, as the heading does. 0 disables; in [0, 1).
+  double compass_field_tolerance = 0.015;
+  int compass_field_smoothing = 5;       ///< readings averaged for the check; >= 1
+  double compass_field_sample_m = 0.05;  ///< path between samples of the usual strength, m; > 0
+  int compass_field_window = 100;        ///< samples in the usual strength's median; >= 1
   CompassAlignment compass_alignment = CompassAlignment::AlignToStart;  ///< see CompassAlignment
   double north_theta_rad = kPi / 2.0;  ///< world angle of magnetic north (FixedNorth), rad
 
@@ -86,6 +104,8 @@ enum class CompassStatus : uint8_t {
   Fused,     ///< heading corrected by the reading
   Aligned,   ///< first reading: aligned north (AlignToStart) or set theta (FixedNorth)
   Rejected,  ///< failed the innovation gate (magnetic disturbance); pose unchanged
+  /// field strength off the usual one (OdometryParams::compass_field_tolerance); pose unchanged
+  Disturbed,
   Disabled,  ///< OdometryParams::use_compass is false
 };
 
@@ -106,7 +126,11 @@ class Odometry {
   TickStatus update_ticks(int64_t stamp_ns, int32_t left_ticks, int32_t right_ticks);
 
   /// Fuses a compass heading (clockwise from magnetic north, rad; see the header comment).
-  CompassStatus update_compass(double compass_heading_rad);
+  /// `field_strength`: the horizontal field's strength measured with it, in any unit that stays
+  /// the same (proto::Status::compass_field counts); NaN or <= 0: not measured (no strength
+  /// check for this reading).
+  CompassStatus update_compass(double compass_heading_rad,
+                               double field_strength = std::numeric_limits<double>::quiet_NaN());
 
   /// The encoder board restarted (it sent HELLO mid-run): its counters began again at 0, so the
   /// next sample is taken relative to 0 (ticks since the reset are kept) and still jump-checked.
@@ -126,10 +150,16 @@ class Odometry {
   bool compass_aligned() const { return compass_aligned_; }
   int jumps() const { return jumps_; }                            ///< samples rejected as jumps
   int compass_rejections() const { return compass_rejections_; }  ///< readings gated out
+  /// Readings rejected for their field strength (CompassStatus::Disturbed).
+  int compass_disturbed() const { return compass_disturbed_; }
+  /// The usual horizontal field strength (see compass_field_tolerance); NaN before any.
+  double usual_field_strength() const;
   const OdometryParams& params() const { return params_; }
 
  private:
   void predict(double left_m, double right_m);
+  /// Samples `field_strength` into the usual strength's window (every compass_field_sample_m).
+  void sample_field(double field_strength);
 
   OdometryParams params_;
   double metres_per_tick_ = 0.0;
@@ -145,6 +175,14 @@ class Odometry {
   double distance_m_ = 0.0;
   int jumps_ = 0;
   int compass_rejections_ = 0;
+  int compass_disturbed_ = 0;
+  std::vector<double> field_samples_;          ///< ring of compass_field_window strengths
+  std::size_t field_next_ = 0;                 ///< ring position of the next sample
+  double field_sample_at_m_ = 0.0;             ///< distance_m_ of the last sample
+  mutable std::vector<double> field_scratch_;  ///< median's scratch
+  std::vector<double> field_recent_;           ///< ring of the last compass_field_smoothing
+  std::size_t field_recent_next_ = 0;          ///< ring position of the next reading
+  bool field_disturbed_ = false;               ///< rejecting until back within tolerance / 2
 };
 
 }  // namespace svnav

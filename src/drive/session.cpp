@@ -570,7 +570,11 @@ void DriveSession::on_message(const BoardMessage& m) {
           ++stats_.status_messages;
           apply_status(msg, sensors_);
           if (msg.heading_cdeg < proto::kFullTurnCdeg) {
-            odometry_.update_compass(deg_to_rad(msg.heading_cdeg / 100.0));
+            const CompassStatus c =
+                odometry_.update_compass(deg_to_rad(msg.heading_cdeg / 100.0),
+                                         msg.compass_field > 0 ? msg.compass_field : 0.0);
+            if (c == CompassStatus::Rejected) ++stats_.compass_rejected;
+            if (c == CompassStatus::Disturbed) ++stats_.compass_disturbed;
           }
           if (log_) {
             StatusRecord r;

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -43,6 +44,17 @@ void OdometryParams::validate() const {
           real_rule("compass_sigma_rad", "> 0", compass_sigma_rad));
   require(std::isfinite(compass_gate_sigmas) && compass_gate_sigmas >= 0.0,
           real_rule("compass_gate_sigmas", ">= 0 (0 disables the gate)", compass_gate_sigmas));
+  require(std::isfinite(compass_field_tolerance) && compass_field_tolerance >= 0.0 &&
+              compass_field_tolerance < 1.0,
+          real_rule("compass_field_tolerance", "in [0, 1) (0 disables)", compass_field_tolerance));
+  require(std::isfinite(compass_field_sample_m) && compass_field_sample_m > 0.0,
+          real_rule("compass_field_sample_m", "> 0", compass_field_sample_m));
+  require(compass_field_smoothing >= 1 && compass_field_smoothing <= 1000,
+          "OdometryParams.compass_field_smoothing must be in 1..1000, got " +
+              std::to_string(compass_field_smoothing));
+  require(compass_field_window >= 1 && compass_field_window <= 100000,
+          "OdometryParams.compass_field_window must be in 1..100000, got " +
+              std::to_string(compass_field_window));
   require(std::isfinite(north_theta_rad), real_rule("north_theta_rad", "finite", north_theta_rad));
 }
 
@@ -137,8 +149,52 @@ void Odometry::predict(double left_m, double right_m) {
   distance_m_ += std::abs(ds);
 }
 
-CompassStatus Odometry::update_compass(double compass_heading_rad) {
+void Odometry::sample_field(double field_strength) {
+  const auto window = static_cast<std::size_t>(params_.compass_field_window);
+  if (!field_samples_.empty() &&
+      distance_m_ - field_sample_at_m_ < params_.compass_field_sample_m) {
+    return;
+  }
+  field_sample_at_m_ = distance_m_;
+  if (field_samples_.size() < window) {
+    field_samples_.push_back(field_strength);
+  } else {
+    field_samples_[field_next_] = field_strength;
+  }
+  field_next_ = (field_next_ + 1) % window;
+}
+
+double Odometry::usual_field_strength() const {
+  if (field_samples_.empty()) return std::numeric_limits<double>::quiet_NaN();
+  field_scratch_.assign(field_samples_.begin(), field_samples_.end());
+  const auto mid = field_scratch_.begin() + static_cast<std::ptrdiff_t>(field_scratch_.size() / 2);
+  std::nth_element(field_scratch_.begin(), mid, field_scratch_.end());
+  return *mid;
+}
+
+CompassStatus Odometry::update_compass(double compass_heading_rad, double field_strength) {
   if (!params_.use_compass) return CompassStatus::Disabled;
+  if (params_.compass_field_tolerance > 0.0 && std::isfinite(field_strength) &&
+      field_strength > 0.0) {
+    sample_field(field_strength);
+    const auto smoothing = static_cast<std::size_t>(params_.compass_field_smoothing);
+    if (field_recent_.size() < smoothing) {
+      field_recent_.push_back(field_strength);
+    } else {
+      field_recent_[field_recent_next_] = field_strength;
+    }
+    field_recent_next_ = (field_recent_next_ + 1) % smoothing;
+    double mean = 0.0;
+    for (const double f : field_recent_) mean += f;
+    mean /= static_cast<double>(field_recent_.size());
+    const double deviation = std::abs(mean / usual_field_strength() - 1.0);
+    const double tolerance = params_.compass_field_tolerance;
+    field_disturbed_ = field_disturbed_ ? deviation >= 0.5 * tolerance : deviation > tolerance;
+    if (field_disturbed_) {
+      ++compass_disturbed_;
+      return CompassStatus::Disturbed;
+    }
+  }
   const double R = params_.compass_sigma_rad * params_.compass_sigma_rad;
   if (!compass_aligned_) {
     compass_aligned_ = true;

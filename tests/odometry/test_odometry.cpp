@@ -315,6 +315,86 @@ TEST_CASE("odometry: compass fusion bounds the heading drift of a biased encoder
   CHECK(dead.covariance()(2, 2) > 10 * fused.covariance()(2, 2));
 }
 
+namespace {
+// Drives straight along world x at 0.2 m/s for `length_m` with exact encoders and a compass at
+// 10 Hz whose heading a steel cabinet bends by up to `bend_deg` around x = 3 m (a Gaussian of
+// 0.6 m), lowering the horizontal field's strength by up to `weakening` with it; strength 218
+// counts (0.2 gauss) elsewhere. Returns the odometry and the largest heading error.
+std::pair<Odometry, double> drive_past_cabinet(const OdometryParams& p, double bend_deg,
+                                               double weakening, double length_m = 6.0,
+                                               double start_weakening = 0.0) {
+  const double m = metres_per_tick(p);
+  Odometry odo(p);
+  odo.update_ticks(0, 0, 0);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, deg_to_rad(0.5));  // per axis, as the field's
+  const double step_m = 0.01;
+  double worst = 0.0;
+  for (int i = 1; i * step_m <= length_m; ++i) {
+    const double x = i * step_m;
+    const auto ticks = static_cast<int32_t>(std::lround(x / m));
+    odo.update_ticks(i * kStepNs, ticks, ticks);
+    if (i % 2 == 0) {
+      const double k = std::exp(-(x - 3.0) * (x - 3.0) / (0.6 * 0.6));
+      const double weak = k * weakening + (x < 0.5 ? start_weakening : 0.0);
+      odo.update_compass(compass_from_theta(deg_to_rad(bend_deg) * k + noise(rng), kPi / 2),
+                         std::round(218.0 * (1.0 - weak + noise(rng))));
+    }
+    worst = std::max(worst, std::abs(odo.pose().theta_rad));
+  }
+  return {odo, worst};
+}
+}  // namespace
+
+TEST_CASE("odometry: a compass bent by steel furniture is rejected by its field strength",
+          "[odometry]") {
+  OdometryParams p;
+  p.compass_alignment = CompassAlignment::FixedNorth;
+  p.north_theta_rad = kPi / 2;
+  // 10 degrees of bend with 8 % less field (a bend at 60 degrees to the earth's field).
+  const auto [gated, gated_worst] = drive_past_cabinet(p, 10.0, 0.08);
+  OdometryParams open = p;
+  open.compass_field_tolerance = 0.0;
+  const auto [followed, followed_worst] = drive_past_cabinet(open, 10.0, 0.08);
+  // Without the strength check the filter follows the bend (it is too slow for the gate) and
+  // the position takes the wrong heading with it.
+  CHECK(followed_worst > deg_to_rad(6.0));
+  CHECK(std::abs(followed.pose().y_m) > 0.05);
+  CHECK(followed.compass_disturbed() == 0);
+  // With it, the disturbed readings are left out; only the weak edges of the bend (below the
+  // tolerance) still pull.
+  CHECK(gated_worst < deg_to_rad(2.5));
+  INFO("y error followed " << followed.pose().y_m << " m, gated " << gated.pose().y_m << " m");
+  CHECK(std::abs(gated.pose().y_m) < 0.05);
+  CHECK(std::abs(gated.pose().y_m) < 0.3 * std::abs(followed.pose().y_m));
+  CHECK(gated.compass_disturbed() > 20);
+  CHECK(gated.usual_field_strength() == Approx(218.0).margin(2.0));
+  CHECK(gated.pose().x_m == Approx(6.0).margin(0.01));
+
+  // A bend at right angles to the field barely changes its strength: that one still gets through
+  // (the check catches most disturbances, not all).
+  const auto [square, square_worst] = drive_past_cabinet(p, 10.0, 0.0);
+  CHECK(square_worst > deg_to_rad(6.0));
+  CHECK(square.compass_disturbed() == 0);
+}
+
+TEST_CASE("odometry: the usual field strength heals after a start inside a disturbance",
+          "[odometry]") {
+  OdometryParams p;
+  p.compass_alignment = CompassAlignment::FixedNorth;
+  p.north_theta_rad = kPi / 2;
+  // The first 0.5 m read 10 % weak; no cabinet on the way.
+  const auto [odo, worst] = drive_past_cabinet(p, 0.0, 0.0, 6.0, 0.10);
+  // The weak start was the usual strength at first, so the true field was rejected for a while;
+  // once most samples came from the true field the median moved there and readings fuse again.
+  CHECK(odo.compass_disturbed() > 0);
+  CHECK(odo.usual_field_strength() == Approx(218.0).margin(2.0));
+  Odometry last = odo;
+  CHECK(last.update_compass(compass_from_theta(0.0, kPi / 2), 218.0) == CompassStatus::Fused);
+  CHECK(last.update_compass(compass_from_theta(0.0, kPi / 2), 200.0) == CompassStatus::Disturbed);
+  CHECK(worst < deg_to_rad(3.0));
+}
+
 TEST_CASE("odometry: compass alignment to the start pose", "[odometry]") {
   Odometry odo(OdometryParams{}, {0.0, 0.0, 0.3});
   CHECK_FALSE(odo.compass_aligned());
@@ -430,6 +510,16 @@ TEST_CASE("odometry rejects bad parameters and covariances", "[odometry][badarg]
              "OdometryParams.compass_sigma_rad");
   fails_with([](OdometryParams& p) { p.compass_gate_sigmas = -1.0; },
              "OdometryParams.compass_gate_sigmas");
+  fails_with([](OdometryParams& p) { p.compass_field_tolerance = 1.0; },
+             "OdometryParams.compass_field_tolerance must be in [0, 1)");
+  fails_with([](OdometryParams& p) { p.compass_field_tolerance = NAN; },
+             "OdometryParams.compass_field_tolerance");
+  fails_with([](OdometryParams& p) { p.compass_field_sample_m = 0.0; },
+             "OdometryParams.compass_field_sample_m");
+  fails_with([](OdometryParams& p) { p.compass_field_smoothing = 0; },
+             "OdometryParams.compass_field_smoothing must be in 1..1000, got 0");
+  fails_with([](OdometryParams& p) { p.compass_field_window = 0; },
+             "OdometryParams.compass_field_window must be in 1..100000, got 0");
   fails_with([](OdometryParams& p) { p.north_theta_rad = INFINITY; },
              "OdometryParams.north_theta_rad");
   CHECK_NOTHROW(OdometryParams{}.validate());
