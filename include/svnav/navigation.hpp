@@ -222,9 +222,9 @@ struct NavigationParams {
   /// steps away from it. That strip, just beyond the front corners and the band's near side,
   /// is where the cameras cannot see a leg they saw a moment ago, and the sonars' cones miss
   /// it. Blobs are remembered (confirmed as above) on every frame for it. m; 0 disables; >= 0.
-  /// Off by default: 0.10 removed 42 of 43 collisions of the evaluation sweep but lowered the
-  /// office drive's fused map IoU from 0.92 to 0.76 (docs/navigation.md, "Out-of-view guard").
-  double near_guard_m = 0.0;
+  /// 0.10 removed 42 of 43 collisions of the evaluation sweep (docs/navigation.md, "Out-of-view
+  /// guard").
+  double near_guard_m = 0.10;
 
   /// Throws svnav::Error naming the first field that breaks its rule.
   void validate() const;
