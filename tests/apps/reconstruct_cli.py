@@ -419,7 +419,9 @@ def case_target_wander(t):
 
 def case_target_drive(t):
     # Four minutes of svnav-drive in the simulated office, logged, with its defaults but the
-    # ideal profile: the targets are not met under real (docs/reconstruction.md).
+    # ideal profile: the targets are not met under real (docs/reconstruction.md). The drive
+    # passes the office's steel cabinet: without the odometry's field-strength check its bent
+    # compass left 10 cm of position error and the map scored 0.756 (docs/navigation.md).
     work = os.path.join(t["work"], "target-drive")
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
