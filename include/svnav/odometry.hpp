@@ -84,6 +84,13 @@ struct OdometryParams {
   int compass_field_smoothing = 5;       ///< readings averaged for the check; >= 1
   double compass_field_sample_m = 0.05;  ///< path between samples of the usual strength, m; > 0
   int compass_field_window = 100;        ///< samples in the usual strength's median; >= 1
+  /// Re-acquisition: the innovation gate rejects a good compass once the encoders alone carried
+  /// the heading beyond it (a disturbed stretch, wheel errors), and then it would reject every
+  /// reading after. So a reading whose field strength was checked and is the usual one resets
+  /// the heading variance to its innovation (the update then takes most of it) right after a
+  /// disturbed stretch, and after this many such readings in a row failed the gate. 0: only
+  /// after a disturbed stretch; >= 0. Readings without a strength never re-acquire.
+  int compass_reacquire_readings = 20;
   CompassAlignment compass_alignment = CompassAlignment::AlignToStart;  ///< see CompassAlignment
   double north_theta_rad = kPi / 2.0;  ///< world angle of magnetic north (FixedNorth), rad
 
@@ -152,6 +159,8 @@ class Odometry {
   int compass_rejections() const { return compass_rejections_; }  ///< readings gated out
   /// Readings rejected for their field strength (CompassStatus::Disturbed).
   int compass_disturbed() const { return compass_disturbed_; }
+  /// Times the heading was re-acquired from the compass (see compass_reacquire_readings).
+  int compass_reacquisitions() const { return compass_reacquisitions_; }
   /// The usual horizontal field strength (see compass_field_tolerance); NaN before any.
   double usual_field_strength() const;
   const OdometryParams& params() const { return params_; }
@@ -183,6 +192,9 @@ class Odometry {
   std::vector<double> field_recent_;           ///< ring of the last compass_field_smoothing
   std::size_t field_recent_next_ = 0;          ///< ring position of the next reading
   bool field_disturbed_ = false;               ///< rejecting until back within tolerance / 2
+  bool reacquire_ = false;                     ///< a disturbed stretch just ended
+  int gate_run_ = 0;  ///< gate rejections in a row of readings with the usual strength
+  int compass_reacquisitions_ = 0;
 };
 
 }  // namespace svnav

@@ -49,6 +49,9 @@ void OdometryParams::validate() const {
           real_rule("compass_field_tolerance", "in [0, 1) (0 disables)", compass_field_tolerance));
   require(std::isfinite(compass_field_sample_m) && compass_field_sample_m > 0.0,
           real_rule("compass_field_sample_m", "> 0", compass_field_sample_m));
+  require(compass_reacquire_readings >= 0,
+          "OdometryParams.compass_reacquire_readings must be >= 0 (0 disables), got " +
+              std::to_string(compass_reacquire_readings));
   require(compass_field_smoothing >= 1 && compass_field_smoothing <= 1000,
           "OdometryParams.compass_field_smoothing must be in 1..1000, got " +
               std::to_string(compass_field_smoothing));
@@ -174,6 +177,7 @@ double Odometry::usual_field_strength() const {
 
 CompassStatus Odometry::update_compass(double compass_heading_rad, double field_strength) {
   if (!params_.use_compass) return CompassStatus::Disabled;
+  bool field_normal = false;  // the strength was checked and is the usual one
   if (params_.compass_field_tolerance > 0.0 && std::isfinite(field_strength) &&
       field_strength > 0.0) {
     sample_field(field_strength);
@@ -189,11 +193,17 @@ CompassStatus Odometry::update_compass(double compass_heading_rad, double field_
     mean /= static_cast<double>(field_recent_.size());
     const double deviation = std::abs(mean / usual_field_strength() - 1.0);
     const double tolerance = params_.compass_field_tolerance;
-    field_disturbed_ = field_disturbed_ ? deviation >= 0.5 * tolerance : deviation > tolerance;
+    const bool was_disturbed = field_disturbed_;
+    field_disturbed_ = was_disturbed ? deviation >= 0.5 * tolerance : deviation > tolerance;
     if (field_disturbed_) {
       ++compass_disturbed_;
       return CompassStatus::Disturbed;
     }
+    field_normal = true;
+    // Out of a disturbance the encoders may have turned the heading far (1-4 % wheel errors:
+    // up to 9 degrees per metre), beyond the innovation gate: the first good reading takes
+    // the heading back.
+    if (was_disturbed) reacquire_ = true;
   }
   const double R = params_.compass_sigma_rad * params_.compass_sigma_rad;
   if (!compass_aligned_) {
@@ -212,12 +222,24 @@ CompassStatus Odometry::update_compass(double compass_heading_rad, double field_
   // Scalar EKF update with H = [0 0 1]; the innovation is wrapped so 359 deg vs 1 deg is 2 deg.
   const double innovation =
       wrap_angle(theta_from_compass(compass_heading_rad, north_theta_rad_) - pose_.theta_rad);
-  const double S = covariance_(2, 2) + R;
   const double gate = params_.compass_gate_sigmas;
+  const int reacquire_after = params_.compass_reacquire_readings;
+  if (field_normal && (reacquire_ || (reacquire_after > 0 && gate_run_ >= reacquire_after))) {
+    // Re-acquisition: a reading whose field strength is the usual one outranks a heading the
+    // encoders carried alone; the heading variance grows to the innovation (adding to the
+    // diagonal keeps the covariance positive semi-definite), so the update takes most of it.
+    covariance_(2, 2) += std::max(0.0, innovation * innovation - covariance_(2, 2));
+    reacquire_ = false;
+    gate_run_ = 0;
+    ++compass_reacquisitions_;
+  }
+  const double S = covariance_(2, 2) + R;
   if (gate > 0.0 && innovation * innovation > gate * gate * S) {
     ++compass_rejections_;
+    if (field_normal) ++gate_run_;
     return CompassStatus::Rejected;
   }
+  gate_run_ = 0;
   const Eigen::Vector3d K = covariance_.col(2) / S;
   pose_.x_m += K(0) * innovation;
   pose_.y_m += K(1) * innovation;

@@ -395,6 +395,63 @@ TEST_CASE("odometry: the usual field strength heals after a start inside a distu
   CHECK(worst < deg_to_rad(3.0));
 }
 
+TEST_CASE("odometry: the heading is re-acquired after a disturbed stretch and after a lock-out",
+          "[odometry]") {
+  OdometryParams p;
+  p.compass_alignment = CompassAlignment::FixedNorth;
+  p.north_theta_rad = kPi / 2;
+  const double m = metres_per_tick(p);
+  // Straight along x; the right encoder wheel is 4 % larger than configured, so the encoders
+  // alone turn the heading left by 0.16 rad per metre. From 4 m to 6 m the field is 10 % weak
+  // (the compass is left out), then normal again.
+  auto run = [&](const OdometryParams& q) {
+    Odometry odo(q);
+    odo.update_ticks(0, 0, 0);
+    double worst_after = 0.0;
+    for (int i = 1; i <= 900; ++i) {
+      const double x = i * 0.01;
+      odo.update_ticks(i * kStepNs, static_cast<int32_t>(std::lround(x / m)),
+                       static_cast<int32_t>(std::lround(x * 1.04 / m)));
+      if (i % 2 == 0) {
+        const double field = (x > 4.0 && x < 6.0) ? 196.0 : 218.0;
+        odo.update_compass(compass_from_theta(0.0, kPi / 2), field);
+      }
+      if (x > 6.2) worst_after = std::max(worst_after, std::abs(odo.pose().theta_rad));
+    }
+    return std::make_pair(odo, worst_after);
+  };
+  const auto [odo, worst_after] = run(p);
+  CHECK(odo.compass_disturbed() > 50);
+  CHECK(odo.compass_reacquisitions() == 1);
+  // 2 m on the encoders alone turned the heading about 18 degrees, beyond the gate; the first
+  // good reading took it back and the heading stays with the compass after.
+  CHECK(worst_after < deg_to_rad(2.0));
+
+  // A heading that is wrong by 30 degrees with a small variance (the gate rejects the compass):
+  // after compass_reacquire_readings good readings in a row the compass takes it back.
+  Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+  P(2, 2) = deg_to_rad(1) * deg_to_rad(1);
+  Odometry locked(p, {0.0, 0.0, deg_to_rad(30)}, P);
+  locked.update_compass(compass_from_theta(deg_to_rad(30), kPi / 2), 218.0);  // aligns
+  locked.reset_pose({0.0, 0.0, deg_to_rad(30)}, P);
+  int rejected = 0;
+  for (int i = 0; i < 40; ++i) {
+    if (locked.update_compass(compass_from_theta(0.0, kPi / 2), 218.0) == CompassStatus::Rejected) {
+      ++rejected;
+    }
+  }
+  CHECK(rejected == p.compass_reacquire_readings);
+  CHECK(locked.compass_reacquisitions() == 1);
+  CHECK(std::abs(locked.pose().theta_rad) < deg_to_rad(1.0));
+  // Without a field strength nothing re-acquires: the gate keeps its word.
+  Odometry blind(p, {0.0, 0.0, deg_to_rad(30)}, P);
+  blind.update_compass(compass_from_theta(deg_to_rad(30), kPi / 2));
+  blind.reset_pose({0.0, 0.0, deg_to_rad(30)}, P);
+  for (int i = 0; i < 40; ++i) blind.update_compass(compass_from_theta(0.0, kPi / 2));
+  CHECK(blind.compass_reacquisitions() == 0);
+  CHECK(blind.pose().theta_rad == Approx(deg_to_rad(30)));
+}
+
 TEST_CASE("odometry: compass alignment to the start pose", "[odometry]") {
   Odometry odo(OdometryParams{}, {0.0, 0.0, 0.3});
   CHECK_FALSE(odo.compass_aligned());
@@ -516,6 +573,8 @@ TEST_CASE("odometry rejects bad parameters and covariances", "[odometry][badarg]
              "OdometryParams.compass_field_tolerance");
   fails_with([](OdometryParams& p) { p.compass_field_sample_m = 0.0; },
              "OdometryParams.compass_field_sample_m");
+  fails_with([](OdometryParams& p) { p.compass_reacquire_readings = -1; },
+             "OdometryParams.compass_reacquire_readings must be >= 0");
   fails_with([](OdometryParams& p) { p.compass_field_smoothing = 0; },
              "OdometryParams.compass_field_smoothing must be in 1..1000, got 0");
   fails_with([](OdometryParams& p) { p.compass_field_window = 0; },
