@@ -301,9 +301,8 @@ struct DriveStats {
   int64_t odometry_messages = 0;     ///< ODOMETRY messages received
   int64_t board_resets = 0;          ///< HELLOs of the encoder board after its first
   int64_t odometry_jumps = 0;        ///< tick samples rejected as counter jumps
-  /// Compass readings the odometry rejected: innovation gate / field strength (disturbances).
-  int64_t compass_rejected = 0;
-  int64_t compass_disturbed = 0;     ///< see compass_rejected
+  int64_t compass_rejected = 0;      ///< compass readings the innovation gate left out
+  int64_t compass_disturbed = 0;     ///< compass readings left out for their field strength
   int64_t port_events = 0;           ///< link state changes
   int64_t link_down_events = 0;      ///< ports that went down or were closed after being up
   int64_t log_frames_dropped = 0;    ///< frames the run log could not take (queue full)

@@ -162,12 +162,13 @@ class Odometry {
   /// Times the heading was re-acquired from the compass (see compass_reacquire_readings).
   int compass_reacquisitions() const { return compass_reacquisitions_; }
   /// The usual horizontal field strength (see compass_field_tolerance); NaN before any.
-  double usual_field_strength() const;
+  double usual_field_strength() const { return usual_field_; }
   const OdometryParams& params() const { return params_; }
 
  private:
   void predict(double left_m, double right_m);
-  /// Samples `field_strength` into the usual strength's window (every compass_field_sample_m).
+  /// Samples `field_strength` into the usual strength's window (every compass_field_sample_m)
+  /// and updates usual_field_ when it took one.
   void sample_field(double field_strength);
 
   OdometryParams params_;
@@ -185,14 +186,15 @@ class Odometry {
   int jumps_ = 0;
   int compass_rejections_ = 0;
   int compass_disturbed_ = 0;
-  std::vector<double> field_samples_;          ///< ring of compass_field_window strengths
-  std::size_t field_next_ = 0;                 ///< ring position of the next sample
-  double field_sample_at_m_ = 0.0;             ///< distance_m_ of the last sample
-  mutable std::vector<double> field_scratch_;  ///< median's scratch
-  std::vector<double> field_recent_;           ///< ring of the last compass_field_smoothing
-  std::size_t field_recent_next_ = 0;          ///< ring position of the next reading
-  bool field_disturbed_ = false;               ///< rejecting until back within tolerance / 2
-  bool reacquire_ = false;                     ///< a disturbed stretch just ended
+  std::vector<double> field_samples_;  ///< ring of compass_field_window strengths
+  std::size_t field_next_ = 0;         ///< ring position of the next sample
+  double field_sample_at_m_ = 0.0;     ///< distance_m_ of the last sample
+  std::vector<double> field_scratch_;  ///< median's scratch
+  double usual_field_ = std::numeric_limits<double>::quiet_NaN();  ///< median of the samples
+  std::vector<double> field_recent_;   ///< ring of the last compass_field_smoothing
+  std::size_t field_recent_next_ = 0;  ///< ring position of the next reading
+  bool field_disturbed_ = false;       ///< rejecting until back within tolerance / 2
+  bool reacquire_ = false;             ///< a disturbed stretch just ended
   int gate_run_ = 0;  ///< gate rejections in a row of readings with the usual strength
   int compass_reacquisitions_ = 0;
 };

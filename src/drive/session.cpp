@@ -570,9 +570,9 @@ void DriveSession::on_message(const BoardMessage& m) {
           ++stats_.status_messages;
           apply_status(msg, sensors_);
           if (msg.heading_cdeg < proto::kFullTurnCdeg) {
+            // compass_field 0 (not measured) skips the strength check, as update_compass says.
             const CompassStatus c =
-                odometry_.update_compass(deg_to_rad(msg.heading_cdeg / 100.0),
-                                         msg.compass_field > 0 ? msg.compass_field : 0.0);
+                odometry_.update_compass(deg_to_rad(msg.heading_cdeg / 100.0), msg.compass_field);
             if (c == CompassStatus::Rejected) ++stats_.compass_rejected;
             if (c == CompassStatus::Disturbed) ++stats_.compass_disturbed;
           }

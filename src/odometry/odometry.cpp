@@ -25,6 +25,16 @@ void require_covariance(const Eigen::Matrix3d& P, const char* what) {
           std::string(what) + " must be positive semi-definite");
 }
 
+// Writes v into a ring of at most `capacity` values (growing it until full) at `next`.
+void ring_push(std::vector<double>& ring, std::size_t& next, std::size_t capacity, double v) {
+  if (ring.size() < capacity) {
+    ring.push_back(v);
+  } else {
+    ring[next] = v;
+  }
+  next = (next + 1) % capacity;
+}
+
 }  // namespace
 
 void OdometryParams::validate() const {
@@ -153,26 +163,18 @@ void Odometry::predict(double left_m, double right_m) {
 }
 
 void Odometry::sample_field(double field_strength) {
-  const auto window = static_cast<std::size_t>(params_.compass_field_window);
   if (!field_samples_.empty() &&
       distance_m_ - field_sample_at_m_ < params_.compass_field_sample_m) {
     return;
   }
   field_sample_at_m_ = distance_m_;
-  if (field_samples_.size() < window) {
-    field_samples_.push_back(field_strength);
-  } else {
-    field_samples_[field_next_] = field_strength;
-  }
-  field_next_ = (field_next_ + 1) % window;
-}
-
-double Odometry::usual_field_strength() const {
-  if (field_samples_.empty()) return std::numeric_limits<double>::quiet_NaN();
+  ring_push(field_samples_, field_next_, static_cast<std::size_t>(params_.compass_field_window),
+            field_strength);
+  // The median changes only with the samples, so it is taken here, not at every reading.
   field_scratch_.assign(field_samples_.begin(), field_samples_.end());
   const auto mid = field_scratch_.begin() + static_cast<std::ptrdiff_t>(field_scratch_.size() / 2);
   std::nth_element(field_scratch_.begin(), mid, field_scratch_.end());
-  return *mid;
+  usual_field_ = *mid;
 }
 
 CompassStatus Odometry::update_compass(double compass_heading_rad, double field_strength) {
@@ -181,17 +183,12 @@ CompassStatus Odometry::update_compass(double compass_heading_rad, double field_
   if (params_.compass_field_tolerance > 0.0 && std::isfinite(field_strength) &&
       field_strength > 0.0) {
     sample_field(field_strength);
-    const auto smoothing = static_cast<std::size_t>(params_.compass_field_smoothing);
-    if (field_recent_.size() < smoothing) {
-      field_recent_.push_back(field_strength);
-    } else {
-      field_recent_[field_recent_next_] = field_strength;
-    }
-    field_recent_next_ = (field_recent_next_ + 1) % smoothing;
+    ring_push(field_recent_, field_recent_next_,
+              static_cast<std::size_t>(params_.compass_field_smoothing), field_strength);
     double mean = 0.0;
     for (const double f : field_recent_) mean += f;
     mean /= static_cast<double>(field_recent_.size());
-    const double deviation = std::abs(mean / usual_field_strength() - 1.0);
+    const double deviation = std::abs(mean / usual_field_ - 1.0);
     const double tolerance = params_.compass_field_tolerance;
     const bool was_disturbed = field_disturbed_;
     field_disturbed_ = was_disturbed ? deviation >= 0.5 * tolerance : deviation > tolerance;
